@@ -1,0 +1,30 @@
+"""ltdsim engine: longitudinal dynamics of a braking train (MODEL.md).
+
+Public API
+----------
+parse_consist(data) -> Consist       validate consist JSON (raises ConsistError)
+simulate(consist, progress=None) -> Result
+simulate_many(consists, workers=None) -> list[Result]
+warm_up()                            compile the kernel once per process
+presets.names(), presets.load(name)  shipped consists as JSON
+
+The engine imports nothing from the app, the web or pydantic.
+"""
+
+from engine import presets
+from engine.consist import Consist, ConsistError, ConsistIssue, parse_consist
+from engine.result import Result
+from engine.solve import SimulationError, simulate, simulate_many, warm_up
+
+__all__ = [
+    "Consist",
+    "ConsistError",
+    "ConsistIssue",
+    "Result",
+    "SimulationError",
+    "parse_consist",
+    "presets",
+    "simulate",
+    "simulate_many",
+    "warm_up",
+]
