@@ -1,0 +1,1 @@
+"""ltdsim service: FastAPI routes, pydantic schemas, settings, jobs and storage."""

@@ -1,0 +1,111 @@
+"""The `ltdsim` command: simulate, presets, bench, serve."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_INVALID = 2
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from engine import ConsistError, SimulationError, simulate
+
+    try:
+        text = sys.stdin.read() if args.file == "-" else Path(args.file).read_text(encoding="utf-8")
+    except OSError as exc:
+        print(f"ltdsim: cannot read {args.file}: {exc.strerror}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        print(f"ltdsim: {args.file} is not valid JSON: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        result = simulate(data)
+    except ConsistError as exc:
+        print(f"ltdsim: {args.file}: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    except SimulationError as exc:
+        print(f"ltdsim: simulation failed: {exc}", file=sys.stderr)
+        return 1
+    out = json.dumps(result.to_dict(series=args.series), indent=None if args.series else 2)
+    if args.output:
+        Path(args.output).write_text(out + "\n", encoding="utf-8")
+    else:
+        print(out)
+    return 0
+
+
+def _cmd_preset(args: argparse.Namespace) -> int:
+    from engine import presets
+
+    try:
+        print(json.dumps(presets.load(args.name), indent=2))
+    except KeyError as exc:
+        print(f"ltdsim: {exc.args[0]}", file=sys.stderr)
+        return EXIT_INVALID
+    return 0
+
+
+def _cmd_presets(args: argparse.Namespace) -> int:
+    from engine import presets
+
+    for name in presets.names():
+        print(f"{name}\t{presets.load(name).get('name', '')}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from engine.bench import run_bench
+
+    return run_bench(quick=args.quick, as_json=args.json)
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from app.server import serve
+
+    serve(host=args.host, port=args.port)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ltdsim", description="Longitudinal dynamic forces in a braking train."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="run a consist JSON file and print the result JSON")
+    p.add_argument("file", help="consist JSON file (- for standard input)")
+    p.add_argument("--series", action="store_true", help="include the sampled time series")
+    p.add_argument("-o", "--output", help="write the result here instead of standard output")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("preset", help="print a shipped consist as JSON")
+    p.add_argument("name")
+    p.set_defaults(func=_cmd_preset)
+
+    p = sub.add_parser("presets", help="list the shipped consists")
+    p.set_defaults(func=_cmd_presets)
+
+    p = sub.add_parser("bench", help="benchmark the solvers (docs/performance.md)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--quick", action="store_true", help="one short round, to check it works")
+    p.set_defaults(func=_cmd_bench)
+
+    p = sub.add_parser("serve", help="start the REST service and dashboard")
+    p.add_argument("--host", default=None, help="bind address (default from settings: 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="port (default from settings: 8000)")
+    p.set_defaults(func=_cmd_serve)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
