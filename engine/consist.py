@@ -330,14 +330,19 @@ def _read_device(r: _Reader, raw: Any, path: Path) -> DeviceLaw | None:
         return None
     elastic = r.number(obj, "elastic_n_per_m", path, exclusive_minimum=0)
     friction = r.number(obj, "friction_n_per_m", path, minimum=0)
-    limit_mm = r.number(obj, "stroke_limit_mm", path, default=None, exclusive_minimum=0, nullable=True)
+    limit_mm = r.number(
+        obj, "stroke_limit_mm", path, default=None, exclusive_minimum=0, nullable=True
+    )
     solid = r.number(
         obj, "solid_stiffness_n_per_m", path, default=None, exclusive_minimum=0, nullable=True
     )
     if elastic is not None and friction is not None and friction > elastic:
         # Unloading follows (k - k_f)*stroke: with k_f > k the device would pull while
         # compressed, which no RINGFEDER device does (MODEL.md §2).
-        r.fail((*path, "friction_n_per_m"), "must not exceed elastic_n_per_m (unloading branch k - k_f would turn negative)")
+        r.fail(
+            (*path, "friction_n_per_m"),
+            "must not exceed elastic_n_per_m (unloading branch k - k_f would turn negative)",
+        )
     if limit_mm is not None and solid is None:
         r.fail((*path, "solid_stiffness_n_per_m"), "required when stroke_limit_mm is set")
     if None in (elastic, friction):
@@ -416,18 +421,35 @@ def _read_vehicle(r: _Reader, raw: Any, path: Path, number: int) -> Vehicle | No
 
     brake_path = (*path, "brake")
     brake = None
-    braw = r.obj(obj.get("brake", {"enabled": False}), brake_path,
-                 ("enabled", "adhesion_coefficient", "max_force_kn", "fill_curve"))
+    braw = r.obj(
+        obj.get("brake", {"enabled": False}),
+        brake_path,
+        ("enabled", "adhesion_coefficient", "max_force_kn", "fill_curve"),
+    )
     if braw is not None:
         enabled = r.boolean(braw, "enabled", brake_path, default=True)
-        mu = r.number(braw, "adhesion_coefficient", brake_path, default=None,
-                      exclusive_minimum=0, maximum=1, nullable=True)
-        force_kn = r.number(braw, "max_force_kn", brake_path, default=None, minimum=0, nullable=True)
+        mu = r.number(
+            braw,
+            "adhesion_coefficient",
+            brake_path,
+            default=None,
+            exclusive_minimum=0,
+            maximum=1,
+            nullable=True,
+        )
+        force_kn = r.number(
+            braw, "max_force_kn", brake_path, default=None, minimum=0, nullable=True
+        )
         curve = r.string(braw, "fill_curve", brake_path, default=None, nullable=True)
         if enabled and (mu is None) == (force_kn is None):
-            has_both = braw.get("adhesion_coefficient") is not None and braw.get("max_force_kn") is not None
+            has_both = (
+                braw.get("adhesion_coefficient") is not None
+                and braw.get("max_force_kn") is not None
+            )
             if has_both:
-                r.fail(brake_path, "give exactly one of adhesion_coefficient or max_force_kn, not both")
+                r.fail(
+                    brake_path, "give exactly one of adhesion_coefficient or max_force_kn, not both"
+                )
             elif "adhesion_coefficient" not in braw and "max_force_kn" not in braw:
                 r.fail(brake_path, "an enabled brake needs adhesion_coefficient or max_force_kn")
         brake = Brake(enabled, mu, None if force_kn is None else force_kn * 1000.0, curve)
@@ -436,8 +458,10 @@ def _read_vehicle(r: _Reader, raw: Any, path: Path, number: int) -> Vehicle | No
     resistance = None
     rraw = r.obj(obj.get("resistance", {}), res_path, ("a_n", "b_n_per_m_s", "c_n_per_m2_s2"))
     if rraw is not None:
-        values = [r.number(rraw, key, res_path, default=0.0, minimum=0)
-                  for key in ("a_n", "b_n_per_m_s", "c_n_per_m2_s2")]
+        values = [
+            r.number(rraw, key, res_path, default=0.0, minimum=0)
+            for key in ("a_n", "b_n_per_m_s", "c_n_per_m2_s2")
+        ]
         if None not in values:
             resistance = Resistance(*values)
 
@@ -455,14 +479,20 @@ def parse_consist(data: Any) -> Consist:
         naming every offending field by its path; nothing is partly accepted.
     """
     r = _Reader()
-    root = r.obj(data, (), ("schema_version", "name", "vehicles", "couplings",
-                            "brake_system", "scenario", "solver"))
+    root = r.obj(
+        data,
+        (),
+        ("schema_version", "name", "vehicles", "couplings", "brake_system", "scenario", "solver"),
+    )
     if root is None:
         raise ConsistError(r.issues)
 
     version = r.integer(root, "schema_version", (), default=SCHEMA_VERSION)
     if version is not None and version != SCHEMA_VERSION:
-        r.fail(("schema_version",), f"unsupported schema_version {version} (this engine reads {SCHEMA_VERSION})")
+        r.fail(
+            ("schema_version",),
+            f"unsupported schema_version {version} (this engine reads {SCHEMA_VERSION})",
+        )
     name = r.string(root, "name", (), default="unnamed train")
 
     # vehicles
@@ -477,8 +507,15 @@ def parse_consist(data: Any) -> Consist:
 
     # couplings: default merged with per-index overrides
     couplings: list[Coupling | None] = []
-    craw = r.obj(root.get("couplings", _MISSING if n > 1 else {}), ("couplings",),
-                 ("default", "overrides")) if ("couplings" in root or n <= 1) else None
+    craw = (
+        r.obj(
+            root.get("couplings", _MISSING if n > 1 else {}),
+            ("couplings",),
+            ("default", "overrides"),
+        )
+        if ("couplings" in root or n <= 1)
+        else None
+    )
     if "couplings" not in root and n > 1:
         r.fail(("couplings",), "field required for a train of more than one vehicle")
     if craw is not None and n > 1:
@@ -500,7 +537,10 @@ def parse_consist(data: Any) -> Consist:
             if index is None:
                 continue
             if not 1 <= index <= n - 1:
-                r.fail((*opath, "index"), f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {index}")
+                r.fail(
+                    (*opath, "index"),
+                    f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {index}",
+                )
             elif index in overrides:
                 r.fail((*opath, "index"), f"coupling {index} is overridden twice")
             else:
@@ -510,23 +550,37 @@ def parse_consist(data: Any) -> Consist:
             for index in range(1, n):
                 if index in overrides:
                     k, ov = overrides[index]
-                    couplings.append(_read_coupling(r, _merge(default, ov), ("couplings", "overrides", k), index))
+                    couplings.append(
+                        _read_coupling(r, _merge(default, ov), ("couplings", "overrides", k), index)
+                    )
                 elif base is not None:
-                    couplings.append(Coupling(index, base.buffer, base.draw_gear,
-                                              base.friction_scale_s_per_m, base.slack_m))
+                    couplings.append(
+                        Coupling(
+                            index,
+                            base.buffer,
+                            base.draw_gear,
+                            base.friction_scale_s_per_m,
+                            base.slack_m,
+                        )
+                    )
                 else:
                     couplings.append(None)
 
     # brake system
     bpath = ("brake_system",)
-    braw = r.obj(root.get("brake_system", {}), bpath,
-                 ("wave_speed_m_s", "valve_vehicle", "default_fill_curve", "fill_curves"))
+    braw = r.obj(
+        root.get("brake_system", {}),
+        bpath,
+        ("wave_speed_m_s", "valve_vehicle", "default_fill_curve", "fill_curves"),
+    )
     brake_system = None
     if braw is not None:
         wave = r.number(braw, "wave_speed_m_s", bpath, default=250.0, exclusive_minimum=0)
         valve = r.integer(braw, "valve_vehicle", bpath, default=1)
         if valve is not None and n and not 1 <= valve <= n:
-            r.fail((*bpath, "valve_vehicle"), f"must be a vehicle number from 1 to {n}, got {valve}")
+            r.fail(
+                (*bpath, "valve_vehicle"), f"must be a vehicle number from 1 to {n}, got {valve}"
+            )
             valve = None
         curves: dict[str, FillCurve] = {}
         raw_curves = braw.get("fill_curves", {})
@@ -542,36 +596,60 @@ def parse_consist(data: Any) -> Consist:
                 curves[cname] = curve
         default_curve = r.string(braw, "default_fill_curve", bpath, default=None, nullable=True)
         if default_curve is not None and default_curve not in raw_curves:
-            r.fail((*bpath, "default_fill_curve"), f"unknown fill curve {default_curve!r} (defined: {', '.join(raw_curves) or 'none'})")
+            r.fail(
+                (*bpath, "default_fill_curve"),
+                f"unknown fill curve {default_curve!r} (defined: {', '.join(raw_curves) or 'none'})",
+            )
         for k, vehicle in enumerate(vehicles):
             if vehicle is None or not vehicle.brake.enabled:
                 continue
             cname = vehicle.brake.fill_curve or default_curve
             if vehicle.brake.fill_curve is not None and cname not in raw_curves:
-                r.fail(("vehicles", k, "brake", "fill_curve"),
-                       f"unknown fill curve {cname!r} (defined: {', '.join(raw_curves) or 'none'})")
+                r.fail(
+                    ("vehicles", k, "brake", "fill_curve"),
+                    f"unknown fill curve {cname!r} (defined: {', '.join(raw_curves) or 'none'})",
+                )
             elif cname is None:
-                r.fail(("vehicles", k, "brake", "fill_curve"),
-                       "no fill curve: name one here or set brake_system.default_fill_curve")
+                r.fail(
+                    ("vehicles", k, "brake", "fill_curve"),
+                    "no fill curve: name one here or set brake_system.default_fill_curve",
+                )
         if None not in (wave, valve) and curves_ok:
             brake_system = BrakeSystem(wave, valve, default_curve, curves)
 
     # scenario
     spath = ("scenario",)
-    sraw = r.obj(root.get("scenario"), spath,
-                 ("initial_speed_kmh", "brake_start_s", "end", "duration_s", "max_duration_s",
-                  "output_interval_s", "track"))
+    sraw = r.obj(
+        root.get("scenario"),
+        spath,
+        (
+            "initial_speed_kmh",
+            "brake_start_s",
+            "end",
+            "duration_s",
+            "max_duration_s",
+            "output_interval_s",
+            "track",
+        ),
+    )
     scenario = None
     if sraw is not None:
         speed = r.number(sraw, "initial_speed_kmh", spath, minimum=0, maximum=600)
         start = r.number(sraw, "brake_start_s", spath, default=0.0, minimum=0)
         end = r.string(sraw, "end", spath, default="standstill", choices=END_MODES)
-        duration = r.number(sraw, "duration_s", spath, default=None, exclusive_minimum=0, nullable=True)
+        duration = r.number(
+            sraw, "duration_s", spath, default=None, exclusive_minimum=0, nullable=True
+        )
         max_duration = r.number(sraw, "max_duration_s", spath, default=300.0, exclusive_minimum=0)
         interval = r.number(sraw, "output_interval_s", spath, default=0.01, exclusive_minimum=0)
-        if end == "duration" and duration is None and "duration_s" not in sraw:
-            r.fail((*spath, "duration_s"), 'required when end is "duration"')
-        elif end == "duration" and duration is None and sraw.get("duration_s") is None:
+        if (
+            end == "duration"
+            and duration is None
+            and "duration_s" not in sraw
+            or end == "duration"
+            and duration is None
+            and sraw.get("duration_s") is None
+        ):
             r.fail((*spath, "duration_s"), 'required when end is "duration"')
         segments: list[GradientSegment] = []
         tpath = (*spath, "track")
@@ -591,15 +669,27 @@ def parse_consist(data: Any) -> Consist:
                 if from_m is None or permille is None:
                     continue
                 if segments and from_m <= segments[-1].from_m:
-                    r.fail((*gpath, "from_m"), f"must increase along the track ({from_m:g} m after {segments[-1].from_m:g} m)")
+                    r.fail(
+                        (*gpath, "from_m"),
+                        f"must increase along the track ({from_m:g} m after {segments[-1].from_m:g} m)",
+                    )
                     continue
                 segments.append(GradientSegment(from_m, permille))
         if None not in (speed, start, end, max_duration, interval) and (
             interval is None or max_duration is None or max_duration / interval <= 2_000_000
         ):
-            scenario = Scenario(speed / 3.6, start, end, duration, max_duration, interval, tuple(segments))
-        elif max_duration is not None and interval is not None and max_duration / interval > 2_000_000:
-            r.fail((*spath, "output_interval_s"), f"too fine: {max_duration / interval:.0f} samples over max_duration_s (at most 2,000,000)")
+            scenario = Scenario(
+                speed / 3.6, start, end, duration, max_duration, interval, tuple(segments)
+            )
+        elif (
+            max_duration is not None
+            and interval is not None
+            and max_duration / interval > 2_000_000
+        ):
+            r.fail(
+                (*spath, "output_interval_s"),
+                f"too fine: {max_duration / interval:.0f} samples over max_duration_s (at most 2,000,000)",
+            )
 
     # solver
     opath = ("solver",)

@@ -1,0 +1,152 @@
+"""Braking wave, fill curves and brake forces (MODEL.md §3, paper eq. 4-5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from engine.consist import Consist
+
+G = 9.80665  # standard gravity [m/s^2]; the one place it is defined
+ADHESION_WARNING_LIMIT = 0.15
+"""Braking adhesion above which wheels are likely to lock on dry rail (UIC 544-1 plans
+passenger brakes for at most 0.15). A `max_force_kn` above mu*m*g with this mu warns."""
+
+
+@dataclass(frozen=True)
+class BrakeTables:
+    """The brakes of a train as arrays for the kernel.
+
+    max_force_n : (n,) [N]        B_max,i (0 for a vehicle without brake)
+    start_s : (n,) [s]            t_i, when vehicle i's distributor starts (MODEL.md §3)
+    curve_index : (n,) int        row of the vehicle's fill curve, -1 for no brake
+    curve_times_s, curve_fractions : packed points of all curves
+    curve_offsets : (n_curves + 1,)  points of curve k are [offsets[k], offsets[k+1])
+    full_s : (n,) [s]             time after t_i when the curve first reaches its top
+    """
+
+    max_force_n: np.ndarray
+    start_s: np.ndarray
+    curve_index: np.ndarray
+    curve_times_s: np.ndarray
+    curve_fractions: np.ndarray
+    curve_offsets: np.ndarray
+    full_s: np.ndarray
+    warnings: tuple[str, ...]
+
+    def breakpoints(self, t_end: float) -> np.ndarray:
+        """Times in [0, t_end] where a fill curve has a corner: the solver steps onto them."""
+        points = [t_end]
+        for i, k in enumerate(self.curve_index):
+            if k < 0:
+                continue
+            lo, hi = self.curve_offsets[k], self.curve_offsets[k + 1]
+            points.extend(self.start_s[i] + self.curve_times_s[lo:hi])
+        bp = np.unique(np.asarray(points, dtype=float))
+        return bp[(bp > 0.0) & (bp <= t_end)]
+
+
+def distributor_start_times(consist: Consist) -> np.ndarray:
+    """t_i = brake_start + d_i / c (MODEL.md §3) [s].
+
+    d_i is the distance between the midpoints of the valve vehicle and vehicle i, measured
+    over the lengths over buffers.
+    """
+    lengths = np.array([v.length_m for v in consist.vehicles])
+    midpoints = np.cumsum(lengths) - 0.5 * lengths
+    valve = consist.brake_system.valve_vehicle - 1
+    distance = np.abs(midpoints - midpoints[valve])
+    return consist.scenario.brake_start_s + distance / consist.brake_system.wave_speed_m_s
+
+
+def brake_tables(consist: Consist) -> BrakeTables:
+    """Arrays of B_max, t_i and fill curves of `consist` (MODEL.md §3, paper eq. 4)."""
+    system = consist.brake_system
+    names = sorted(system.fill_curves)
+    offsets = np.zeros(len(names) + 1, dtype=np.int64)
+    times: list[float] = []
+    fractions: list[float] = []
+    for k, name in enumerate(names):
+        curve = system.fill_curves[name]
+        times.extend(curve.times_s)
+        fractions.extend(curve.fractions)
+        offsets[k + 1] = len(times)
+
+    n = consist.n_vehicles
+    max_force = np.zeros(n)
+    curve_index = np.full(n, -1, dtype=np.int64)
+    full = np.zeros(n)
+    warnings: list[str] = []
+    for i, vehicle in enumerate(consist.vehicles):
+        brake = vehicle.brake
+        if not brake.enabled:
+            continue
+        if brake.max_force_n is not None:
+            max_force[i] = brake.max_force_n
+            holding = ADHESION_WARNING_LIMIT * vehicle.mass_kg * G
+            if brake.max_force_n > holding:
+                warnings.append(
+                    f"vehicle {i + 1} ({vehicle.name}): max_force_kn "
+                    f"{brake.max_force_n / 1000:.1f} exceeds mu*m*g = {holding / 1000:.1f} kN "
+                    f"for mu = {ADHESION_WARNING_LIMIT}: its wheels would lock"
+                )
+        else:
+            max_force[i] = brake.adhesion_coefficient * vehicle.mass_kg * G  # paper eq. 4
+        k = names.index(brake.fill_curve or system.default_fill_curve)
+        curve_index[i] = k
+        lo, hi = offsets[k], offsets[k + 1]
+        top = max(fractions[lo:hi])
+        full[i] = next(t for t, f in zip(times[lo:hi], fractions[lo:hi], strict=True) if f == top)
+    return BrakeTables(
+        max_force_n=max_force,
+        start_s=distributor_start_times(consist),
+        curve_index=curve_index,
+        curve_times_s=np.asarray(times, dtype=float),
+        curve_fractions=np.asarray(fractions, dtype=float),
+        curve_offsets=offsets,
+        full_s=full,
+        warnings=tuple(warnings),
+    )
+
+
+@njit(cache=True)
+def fill_fraction(tau, times, fractions, lo, hi, left):
+    """Cylinder pressure fraction phi(tau) and dphi/dtau of a piecewise-linear fill curve.
+
+    Parameters
+    ----------
+    tau : float [s]      time since the distributor started
+    times, fractions     packed curve points; this curve is [lo, hi)
+    left : bool          at a corner, take the left limit (the piece ending there)
+
+    0 before the first point, held at the last value after the last one (MODEL.md §3).
+    """
+    if tau < times[lo] or (left and tau == times[lo]):
+        return 0.0, 0.0
+    last = hi - 1
+    if tau > times[last] or (not left and tau == times[last]):
+        return fractions[last], 0.0
+    for k in range(lo, last):
+        t0 = times[k]
+        t1 = times[k + 1]
+        inside = (t0 <= tau < t1) if not left else (t0 < tau <= t1)
+        if inside and t1 > t0:
+            slope = (fractions[k + 1] - fractions[k]) / (t1 - t0)
+            return fractions[k] + slope * (tau - t0), slope
+    return fractions[last], 0.0
+
+
+@njit(cache=True)
+def cylinder_fractions(t, start_s, curve_index, times, fractions, offsets, out):
+    """phi_i(t) for every vehicle into `out` (0 for a vehicle without brake)."""
+    for i in range(start_s.shape[0]):
+        k = curve_index[i]
+        if k < 0:
+            out[i] = 0.0
+        else:
+            out[i] = fill_fraction(
+                t - start_s[i], times, fractions, offsets[k], offsets[k + 1], False
+            )[0]
+    return out

@@ -1,0 +1,318 @@
+"""Equations of motion in strokes and stroke rates (MODEL.md §4, §9; paper eq. 7-14).
+
+State vector Y of a train of n vehicles (nc = n - 1 couplings):
+
+    Y[0:nc]          y_i  strokes Delta_i [m]
+    Y[nc:2nc]        w_i  stroke rates [m/s]
+    Y[2nc]           v_1  speed of the lead vehicle [m/s]
+    Y[2nc+1]         x_1  distance run by the lead vehicle [m]
+    Y[2nc+2:3nc+2]   friction work of each coupling [J]     (quadratures, for the
+    Y[3nc+2]         brake work [J]                          energy balance of
+    Y[3nc+3]         running-resistance work [J]             MODEL.md §5)
+
+The speeds follow as v_{i+1} = v_i - w_i. The tolerances thus act on strokes and stroke
+rates, which is what the friction term tanh(u*w) needs (MODEL.md §9).
+
+`evaluate` is the one right-hand side; every backend calls it. It also returns the
+coefficients of the exact Jacobian, which is banded once written in absolute speeds: each
+coupling touches two vehicles. `solve_linear` uses that to solve (alpha*I - J) x = r in
+O(n) (Schur complement onto the speeds: a symmetric positive definite tridiagonal system).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from engine.brakes import BrakeTables, G, brake_tables, fill_fraction
+from engine.consist import Consist
+from engine.devices import coupling_force, coupling_table
+
+STANDSTILL_M_S = 0.01
+"""A vehicle below this speed stands (MODEL.md §5)."""
+
+BRAKE_REGULARISATION_M_S = 1e-3
+"""Below this speed brake and constant resistance forces fade linearly to zero, so that
+they oppose the motion and never push a vehicle backwards (MODEL.md §3); it shortens a
+stop by about v_eps^2*m/B ~ 1e-6 m."""
+
+# columns of the vehicle table
+V_MASS, V_BRAKE, V_START, V_CURVE, V_DAVIS_A, V_DAVIS_B, V_DAVIS_C = range(7)
+VEHICLE_FIELDS = 7
+
+
+@dataclass(frozen=True)
+class Train:
+    """A consist turned into arrays once, for the kernels (SI units)."""
+
+    vehicles: np.ndarray  # (n, VEHICLE_FIELDS)
+    couplings: np.ndarray  # (n-1, COUPLING_FIELDS)
+    curve_times_s: np.ndarray
+    curve_fractions: np.ndarray
+    curve_offsets: np.ndarray
+    midpoint_m: np.ndarray  # (n,) track position of each midpoint at t = 0
+    gradient_from_m: np.ndarray
+    gradient_sin: np.ndarray  # sine of the slope angle of each segment
+    brakes: BrakeTables
+
+    @property
+    def n(self) -> int:
+        return self.vehicles.shape[0]
+
+    @property
+    def n_state(self) -> int:
+        return 3 * (self.n - 1) + 4
+
+    @property
+    def mass_kg(self) -> np.ndarray:
+        return self.vehicles[:, V_MASS]
+
+    def args(self) -> tuple:
+        """The arrays in the order the kernels take them."""
+        return (
+            self.vehicles,
+            self.couplings,
+            self.curve_times_s,
+            self.curve_fractions,
+            self.curve_offsets,
+            self.midpoint_m,
+            self.gradient_from_m,
+            self.gradient_sin,
+        )
+
+
+def build_train(consist: Consist) -> Train:
+    """Arrays of masses, brakes, resistances, couplings and track of `consist`."""
+    brakes = brake_tables(consist)
+    n = consist.n_vehicles
+    table = np.zeros((n, VEHICLE_FIELDS))
+    for i, v in enumerate(consist.vehicles):
+        table[i, V_MASS] = v.mass_kg
+        table[i, V_BRAKE] = brakes.max_force_n[i]
+        table[i, V_START] = brakes.start_s[i]
+        table[i, V_CURVE] = brakes.curve_index[i]
+        table[i, V_DAVIS_A] = v.resistance.a_n
+        table[i, V_DAVIS_B] = v.resistance.b_n_per_m_s
+        table[i, V_DAVIS_C] = v.resistance.c_n_per_m2_s2
+    lengths = np.array([v.length_m for v in consist.vehicles])
+    midpoint = -(np.cumsum(lengths) - 0.5 * lengths)
+    segments = consist.scenario.gradient
+    grade = np.array([s.permille / 1000.0 for s in segments])
+    return Train(
+        vehicles=table,
+        couplings=coupling_table(consist.couplings),
+        curve_times_s=brakes.curve_times_s,
+        curve_fractions=brakes.curve_fractions,
+        curve_offsets=brakes.curve_offsets,
+        midpoint_m=midpoint,
+        gradient_from_m=np.array([s.from_m for s in segments]),
+        # gravity along a slope of tangent gamma: g*sin(atan(gamma)) (= g*gamma to gamma^2/2)
+        gradient_sin=grade / np.sqrt(1.0 + grade * grade),
+        brakes=brakes,
+    )
+
+
+def initial_state(train: Train, speed_m_s: float) -> np.ndarray:
+    """All vehicles at `speed_m_s`, strokes zero, couplers unloaded (MODEL.md §5)."""
+    y0 = np.zeros(train.n_state)
+    y0[2 * (train.n - 1)] = speed_m_s
+    return y0
+
+
+@njit(cache=True)
+def speeds(Y, n, out):
+    """Speeds v_i [m/s] of all vehicles from the state (v_{i+1} = v_i - w_i)."""
+    nc = n - 1
+    out[0] = Y[2 * nc]
+    for i in range(nc):
+        out[i + 1] = out[i] - Y[nc + i]
+    return out
+
+
+@njit(cache=True)
+def _slope_sin(s, gradient_from, gradient_sin):
+    k = np.searchsorted(gradient_from, s, side="right") - 1
+    if k < 0:
+        k = 0  # the first segment also covers the track behind it
+    return gradient_sin[k]
+
+
+@njit(cache=True)
+def evaluate(
+    t,
+    Y,
+    left,
+    vehicles,
+    couplings,
+    curve_times,
+    curve_fractions,
+    curve_offsets,
+    midpoint,
+    gradient_from,
+    gradient_sin,
+    dY,
+    jac,
+    dYdt,
+):
+    """Right-hand side dY/dt, Jacobian coefficients and dF/dt (MODEL.md §4).
+
+    m_i*a_i = F_{i-1} - F_i - B_i(t)*s(v_i) - R_i(v_i) - m_i*g*sin(theta(x_i))
+
+    with s(v) = clip(v / v_eps, -1, 1), so that brakes and the constant part of the
+    resistance always oppose the motion. `left` takes left limits of the fill curves at
+    corners (for a stage that ends exactly on one).
+
+    Outputs (filled in place)
+    -------------------------
+    dY : (N,)      the derivative of the state
+    jac : (8, n)   rows: K_i = dF_i/dy_i, C_i = dF_i/dw_i (couplings, first n-1 columns),
+                   D_i = d(B_i s + R_i)/dv_i, dWf_i/dy_i, dWf_i/dw_i (couplings),
+                   dWb/dv_i, dWr/dv_i, a_i (accelerations, vehicles)
+    dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up)
+    """
+    n = vehicles.shape[0]
+    nc = n - 1
+    v = np.empty(n)
+    speeds(Y, n, v)
+    x1 = Y[2 * nc + 1]
+
+    # couplings: force law of paper eq. 3; force[i] is F_i with F_0 = F_n = 0
+    force = np.zeros(n + 1)
+    for i in range(nc):
+        w = Y[nc + i]
+        f, fr, k, c, k_fr = coupling_force(Y[i], w, couplings[i])
+        force[i + 1] = f
+        jac[0, i] = k
+        jac[1, i] = c
+        jac[3, i] = k_fr * w  # d(fr*w)/dy
+        jac[4, i] = fr + c * w  # d(fr*w)/dw
+        dY[i] = w
+        dY[2 * nc + 2 + i] = fr * w  # friction power, >= 0
+
+    brake_power = 0.0
+    resistance_power = 0.0
+    brake_power_dt = 0.0
+    da_dt = np.zeros(n)
+    shift = 0.0  # sum of the strokes ahead of vehicle i: it has run x1 - shift
+    for i in range(n):
+        m = vehicles[i, V_MASS]
+        vi = v[i]
+        s_reg = vi / BRAKE_REGULARISATION_M_S
+        ds_reg = 1.0 / BRAKE_REGULARISATION_M_S
+        if s_reg > 1.0:
+            s_reg = 1.0
+            ds_reg = 0.0
+        elif s_reg < -1.0:
+            s_reg = -1.0
+            ds_reg = 0.0
+        # brake force, paper eq. 5, from the fill curve of the vehicle's distributor
+        k = int(vehicles[i, V_CURVE])
+        b = 0.0
+        dbdt = 0.0
+        if k >= 0:
+            phi, dphi = fill_fraction(
+                t - vehicles[i, V_START],
+                curve_times,
+                curve_fractions,
+                curve_offsets[k],
+                curve_offsets[k + 1],
+                left,
+            )
+            b = vehicles[i, V_BRAKE] * phi
+            dbdt = vehicles[i, V_BRAKE] * dphi
+        # Davis resistance a + b|v| + c v^2, opposing the motion
+        av = abs(vi)
+        sgn = 1.0 if vi >= 0.0 else -1.0
+        a_d = vehicles[i, V_DAVIS_A]
+        b_d = vehicles[i, V_DAVIS_B]
+        c_d = vehicles[i, V_DAVIS_C]
+        r = a_d * s_reg + (b_d * av + c_d * av * av) * sgn
+        dr = a_d * ds_reg + b_d + 2.0 * c_d * av
+        brake = b * s_reg
+        # gravity along the slope under the vehicle's midpoint
+        if i > 0:
+            shift += Y[i - 1]
+        slope = _slope_sin(midpoint[i] + x1 - shift, gradient_from, gradient_sin)
+        jac[7, i] = (force[i] - force[i + 1] - brake - r) / m - G * slope
+        jac[2, i] = b * ds_reg + dr
+        jac[5, i] = b * (ds_reg * vi + s_reg)
+        jac[6, i] = dr * vi + r
+        brake_power += brake * vi
+        resistance_power += r * vi
+        brake_power_dt += dbdt * s_reg * vi
+        da_dt[i] = -dbdt * s_reg / m
+
+    for i in range(nc):
+        dY[nc + i] = jac[7, i] - jac[7, i + 1]
+        dYdt[i] = 0.0
+        dYdt[nc + i] = da_dt[i] - da_dt[i + 1]
+        dYdt[2 * nc + 2 + i] = 0.0
+    dY[2 * nc] = jac[7, 0]
+    dY[2 * nc + 1] = v[0]
+    dY[3 * nc + 2] = brake_power
+    dY[3 * nc + 3] = resistance_power
+    dYdt[2 * nc] = da_dt[0]
+    dYdt[2 * nc + 1] = 0.0
+    dYdt[3 * nc + 2] = brake_power_dt
+    dYdt[3 * nc + 3] = 0.0
+
+
+@njit(cache=True)
+def solve_linear(alpha, vehicles, jac, r, out):
+    """Solve (alpha*I - J) out = r for the Jacobian J of `evaluate` at one state.
+
+    J is dense in the stroke-rate coordinates but banded in absolute speeds, so the
+    system is transformed (v_{i+1} = v_i - w_i), reduced onto the speeds and solved as a
+    symmetric positive definite tridiagonal system (Thomas algorithm, no pivoting needed:
+    the mass-scaled matrix is M*alpha + C + D + K/alpha with K, C, D >= 0).
+    """
+    n = vehicles.shape[0]
+    nc = n - 1
+    rv = np.empty(n)
+    rv[0] = r[2 * nc]
+    for i in range(nc):
+        rv[i + 1] = rv[i] - r[nc + i]
+    inv = 1.0 / alpha
+    diag = np.empty(n)
+    upper = np.empty(n)  # upper[i] couples speed i and i+1
+    rhs = np.empty(n)
+    for i in range(n):
+        m = vehicles[i, 0]
+        d = m * alpha + jac[2, i]
+        b = m * rv[i]
+        if i > 0:
+            d += jac[0, i - 1] * inv + jac[1, i - 1]
+            b += jac[0, i - 1] * r[i - 1] * inv
+        if i < nc:
+            d += jac[0, i] * inv + jac[1, i]
+            b -= jac[0, i] * r[i] * inv
+            upper[i] = -(jac[0, i] * inv + jac[1, i])
+        diag[i] = d
+        rhs[i] = b
+    # Thomas algorithm on the symmetric tridiagonal system
+    for i in range(1, n):
+        factor = upper[i - 1] / diag[i - 1]
+        diag[i] -= factor * upper[i - 1]
+        rhs[i] -= factor * rhs[i - 1]
+    dv = np.empty(n)
+    dv[n - 1] = rhs[n - 1] / diag[n - 1]
+    for i in range(n - 2, -1, -1):
+        dv[i] = (rhs[i] - upper[i] * dv[i + 1]) / diag[i]
+    # back to the state coordinates, then the x_1 and quadrature rows
+    brake_row = r[3 * nc + 2]
+    resistance_row = r[3 * nc + 3]
+    for i in range(nc):
+        dy = (r[i] + dv[i] - dv[i + 1]) * inv
+        dw = dv[i] - dv[i + 1]
+        out[i] = dy
+        out[nc + i] = dw
+        out[2 * nc + 2 + i] = (r[2 * nc + 2 + i] + jac[3, i] * dy + jac[4, i] * dw) * inv
+    for i in range(n):
+        brake_row += jac[5, i] * dv[i]
+        resistance_row += jac[6, i] * dv[i]
+    out[2 * nc] = dv[0]
+    out[2 * nc + 1] = (r[2 * nc + 1] + dv[0]) * inv
+    out[3 * nc + 2] = brake_row * inv
+    out[3 * nc + 3] = resistance_row * inv

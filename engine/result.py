@@ -1,0 +1,201 @@
+"""Result of a run: peaks, phases, energy balance, series, `to_dict` (MODEL.md §5, §8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from engine.brakes import G, cylinder_fractions
+from engine.consist import Consist
+from engine.devices import coupling_energy, coupling_forces
+from engine.motion import BRAKE_REGULARISATION_M_S, Train, speeds
+
+RESULT_SCHEMA_VERSION = 1
+
+
+@dataclass
+class Result:
+    """What a run produced.
+
+    summary : dict      MODEL.md §8 ``summary`` (times [s], distances [m], ...)
+    couplings : list    one dict per coupling: peaks [kN] and their times [s], strokes [mm],
+                        friction energy [kJ]
+    series : dict       numpy arrays: ``t_s`` (m,), ``stroke_mm`` and ``force_kn``
+                        (n-1, m), ``speed_kmh``, ``brake_force_kn``, ``cylinder_fraction``
+                        (n, m)
+    energy : dict       the terms of the energy balance [J]
+    """
+
+    summary: dict[str, Any]
+    couplings: list[dict[str, Any]]
+    series: dict[str, np.ndarray] = field(repr=False)
+    energy: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.summary["warnings"]
+
+    def to_dict(self, series: bool = False) -> dict[str, Any]:
+        """The result JSON (MODEL.md §8); ``series`` only when asked for."""
+        out: dict[str, Any] = {
+            "schema_version": RESULT_SCHEMA_VERSION,
+            "summary": self.summary,
+            "couplings": self.couplings,
+        }
+        if series:
+            out["series"] = {key: value.tolist() for key, value in self.series.items()}
+        return out
+
+
+def _elevation(s: np.ndarray, train: Train) -> np.ndarray:
+    """Height of track position(s) s [m] over the start of the profile [m]."""
+    start = train.gradient_from_m
+    sin = train.gradient_sin
+    # height at each segment start, the first segment extending backwards
+    heights = np.concatenate(([0.0], np.cumsum(np.diff(start) * sin[:-1])))
+    k = np.clip(np.searchsorted(start, s, side="right") - 1, 0, None)
+    return heights[k] + (s - start[k]) * sin[k]
+
+
+def _none_if_negative(value: float) -> float | None:
+    return None if value < 0 else float(value)
+
+
+def build_result(
+    consist: Consist,
+    train: Train,
+    *,
+    samples: np.ndarray,
+    final_state: np.ndarray,
+    t_end: float,
+    peaks: np.ndarray,
+    stats: np.ndarray,
+    solver: dict[str, Any],
+    ended_by: str,
+) -> Result:
+    """Assemble the Result from the solver's bookkeeping (see `engine.solve`)."""
+    n = train.n
+    nc = n - 1
+    m = train.mass_kg
+    dt = consist.scenario.output_interval_s
+    brakes = train.brakes
+
+    # ----- series: states sampled every dt, plus the final state if it falls between
+    times = np.arange(samples.shape[0]) * dt
+    states = samples
+    if t_end - times[-1] > 1e-9 * max(dt, 1.0):
+        times = np.append(times, t_end)
+        states = np.vstack([states, final_state[: samples.shape[1]]])
+    strokes = states[:, :nc].T
+    rates = states[:, nc : 2 * nc].T
+    speed = np.empty((n, times.size))
+    speed[0] = states[:, 2 * nc]
+    for i in range(nc):
+        speed[i + 1] = speed[i] - rates[i]
+    fraction = np.empty((n, times.size))
+    buf = np.empty(n)
+    for k, t in enumerate(times):
+        fraction[:, k] = cylinder_fractions(
+            t,
+            brakes.start_s,
+            brakes.curve_index,
+            brakes.curve_times_s,
+            brakes.curve_fractions,
+            brakes.curve_offsets,
+            buf,
+        )
+    fade = np.clip(speed / BRAKE_REGULARISATION_M_S, -1.0, 1.0)
+    brake_force = brakes.max_force_n[:, None] * fraction * fade
+    forces = coupling_forces(strokes, rates, train.couplings) if nc else np.zeros((0, times.size))
+    series = {
+        "t_s": times,
+        "stroke_mm": strokes * 1e3,
+        "force_kn": forces * 1e-3,
+        "speed_kmh": speed * 3.6,
+        "brake_force_kn": brake_force * 1e-3,
+        "cylinder_fraction": fraction,
+    }
+
+    # ----- energy balance (MODEL.md §5)
+    Yf = final_state
+    v_final = speeds(Yf, n, np.empty(n))
+    v0 = consist.scenario.initial_speed_m_s
+    kinetic0 = 0.5 * float(m.sum()) * v0 * v0
+    kinetic = 0.5 * float((m * v_final**2).sum())
+    friction_each = Yf[2 * nc + 2 : 3 * nc + 2]
+    spring = float(sum(coupling_energy(Yf[i], train.couplings[i]) for i in range(nc)))
+    run_m = Yf[2 * nc + 1] - np.concatenate(([0.0], np.cumsum(Yf[:nc])))
+    gravity = float(
+        (
+            m
+            * G
+            * (_elevation(train.midpoint_m + run_m, train) - _elevation(train.midpoint_m, train))
+        ).sum()
+    )
+    energy = {
+        "initial_kinetic_j": kinetic0,
+        "final_kinetic_j": kinetic,
+        "brake_work_j": float(Yf[3 * nc + 2]),
+        "friction_work_j": float(friction_each.sum()),
+        "spring_energy_j": spring,
+        "resistance_work_j": float(Yf[3 * nc + 3]),
+        "gradient_work_j": gravity,
+    }
+    accounted = sum(value for key, value in energy.items() if key != "initial_kinetic_j")
+    reference = max(kinetic0, max(abs(v) for v in energy.values()), 1.0)
+    residual = (kinetic0 - accounted) / reference
+
+    # ----- phases (the paper's 0.9 s / 4.5 s / 5.4 s marks)
+    braked = brakes.curve_index >= 0
+    valve = consist.brake_system.valve_vehicle - 1
+    full_at = brakes.start_s + brakes.full_s
+    phases = {
+        "wave_at_last_vehicle_s": float(brakes.start_s.max()),
+        "first_full_pressure_s": (
+            float(full_at[valve])
+            if braked[valve]
+            else (float(full_at[braked].min()) if braked.any() else None)
+        ),
+        "all_full_pressure_s": float(full_at[braked].max()) if braked.any() else None,
+    }
+
+    names = [v.name for v in consist.vehicles]
+    couplings = []
+    for i in range(nc):
+        p = peaks[i]
+        couplings.append(
+            {
+                "index": i + 1,
+                "between": [names[i], names[i + 1]],
+                "max_compression_kn": float(p[2]) * 1e-3,
+                "max_compression_time_s": _none_if_negative(p[3]),
+                "max_tension_kn": float(p[0]) * 1e-3,
+                "max_tension_time_s": _none_if_negative(p[1]),
+                "min_stroke_mm": float(p[4]) * 1e3,
+                "max_stroke_mm": float(p[5]) * 1e3,
+                "friction_energy_kj": float(friction_each[i]) * 1e-3,
+            }
+        )
+
+    warnings = list(brakes.warnings)
+    lead_stop = _none_if_negative(stats[0])
+    if consist.scenario.end == "standstill" and ended_by != "standstill":
+        warnings.append(
+            f"the train did not come to a standstill within max_duration_s = "
+            f"{consist.scenario.max_duration_s:g} s"
+        )
+    summary = {
+        "end_time_s": float(t_end),
+        "ended_by": ended_by,
+        "stopping_time_s": lead_stop,
+        "stopping_distance_m": float(stats[1]) if lead_stop is not None else None,
+        "max_deceleration_m_s2": float(stats[2]),
+        "max_deceleration_time_s": float(stats[3]),
+        "energy_balance_residual": float(residual),
+        "phases": phases,
+        "solver": solver,
+        "warnings": warnings,
+    }
+    return Result(summary=summary, couplings=couplings, series=series, energy=energy)
