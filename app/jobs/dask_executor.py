@@ -1,0 +1,385 @@
+"""The Dask backend: runs go to a ``distributed`` cluster (``LTDSIM_EXECUTOR=dask``).
+
+The service connects one ``distributed.Client`` to ``LTDSIM_DASK_SCHEDULER`` and submits
+one task per run. The task (`run_on_worker`) needs only ``engine`` and ``distributed`` on
+the worker: this module is registered with cloudpickle to travel *by value*, so a worker
+never imports ``app`` (no web stack, no database driver, no settings).
+
+Progress: the task's progress callback logs structured events on a topic of this executor
+(``Worker.log_event``); the scheduler forwards them to the client's topic subscription, and
+a single dispatch thread hands them to ``on_progress`` in order, off the client's event
+loop (the service writes progress to its database).
+
+Lost workers: when the worker computing a run dies, the scheduler re-runs the task on
+another worker, up to its ``distributed.scheduler.allowed-failures`` (default 3; set
+``DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES`` on the scheduler), then fails it with
+``KilledWorker``, which this backend reports as `WorkerCrashed`. Either way the run ends:
+it is never left ``running``. Errors of the run itself (invalid consist, solver failure)
+come back as values and are not retried: the engine is deterministic.
+
+Cancel and time limit: the future is released on the scheduler and the task's next
+progress call on the worker sees its task cancelled and stops the computation, so the
+worker is free again within one progress interval.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import itertools
+import logging
+import queue
+import sys
+import threading
+import time
+import uuid
+from concurrent.futures import Future, InvalidStateError
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import cloudpickle
+import distributed
+
+from app.jobs.executor import (
+    PRIORITY_QUEUED,
+    ProgressCallback,
+    RunCancelled,
+    RunFailed,
+    RunInvalid,
+    RunSolverError,
+    RunTimeout,
+    WorkerCrashed,
+)
+
+if TYPE_CHECKING:
+    from app.settings import Settings
+
+log = logging.getLogger("ltdsim.dask")
+
+# Ship the worker-side functions by value: workers need `engine` and `distributed` only.
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+# Progress is sent at most this often per run, so a fast run does not flood the scheduler.
+PROGRESS_EVERY_S = 0.2
+_SUPERVISE_EVERY_S = 0.25
+_CONNECT_TIMEOUT_S = 60.0
+_ERRORS: dict[str, type[RunFailed]] = {"invalid": RunInvalid, "solver": RunSolverError}
+
+
+# ---- worker side (pickled by value; imports nothing from app) -------------------------------
+
+
+class TaskCancelled(Exception):
+    """Raised from the progress callback to stop a run whose task was cancelled."""
+
+
+def run_on_worker(task_spec: str, run_id: str, consist: dict, topic: str) -> tuple:
+    """Compute one run on a Dask worker.
+
+    Returns ``("done", result)`` with the engine's `Result`, or ``("error", kind, message)``
+    with kind ``invalid`` (engine.ConsistError), ``solver`` (engine.SimulationError) or
+    ``internal``. Progress goes out as events ``{"run_id", "key", "fraction", "worker"}``
+    on ``topic``, starting with fraction 0.0.
+    """
+    import traceback
+
+    import engine
+
+    worker = distributed.get_worker()
+    key = worker.get_current_task()
+    module_name, _, function_name = task_spec.partition(":")
+    task = getattr(importlib.import_module(module_name), function_name or "simulate")
+    last_sent = time.monotonic()
+
+    def send(fraction: float) -> None:
+        event = {"run_id": run_id, "key": key, "fraction": fraction, "worker": worker.address}
+        worker.log_event(topic, event)
+
+    def progress(fraction: float) -> None:
+        nonlocal last_sent
+        task_state = worker.state.tasks.get(key)
+        if task_state is None or task_state.state in ("cancelled", "released", "forgotten"):
+            raise TaskCancelled(run_id)
+        now = time.monotonic()
+        if now - last_sent >= PROGRESS_EVERY_S:
+            last_sent = now
+            send(float(fraction))
+
+    send(0.0)
+    try:
+        return ("done", task(consist, progress=progress))
+    except TaskCancelled:
+        return ("error", "cancelled", "cancelled")
+    except engine.ConsistError as exc:
+        return ("error", "invalid", str(exc))
+    except engine.SimulationError as exc:
+        return ("error", "solver", f"simulation failed: {exc}")
+    except Exception as exc:  # noqa: BLE001 - reported as the run's error text
+        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        return ("error", "internal", f"internal error in the Dask worker: {detail}")
+
+
+# ---- client side (in the service) -----------------------------------------------------------
+
+
+@dataclass(eq=False)
+class _Job:
+    run_id: str
+    key: str
+    on_progress: ProgressCallback
+    dask_future: distributed.Future | None = None
+    future: Future[Any] = field(default_factory=Future)
+    started_at: float | None = None  # monotonic time of the current attempt's start
+    worker: str | None = None
+    attempts: int = 0
+
+
+class DaskExecutor:
+    """Runs on a Dask cluster (the `Executor` interface of app.jobs.executor).
+
+    Parameters
+    ----------
+    scheduler : address of the Dask scheduler, ``tcp://host:8786``
+    run_timeout_s : wall-clock limit of one attempt of a run [s], counted from the moment a
+        worker starts it; None: no limit
+    task : ``"module:function"`` the workers call as ``task(consist, progress=cb)``
+    connect_timeout_s : how long to wait for the scheduler at start-up [s]
+    """
+
+    def __init__(
+        self,
+        scheduler: str,
+        *,
+        run_timeout_s: float | None = None,
+        task: str = "engine:simulate",
+        connect_timeout_s: float = _CONNECT_TIMEOUT_S,
+    ):
+        self.scheduler = scheduler
+        self.run_timeout_s = run_timeout_s
+        self.task = task
+        self.topic = f"ltdsim-progress-{uuid.uuid4().hex}"
+        try:
+            self.client = distributed.Client(
+                scheduler, timeout=connect_timeout_s, set_as_default=False
+            )
+        except (OSError, TimeoutError) as exc:
+            raise RuntimeError(
+                f"cannot reach the Dask scheduler at {scheduler} (LTDSIM_DASK_SCHEDULER): {exc}"
+            ) from exc
+        self._jobs: dict[str, _Job] = {}  # by run_id
+        self._by_key: dict[str, _Job] = {}
+        self._lock = threading.Lock()
+        self._order = itertools.count()
+        self._stopping = threading.Event()
+        self._progress: queue.SimpleQueue[tuple[_Job, float] | None] = queue.SimpleQueue()
+        self._dispatcher = threading.Thread(
+            target=self._dispatch_progress, name="ltdsim-dask-progress", daemon=True
+        )
+        self._supervisor = threading.Thread(
+            target=self._supervise, name="ltdsim-dask-supervisor", daemon=True
+        )
+        self._dispatcher.start()
+        self._supervisor.start()
+        self.client.subscribe_topic(self.topic, self._on_event)
+        log.info("Dask executor connected to %s (dashboard %s)", scheduler, self.dashboard_link)
+
+    @property
+    def dashboard_link(self) -> str | None:
+        try:
+            return self.client.dashboard_link
+        except Exception:  # noqa: BLE001 - no dashboard on the scheduler
+            return None
+
+    # -- the Executor interface
+
+    def submit(
+        self,
+        run_id: str,
+        consist: dict[str, Any],
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]:
+        if self._stopping.is_set():
+            raise RuntimeError("the executor is shut down")
+        # A fresh key per submission: a run re-queued after a restart is a new task.
+        job = _Job(
+            run_id, f"ltdsim-run-{run_id}-{next(self._order)}-{uuid.uuid4().hex[:8]}", on_progress
+        )
+        with self._lock:
+            self._jobs[run_id] = job
+            self._by_key[job.key] = job
+        job.future.add_done_callback(lambda done: self._on_caller_cancel(job, done))
+        job.dask_future = self.client.submit(
+            run_on_worker,
+            self.task,
+            run_id,
+            consist,
+            self.topic,
+            key=job.key,
+            pure=False,
+            retries=0,  # the run's own errors are values; lost workers are the scheduler's
+            priority=-priority,  # Dask runs higher priorities first, this interface lower
+        )
+        job.dask_future.add_done_callback(lambda done: self._on_dask_done(job, done))
+        return job.future
+
+    def cancel(self, run_id: str) -> bool:
+        with self._lock:
+            job = self._jobs.get(run_id)
+        if job is None or job.future.done():
+            return False
+        self._finish(job, error=RunCancelled("cancelled"))
+        return True
+
+    def info(self) -> dict[str, Any]:
+        with self._lock:
+            jobs = list(self._jobs.values())
+        busy = sum(1 for job in jobs if job.started_at is not None)
+        description: dict[str, Any] = {
+            "executor": "dask",
+            "scheduler": self.scheduler,
+            "dashboard": self.dashboard_link,
+            "workers": 0,
+            "alive": 0,
+            "busy": busy,
+            "queued": len(jobs) - busy,
+            "run_timeout_s": self.run_timeout_s,
+        }
+        try:
+            workers = self.client.scheduler_info(n_workers=-1).get("workers", {})
+        except Exception as exc:  # noqa: BLE001 - health reports it, it does not raise
+            description["error"] = f"scheduler unreachable: {exc}"
+            return description
+        description["workers"] = sum(int(w.get("nthreads", 1)) for w in workers.values())
+        description["alive"] = len(workers)
+        return description
+
+    def shutdown(self) -> None:
+        """Disconnect; unfinished runs end as RunCancelled, their tasks are released."""
+        if self._stopping.is_set():
+            return
+        self._stopping.set()
+        with self._lock:
+            jobs = list(self._jobs.values())
+        for job in jobs:
+            self._finish(job, error=RunCancelled("the service is shutting down"))
+        with contextlib.suppress(Exception):  # the scheduler may be gone already
+            self.client.unsubscribe_topic(self.topic)
+        self.client.close(timeout=10)
+        self._progress.put(None)
+        self._dispatcher.join(timeout=5)
+        self._supervisor.join(timeout=5)
+
+    # -- events and outcomes
+
+    def _on_event(self, event: tuple[float, dict[str, Any]]) -> None:
+        """Runs on the client's event loop: note the event, hand it to the dispatch thread."""
+        _, message = event
+        with self._lock:
+            job = self._by_key.get(message.get("key"))
+        if job is None or job.future.done():
+            return
+        fraction = float(message["fraction"])
+        if fraction == 0.0:  # an attempt starts (a retry after a lost worker starts anew)
+            job.started_at = time.monotonic()
+            job.worker = message.get("worker")
+            job.attempts += 1
+            if job.attempts == 1 and not job.future.set_running_or_notify_cancel():
+                return  # its caller cancelled it; _on_caller_cancel releases the task
+        self._progress.put((job, fraction))
+
+    def _dispatch_progress(self) -> None:
+        while (item := self._progress.get()) is not None:
+            job, fraction = item
+            if job.future.done():
+                continue
+            try:
+                job.on_progress(fraction)
+            except Exception:  # a progress callback must never take the run down
+                log.exception("progress callback of run %s failed", job.run_id)
+
+    def _supervise(self) -> None:
+        """Enforce the per-run time limit."""
+        while not self._stopping.wait(_SUPERVISE_EVERY_S):
+            if not self.run_timeout_s:
+                continue
+            now = time.monotonic()
+            with self._lock:
+                late = [
+                    job
+                    for job in self._jobs.values()
+                    if job.started_at is not None and now - job.started_at > self.run_timeout_s
+                ]
+            for job in late:
+                reason = (
+                    f"the run exceeded its time limit of {self.run_timeout_s:g} s "
+                    "(LTDSIM_RUN_TIMEOUT_S) and was stopped"
+                )
+                self._finish(job, error=RunTimeout(reason))
+
+    def _on_dask_done(self, job: _Job, dask_future: distributed.Future) -> None:
+        """Runs in a client thread when the task finished, erred or was cancelled."""
+        if job.future.done():
+            self._finish(job)
+            return
+        status = dask_future.status
+        try:
+            if status == "finished":
+                outcome = dask_future.result()
+                if outcome[0] == "done":
+                    self._finish(job, result=outcome[1])
+                else:
+                    _, kind, message = outcome
+                    self._finish(job, error=_ERRORS.get(kind, RunFailed)(message))
+            elif status == "error":
+                self._finish(job, error=self._describe_error(job, dask_future.exception()))
+            else:  # cancelled by the scheduler: it restarted or lost this client
+                reason = f"the Dask scheduler at {self.scheduler} dropped this run ({status})"
+                self._finish(job, error=WorkerCrashed(reason))
+        except Exception as exc:  # noqa: BLE001 - e.g. the result could not be fetched
+            self._finish(job, error=WorkerCrashed(f"could not fetch the run's result: {exc}"))
+
+    def _describe_error(self, job: _Job, error: BaseException | None) -> RunFailed:
+        if isinstance(error, distributed.KilledWorker):
+            tries = error.allowed_failures + 1
+            where = f" (last on {error.last_worker.address})" if error.last_worker else ""
+            return WorkerCrashed(
+                f"the Dask worker computing this run died {tries} times{where}; "
+                "the scheduler gave up (distributed.scheduler.allowed-failures)"
+            )
+        return RunFailed(f"internal error in the Dask task: {type(error).__name__}: {error}")
+
+    def _on_caller_cancel(self, job: _Job, future: Future[Any]) -> None:
+        if future.cancelled():  # the caller cancelled the future itself: release the task
+            self._finish(job)
+
+    def _finish(self, job: _Job, *, result: Any = None, error: RunFailed | None = None) -> None:
+        """Settle the run's future once, release its task and forget it."""
+        with self._lock:
+            if self._jobs.get(job.run_id) is job:
+                del self._jobs[job.run_id]
+            self._by_key.pop(job.key, None)
+        dask_future, job.dask_future = job.dask_future, None
+        if dask_future is not None and not dask_future.done():
+            dask_future.cancel()  # the worker's next progress call stops the computation
+        if dask_future is not None:
+            dask_future.release()
+        try:
+            if error is not None:
+                job.future.set_exception(error)
+            elif result is not None:
+                job.future.set_result(result)
+        except InvalidStateError:
+            pass  # settled already (cancelled by its caller, or a late outcome)
+
+
+def make_executor(settings: Settings) -> DaskExecutor:
+    """The backend for ``LTDSIM_EXECUTOR=dask`` (app.jobs.executor.make_executor calls this)."""
+    if not settings.dask_scheduler:
+        raise RuntimeError("LTDSIM_EXECUTOR=dask needs LTDSIM_DASK_SCHEDULER=tcp://host:port")
+    return DaskExecutor(
+        settings.dask_scheduler,
+        run_timeout_s=settings.run_timeout_s,
+        task=settings.worker_task,
+    )
