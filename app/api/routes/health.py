@@ -1,0 +1,30 @@
+"""GET /health: is the service up, is its database reachable, how is its worker pool."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request, Response, status
+from starlette.concurrency import run_in_threadpool
+
+from app import __version__
+from app.db import database_ok
+from app.schemas import HealthPublic
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/health", response_model=HealthPublic)
+async def health(request: Request, response: Response) -> dict:
+    """Service, database and worker-pool status (no API key needed; 503 when degraded)."""
+    state = request.app.state
+    db_ok = await run_in_threadpool(database_ok, state.db_engine)
+    pool = state.manager.executor.info()
+    healthy = db_ok and pool.get("alive", 0) > 0
+    if not db_ok:
+        response.status_code = status.HTTP_503_SERVICE_UNAVAILABLE
+    return {
+        "status": "ok" if healthy else "degraded",
+        "version": __version__,
+        "auth": "api-keys" if state.settings.api_key_list else "open",
+        "database": {"ok": db_ok, "backend": state.db_engine.dialect.name},
+        "pool": pool,
+    }

@@ -1,0 +1,339 @@
+"""Simulation runs: submit, list, poll, cancel/delete, and read their results and series."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from fastapi.responses import HTMLResponse, StreamingResponse
+from starlette.concurrency import run_in_threadpool
+
+from app import runs
+from app import series as series_view
+from app.api.consist_input import decode_json, read_body, validate
+from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
+from app.jobs.executor import (
+    PRIORITY_SYNC,
+    RunFailed,
+    RunInvalid,
+    RunTimeout,
+)
+from app.models import Run
+from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
+from app.schemas.runs import ValidationProblem
+from app.storage import split_output
+
+router = APIRouter(tags=["simulations"])
+
+_CONSIST_BODY = {
+    "requestBody": {
+        "required": True,
+        "description": "The consist JSON (MODEL.md §6); validated by the engine.",
+        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ConsistModel"}}},
+    }
+}
+_REJECTED = {
+    413: {"description": "body larger than LTDSIM_MAX_BODY_BYTES"},
+    422: {
+        "model": ValidationProblem,
+        "description": "invalid consist: every offending field by path",
+    },
+}
+_NOT_FOUND = {404: {"description": "no such run"}}
+
+
+def _public(run: Run) -> dict[str, Any]:
+    return RunPublic.model_validate(run).model_dump(mode="json")
+
+
+def _run_or_404(session: SessionDep, run_id: str) -> Run:
+    run = runs.get_run(session, run_id=run_id)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no simulation {run_id!r}")
+    return run
+
+
+def _succeeded_or_409(run: Run) -> None:
+    if run.status != "succeeded":
+        detail = f"simulation {run.id} is {run.status}; its result exists once it has succeeded"
+        if run.error:
+            detail += f" (error: {run.error})"
+        raise HTTPException(status.HTTP_409_CONFLICT, detail)
+
+
+@router.post(
+    "/simulations",
+    status_code=status.HTTP_202_ACCEPTED,
+    response_model=RunCreated,
+    openapi_extra=_CONSIST_BODY,
+    responses={**_REJECTED, 429: {"description": "too many unfinished runs of this client"}},
+)
+async def create_simulation(
+    request: Request,
+    response: Response,
+    settings: SettingsDep,
+    manager: ManagerDep,
+    client: ClientDep,
+    reuse: Annotated[
+        bool, Query(description="reuse the stored result of an identical consist (cached: true)")
+    ] = True,
+) -> dict[str, Any]:
+    """Queue a run of the posted consist; poll the URL in ``Location`` for its progress."""
+    data = decode_json(await read_body(request, settings.max_body_bytes))
+    validate(
+        data,
+        max_vehicles=settings.max_vehicles,
+        max_simulated_s=settings.max_simulated_s,
+        max_series_values=settings.max_series_values,
+    )
+
+    def create() -> Run:
+        with manager.sessions() as session:
+            if runs.count_unfinished(session, client=client) >= settings.max_concurrent_per_client:
+                raise HTTPException(
+                    status.HTTP_429_TOO_MANY_REQUESTS,
+                    f"this client already has {settings.max_concurrent_per_client} queued or "
+                    "running simulations (LTDSIM_MAX_CONCURRENT_PER_CLIENT); wait for one to finish",
+                )
+            run = runs.create_run(session, consist=data, client=client, reuse=reuse)
+        if run.status == "queued":
+            manager.submit(run.id, data)
+        return run
+
+    run = await run_in_threadpool(create)
+    url = f"{request.app.state.api_prefix}/simulations/{run.id}"
+    response.headers["Location"] = url
+    return {**_public(run), "url": url}
+
+
+@router.get("/simulations", response_model=RunList)
+def list_simulations(
+    session: SessionDep,
+    _client: ClientDep,
+    limit: Annotated[int, Query(ge=1, le=500, description="runs per page")] = 20,
+    offset: Annotated[int, Query(ge=0, description="runs to skip")] = 0,
+) -> dict[str, Any]:
+    """Stored runs, newest first."""
+    items, total = runs.list_runs(session, limit=limit, offset=offset)
+    return {
+        "items": [_public(run) for run in items],
+        "total": total,
+        "limit": limit,
+        "offset": offset,
+    }
+
+
+@router.get("/simulations/{run_id}", response_model=RunPublic, responses=_NOT_FOUND)
+def get_simulation(run_id: str, session: SessionDep, _client: ClientDep) -> dict[str, Any]:
+    """A run's status, progress (0..1 while running), error and timestamps."""
+    return _public(_run_or_404(session, run_id))
+
+
+@router.delete(
+    "/simulations/{run_id}",
+    response_model=RunPublic,
+    responses={**_NOT_FOUND, 204: {"description": "the finished run was deleted"}},
+)
+def delete_simulation(
+    run_id: str, session: SessionDep, manager: ManagerDep, _client: ClientDep
+) -> Any:
+    """Cancel a queued or running run (200, status cancelled) or delete a finished one (204)."""
+    run = _run_or_404(session, run_id)
+    if run.status in ("queued", "running") and manager.cancel(run_id):
+        session.expire_all()
+        return _public(_run_or_404(session, run_id))
+    runs.delete_run(session, run_id=run_id)
+    return Response(status_code=status.HTTP_204_NO_CONTENT)
+
+
+@router.get(
+    "/simulations/{run_id}/consist",
+    responses={**_NOT_FOUND, 200: {"model": ConsistModel}},
+)
+def get_simulation_consist(run_id: str, session: SessionDep, _client: ClientDep) -> dict[str, Any]:
+    """The consist JSON as it was posted."""
+    return _run_or_404(session, run_id).consist
+
+
+@router.get(
+    "/simulations/{run_id}/result",
+    responses={
+        **_NOT_FOUND,
+        200: {"model": ResultModel},
+        409: {"description": "not succeeded (yet)"},
+    },
+)
+def get_simulation_result(
+    run_id: str,
+    session: SessionDep,
+    _client: ClientDep,
+    series: Annotated[bool, Query(description="include the full series (MODEL.md §8)")] = False,
+) -> dict[str, Any]:
+    """Summary and per-coupling maxima (MODEL.md §8), the JSON ``ltdsim simulate`` prints."""
+    run = _run_or_404(session, run_id)
+    _succeeded_or_409(run)
+    result: dict[str, Any] = {
+        "schema_version": 1,
+        "summary": run.summary,
+        "couplings": run.couplings,
+    }
+    if series:
+        result["series"] = {name: values.tolist() for name, values in runs.run_series(run).items()}
+    return result
+
+
+def _selection(
+    run: Run,
+    *,
+    quantities: str | None,
+    couplings: str | None,
+    vehicles: str | None,
+    max_points: int | None,
+) -> dict[str, Any]:
+    stored = runs.run_series(run)
+    if not stored:
+        raise HTTPException(status.HTTP_409_CONFLICT, f"simulation {run.id} has no stored series")
+    try:
+        return series_view.select(
+            stored,
+            quantities=quantities,
+            couplings=couplings,
+            vehicles=vehicles,
+            max_points=max_points,
+        )
+    except series_view.SelectionError as exc:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            [{"loc": ["query", exc.param], "path": exc.param, "msg": str(exc)}],
+        ) from None
+
+
+@router.get(
+    "/simulations/{run_id}/series",
+    response_model=SeriesPublic,
+    responses={
+        **_NOT_FOUND,
+        409: {"description": "not succeeded (yet)"},
+        200: {"content": {"text/csv": {}}, "description": "JSON, or CSV with format=csv"},
+    },
+)
+def get_simulation_series(
+    run_id: str,
+    session: SessionDep,
+    _client: ClientDep,
+    quantities: Annotated[
+        str | None,
+        Query(
+            description="comma-separated: stroke_mm, force_kn, speed_kmh, brake_force_kn, cylinder_fraction (default all)"
+        ),
+    ] = None,
+    couplings: Annotated[
+        str | None, Query(description="coupling numbers, e.g. 1,2,5-7 (default all)")
+    ] = None,
+    vehicles: Annotated[
+        str | None, Query(description="vehicle numbers, e.g. 1,11 (default all)")
+    ] = None,
+    max_points: Annotated[
+        int | None,
+        Query(
+            ge=0,
+            le=1_000_000,
+            description="down-sample to about this many samples keeping every "
+            "min and max (JSON default 2000, CSV default all; 0: all)",
+        ),
+    ] = None,
+    format: Annotated[str, Query(pattern="^(json|csv)$", description="json or csv")] = "json",
+) -> Any:
+    """Time series of a succeeded run, selected and down-sampled without losing a peak."""
+    run = _run_or_404(session, run_id)
+    _succeeded_or_409(run)
+    if max_points is None:
+        max_points = 2000 if format == "json" else 0
+    selection = _selection(
+        run, quantities=quantities, couplings=couplings, vehicles=vehicles, max_points=max_points
+    )
+    if format == "csv":
+        return StreamingResponse(
+            series_view.iter_csv(selection),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="ltdsim-{run.id}.csv"'},
+        )
+    return series_view.to_json(selection)
+
+
+@router.get(
+    "/simulations/{run_id}/report",
+    response_class=HTMLResponse,
+    responses={
+        **_NOT_FOUND,
+        409: {"description": "not succeeded (yet)"},
+        501: {"description": "no report module"},
+    },
+)
+def get_simulation_report(run_id: str, session: SessionDep, _client: ClientDep) -> HTMLResponse:
+    """A self-contained HTML report of a succeeded run (app.report)."""
+    run = _run_or_404(session, run_id)
+    _succeeded_or_409(run)
+    try:
+        from app.report import build_report_html
+    except ModuleNotFoundError as exc:
+        if exc.name not in ("app.report", "app"):
+            raise
+        raise HTTPException(
+            status.HTTP_501_NOT_IMPLEMENTED,
+            "the HTML report is not available in this installation (app.report is missing)",
+        ) from None
+    selection = _selection(run, quantities=None, couplings=None, vehicles=None, max_points=2000)
+    result = {"schema_version": 1, "summary": run.summary, "couplings": run.couplings}
+    html = build_report_html(_public(run), run.consist, result, series_view.to_json(selection))
+    return HTMLResponse(html)
+
+
+@router.post(
+    "/simulate",
+    openapi_extra=_CONSIST_BODY,
+    responses={
+        **_REJECTED,
+        200: {"model": ResultModel},
+        500: {"description": "the solver failed"},
+        504: {"description": "longer than LTDSIM_RUN_TIMEOUT_S"},
+    },
+)
+async def simulate_now(
+    request: Request,
+    settings: SettingsDep,
+    manager: ManagerDep,
+    _client: ClientDep,
+    series: Annotated[bool, Query(description="include the full series")] = False,
+) -> dict[str, Any]:
+    """Run a small consist now and answer with its result (nothing is stored).
+
+    Bounded by LTDSIM_SYNC_MAX_VEHICLES and LTDSIM_SYNC_MAX_SIMULATED_S; larger trains go
+    through POST /simulations. The run takes a worker of the pool ahead of queued runs.
+    """
+    data = decode_json(await read_body(request, settings.max_body_bytes))
+    validate(
+        data,
+        max_vehicles=min(settings.sync_max_vehicles, settings.max_vehicles),
+        max_simulated_s=min(settings.sync_max_simulated_s, settings.max_simulated_s),
+        max_series_values=settings.max_series_values,
+        limit_names=("LTDSIM_SYNC_MAX_VEHICLES", "LTDSIM_SYNC_MAX_SIMULATED_S"),
+    )
+    job_id = f"sync-{runs.new_run_id()}"
+    future = manager.executor.submit(job_id, data, lambda _fraction: None, priority=PRIORITY_SYNC)
+    try:
+        output = await asyncio.wrap_future(future)
+    except asyncio.CancelledError:
+        manager.executor.cancel(job_id)  # the client went away: free the worker
+        raise
+    except RunInvalid as exc:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.reason) from None
+    except RunTimeout as exc:
+        raise HTTPException(status.HTTP_504_GATEWAY_TIMEOUT, exc.reason) from None
+    except RunFailed as exc:
+        raise HTTPException(status.HTTP_500_INTERNAL_SERVER_ERROR, exc.reason) from None
+    result, arrays = split_output(output)
+    if series:
+        result["series"] = {name: values.tolist() for name, values in arrays.items()}
+    return result

@@ -1,0 +1,117 @@
+"""The one interface through which the service runs simulations, and how a backend is chosen.
+
+Executor interface
+------------------
+A backend is any object with these methods (see `Executor`)::
+
+    submit(run_id: str, consist: dict, on_progress: Callable[[float], None],
+           *, priority: int = 10) -> concurrent.futures.Future
+    cancel(run_id: str) -> bool
+    info() -> dict
+    shutdown() -> None
+
+- ``submit`` queues one run of ``consist`` (MODEL.md §6 JSON, already validated by
+  ``engine.parse_consist``) and returns at once. The future resolves to the engine's
+  ``Result`` or to the dict of ``Result.to_dict(series=True)``; app.storage.split_output
+  takes either. On failure it raises a `RunFailed` subclass: `RunInvalid` (the engine
+  rejected the consist), `RunSolverError` (engine.SimulationError), `RunTimeout` (longer
+  than the backend's time limit, ``settings.run_timeout_s``), `WorkerCrashed` (the process
+  computing it died), `RunCancelled` (``cancel`` was called); anything else is a bug.
+- ``on_progress(fraction)`` is called with 0.0 when a worker starts the run (the service
+  marks it ``running`` then) and with fractions up to 1.0 while it runs, from any thread.
+  It must be cheap; the service throttles its database writes itself.
+- ``priority``: lower runs first (synchronous POST /simulate uses 0, queued runs 10).
+- ``cancel`` drops a queued run or stops a running one (its future raises RunCancelled);
+  it returns False when the run is unknown or already done.
+- ``info`` is a JSON-able description for GET /health: at least ``executor`` (name),
+  ``workers`` (capacity), ``alive`` (usable workers), ``busy`` and ``queued``.
+- ``shutdown`` stops the workers without touching the runs' futures' callbacks' meaning:
+  the service marks nothing failed at shutdown, it re-queues unfinished runs at start-up.
+
+Backends: ``process`` (app.jobs.process_pool, the default) and ``dask``
+(app.jobs.dask_executor, selected by ``LTDSIM_EXECUTOR=dask``, imported only then; it
+provides ``make_executor(settings)`` or a class ``DaskExecutor(settings)``). The
+worker side needs only ``engine``: the task is ``settings.worker_task`` (default
+``engine:simulate``), called as ``task(consist, progress=callback)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    from app.settings import Settings
+
+ProgressCallback = Callable[[float], None]
+
+PRIORITY_SYNC = 0
+PRIORITY_QUEUED = 10
+
+
+class RunFailed(Exception):
+    """A run did not produce a result; ``reason`` is the text the API shows."""
+
+    kind = "failed"
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
+
+
+class RunInvalid(RunFailed):
+    kind = "invalid"
+
+
+class RunSolverError(RunFailed):
+    kind = "solver"
+
+
+class RunTimeout(RunFailed):
+    kind = "timeout"
+
+
+class WorkerCrashed(RunFailed):
+    kind = "crashed"
+
+
+class RunCancelled(RunFailed):
+    kind = "cancelled"
+
+
+class Executor(Protocol):
+    """What the service needs from a backend (the module docstring has the details)."""
+
+    def submit(
+        self,
+        run_id: str,
+        consist: dict[str, Any],
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]: ...
+
+    def cancel(self, run_id: str) -> bool: ...
+
+    def info(self) -> dict[str, Any]: ...
+
+    def shutdown(self) -> None: ...
+
+
+def make_executor(settings: Settings) -> Executor:
+    """The backend named by ``settings.executor`` (``LTDSIM_EXECUTOR``)."""
+    if settings.executor == "dask":
+        # Imported lazily: dask.distributed is heavy, and only this backend needs it.
+        import importlib
+
+        module = importlib.import_module("app.jobs.dask_executor")
+        factory = getattr(module, "make_executor", None) or module.DaskExecutor
+        return factory(settings)
+    from app.jobs.process_pool import ProcessExecutor
+
+    return ProcessExecutor(
+        workers=settings.pool_size,
+        run_timeout_s=settings.run_timeout_s,
+        task=settings.worker_task,
+    )

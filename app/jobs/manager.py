@@ -1,0 +1,116 @@
+"""The run manager: hands stored runs to the executor and writes back what becomes of them.
+
+Lives in the service process. It never computes anything itself; the executor's workers
+do. Progress is written to the database (throttled), so every replica and every request
+sees it; results go into the run's row (app.runs).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from concurrent.futures import Future
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+
+from app import runs
+from app.jobs.executor import PRIORITY_QUEUED, Executor, RunCancelled, RunFailed
+from app.storage import split_output
+
+log = logging.getLogger("ltdsim.runs")
+
+# Progress writes per run: at most one per interval unless the fraction jumps this much.
+_PROGRESS_WRITE_S = 0.5
+_PROGRESS_WRITE_STEP = 0.05
+
+
+class RunManager:
+    """Submits runs to ``executor`` and stores their outcome through ``sessions``."""
+
+    def __init__(self, sessions: sessionmaker[Session], executor: Executor):
+        self.sessions = sessions
+        self.executor = executor
+        self.stopping = False
+        self._last_write: dict[str, tuple[float, float]] = {}
+        self._lock = threading.Lock()
+
+    def start(self) -> int:
+        """Re-queue the runs a previous service left queued or running; returns how many."""
+        with self.sessions() as session:
+            pending = runs.requeue_unfinished(session)
+            for run in pending:
+                self.submit(run.id, run.consist)
+        if pending:
+            log.info("re-queued %d unfinished run(s) from before the restart", len(pending))
+        return len(pending)
+
+    def submit(self, run_id: str, consist: dict[str, Any]) -> None:
+        future = self.executor.submit(
+            run_id,
+            consist,
+            lambda fraction: self._on_progress(run_id, fraction),
+            priority=PRIORITY_QUEUED,
+        )
+        future.add_done_callback(lambda done: self._on_done(run_id, done))
+
+    def cancel(self, run_id: str) -> bool:
+        with self.sessions() as session:
+            stopped = runs.store_failure(
+                session, run_id=run_id, reason="cancelled by request", status="cancelled"
+            )
+        self.executor.cancel(run_id)
+        return stopped
+
+    def stop(self) -> None:
+        """Stop the executor; unfinished runs stay queued/running and resume at next start."""
+        self.stopping = True
+        self.executor.shutdown()
+
+    # -- callbacks from executor threads
+    def _on_progress(self, run_id: str, fraction: float) -> None:
+        if self.stopping:
+            return
+        now = time.monotonic()
+        with self._lock:
+            previous = self._last_write.get(run_id)
+            starting = previous is None
+            if not starting and fraction < 1.0:
+                last_time, last_fraction = previous
+                if (
+                    now - last_time < _PROGRESS_WRITE_S
+                    and fraction - last_fraction < _PROGRESS_WRITE_STEP
+                ):
+                    return
+            self._last_write[run_id] = (now, fraction)
+        with self.sessions() as session:
+            runs.mark_progress(session, run_id=run_id, fraction=fraction, starting=starting)
+
+    def _on_done(self, run_id: str, future: Future[Any]) -> None:
+        with self._lock:
+            self._last_write.pop(run_id, None)
+        if self.stopping:
+            return  # left unfinished on purpose: re-queued at the next start
+        try:
+            with self.sessions() as session:
+                if future.cancelled():
+                    return
+                error = future.exception()
+                if error is None:
+                    result, series = split_output(future.result())
+                    runs.store_success(session, run_id=run_id, result=result, series=series)
+                    log.info("run %s succeeded", run_id)
+                elif isinstance(error, RunCancelled):
+                    runs.store_failure(
+                        session, run_id=run_id, reason=error.reason, status="cancelled"
+                    )
+                elif isinstance(error, RunFailed):
+                    runs.store_failure(session, run_id=run_id, reason=error.reason)
+                    log.warning("run %s failed: %s", run_id, error.reason)
+                else:
+                    reason = f"internal error: {type(error).__name__}: {error}"
+                    runs.store_failure(session, run_id=run_id, reason=reason)
+                    log.error("run %s failed: %s", run_id, reason)
+        except Exception:
+            log.exception("could not store the outcome of run %s", run_id)

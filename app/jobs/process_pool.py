@@ -1,0 +1,336 @@
+"""The default backend: a pool of long-lived worker processes on this machine.
+
+Each worker is a ``spawn``-ed process that warms the engine up once and then computes one
+run at a time (app.jobs.worker). One supervising thread per worker feeds it from a shared
+priority queue, relays its progress, and enforces the time limit. Because a run is bound
+to one known process, a run that is too slow or cancelled is stopped by killing exactly
+that process, and a worker that dies (segfault, ``os._exit``, SIGKILL, out of memory)
+fails exactly its own run; the supervisor then starts a fresh worker. No other run in the
+pool is touched, so nothing has to be re-queued.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import multiprocessing
+import queue
+import signal
+import threading
+import time
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any
+
+from app.jobs.executor import (
+    PRIORITY_QUEUED,
+    ProgressCallback,
+    RunCancelled,
+    RunFailed,
+    RunInvalid,
+    RunSolverError,
+    RunTimeout,
+    WorkerCrashed,
+)
+from app.jobs.worker import worker_main
+
+log = logging.getLogger("ltdsim.pool")
+
+_POLL_S = 0.1
+_WARM_UP_LIMIT_S = 300.0
+_RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)
+_ERRORS: dict[str, type[RunFailed]] = {"invalid": RunInvalid, "solver": RunSolverError}
+
+
+@dataclass(eq=False)
+class _Job:
+    run_id: str
+    consist: dict[str, Any]
+    on_progress: ProgressCallback
+    future: Future[Any] = field(default_factory=Future)
+    cancel_requested: bool = False
+
+
+def _describe_exit(code: int | None) -> str:
+    if code is None:
+        return "worker process stopped answering"
+    if code < 0:
+        try:
+            return f"worker process was killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"worker process was killed by signal {-code}"
+    return f"worker process exited with code {code}"
+
+
+class _Worker:
+    """One worker process and the thread that supervises it."""
+
+    def __init__(self, pool: ProcessExecutor, number: int):
+        self.pool = pool
+        self.number = number
+        self.process: BaseProcess | None = None
+        self.conn: Connection | None = None
+        self.pid: int | None = None
+        self.ready = False
+        self.job: _Job | None = None
+        self.thread = threading.Thread(
+            target=self._loop, name=f"ltdsim-worker-{number}", daemon=True
+        )
+
+    # -- process lifecycle
+    def _start_process(self) -> bool:
+        parent_conn, child_conn = self.pool.context.Pipe(duplex=True)
+        process = self.pool.context.Process(
+            target=worker_main,
+            args=(child_conn, self.pool.task),
+            name=f"ltdsim-worker-{self.number}",
+            daemon=True,
+        )
+        process.start()
+        child_conn.close()
+        self.process, self.conn, self.pid = process, parent_conn, process.pid
+        deadline = time.monotonic() + _WARM_UP_LIMIT_S
+        while not self.pool.stopping.is_set() and time.monotonic() < deadline:
+            try:
+                if parent_conn.poll(_POLL_S):
+                    message = parent_conn.recv()
+                    if message[0] == "ready":
+                        self.ready = True
+                        return True
+            except (EOFError, OSError):
+                break
+            if not process.is_alive():
+                break
+        log.error("worker %d did not start: %s", self.number, _describe_exit(process.exitcode))
+        self._kill()
+        return False
+
+    def _kill(self) -> None:
+        self.ready = False
+        process, conn = self.process, self.conn
+        self.process = self.conn = None
+        if process is not None and process.is_alive():
+            process.kill()
+        if process is not None:
+            process.join(timeout=5)
+        if conn is not None:
+            conn.close()
+
+    # -- the supervising loop
+    def _loop(self) -> None:
+        failures = 0
+        while not self.pool.stopping.is_set():
+            if self.process is None:
+                if not self._start_process():
+                    if self.pool.stopping.wait(
+                        _RESTART_BACKOFF_S[min(failures, len(_RESTART_BACKOFF_S) - 1)]
+                    ):
+                        break
+                    failures += 1
+                    continue
+                failures = 0
+            try:
+                _, _, job = self.pool.queue.get(timeout=_POLL_S * 5)
+            except queue.Empty:
+                if self.process is not None and not self.process.is_alive():
+                    log.warning(
+                        "worker %d died while idle: %s",
+                        self.number,
+                        _describe_exit(self.process.exitcode),
+                    )
+                    self._kill()
+                continue
+            if job is None:
+                break
+            if not job.future.set_running_or_notify_cancel():
+                continue  # cancelled while queued
+            self.job = job
+            try:
+                self._run(job)
+            finally:
+                self.job = None
+                self.pool.forget(job)
+        self._stop_process()
+
+    def _stop_process(self) -> None:
+        if self.conn is not None and self.process is not None and self.process.is_alive():
+            try:
+                self.conn.send(None)
+                self.process.join(timeout=2)
+            except (BrokenPipeError, OSError):
+                pass
+        self._kill()
+
+    def _run(self, job: _Job) -> None:
+        assert self.conn is not None and self.process is not None
+        try:
+            self.conn.send((job.run_id, job.consist))
+        except (BrokenPipeError, OSError):
+            self._fail(job, WorkerCrashed(_describe_exit(self.process.exitcode)))
+            return
+        timeout_s = self.pool.run_timeout_s
+        deadline: float | None = None
+        while True:
+            if job.cancel_requested:
+                self._kill()
+                self._fail(job, RunCancelled("cancelled"))
+                return
+            if self.pool.stopping.is_set():
+                self._kill()
+                self._fail(job, RunCancelled("the service is shutting down"))
+                return
+            if deadline is not None and time.monotonic() > deadline:
+                self._kill()
+                self._fail(
+                    job,
+                    RunTimeout(
+                        f"the run exceeded its time limit of {timeout_s:g} s (LTDSIM_RUN_TIMEOUT_S) and was stopped"
+                    ),
+                )
+                return
+            try:
+                has_message = self.conn.poll(_POLL_S)
+                message = self.conn.recv() if has_message else None
+            except (EOFError, OSError):
+                message, has_message = None, False
+                self.process.join(timeout=1)
+                reason = _describe_exit(self.process.exitcode)
+                self._kill()
+                self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+                return
+            if message is None:
+                if not self.process.is_alive():
+                    reason = _describe_exit(self.process.exitcode)
+                    self._kill()
+                    self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+                    return
+                continue
+            kind = message[0]
+            if kind == "started":
+                deadline = time.monotonic() + timeout_s if timeout_s else None
+                self._progress(job, 0.0)
+            elif kind == "progress":
+                self._progress(job, message[2])
+            elif kind == "done":
+                job.future.set_result(message[2])
+                return
+            elif kind == "error":
+                error_type = _ERRORS.get(message[2], RunFailed)
+                self._fail(job, error_type(message[3]))
+                return
+
+    @staticmethod
+    def _progress(job: _Job, fraction: float) -> None:
+        try:
+            job.on_progress(fraction)
+        except Exception:  # a progress callback must never take the run down
+            log.exception("progress callback of run %s failed", job.run_id)
+
+    @staticmethod
+    def _fail(job: _Job, error: RunFailed) -> None:
+        if not job.future.done():
+            job.future.set_exception(error)
+
+
+class ProcessExecutor:
+    """A pool of ``workers`` long-lived processes (the `Executor` interface of app.jobs.executor).
+
+    Parameters
+    ----------
+    workers : number of worker processes
+    run_timeout_s : wall-clock limit of one run [s], counted from the moment a worker
+        starts it (not while it waits in the queue); None: no limit
+    task : ``"module:function"`` the workers call as ``task(consist, progress=cb)``
+    """
+
+    def __init__(
+        self, workers: int, run_timeout_s: float | None = None, task: str = "engine:simulate"
+    ):
+        self.context = multiprocessing.get_context("spawn")
+        self.run_timeout_s = run_timeout_s
+        self.task = task
+        self.queue: queue.PriorityQueue[tuple[int, int, _Job | None]] = queue.PriorityQueue()
+        self.stopping = threading.Event()
+        self._order = itertools.count()
+        self._jobs: dict[str, _Job] = {}
+        self._lock = threading.Lock()
+        self._workers = [_Worker(self, number) for number in range(1, workers + 1)]
+        for worker in self._workers:
+            worker.thread.start()
+
+    def submit(
+        self,
+        run_id: str,
+        consist: dict[str, Any],
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]:
+        if self.stopping.is_set():
+            raise RuntimeError("the executor is shut down")
+        job = _Job(run_id, consist, on_progress)
+        with self._lock:
+            self._jobs[run_id] = job
+        self.queue.put((priority, next(self._order), job))
+        return job.future
+
+    def forget(self, job: _Job) -> None:
+        with self._lock:
+            if self._jobs.get(job.run_id) is job:
+                del self._jobs[job.run_id]
+
+    def cancel(self, run_id: str) -> bool:
+        with self._lock:
+            job = self._jobs.get(run_id)
+        if job is None or job.future.done():
+            return False
+        if job.future.cancel():  # still queued
+            self.forget(job)
+            return True
+        job.cancel_requested = True  # running: its supervisor kills the worker
+        return True
+
+    def info(self) -> dict[str, Any]:
+        workers = [
+            {
+                "number": worker.number,
+                "pid": worker.pid if worker.ready else None,
+                "ready": worker.ready,
+                "run_id": worker.job.run_id if worker.job else None,
+            }
+            for worker in self._workers
+        ]
+        with self._lock:
+            queued = sum(1 for job in self._jobs.values() if not job.future.running())
+        return {
+            "executor": "process",
+            "workers": len(self._workers),
+            "alive": sum(1 for worker in workers if worker["ready"]),
+            "busy": sum(1 for worker in workers if worker["run_id"]),
+            "queued": queued,
+            "run_timeout_s": self.run_timeout_s,
+            "processes": workers,
+        }
+
+    def wait_ready(self, timeout_s: float = 120.0) -> bool:
+        """Block until every worker has warmed up (tests and benchmarks use this)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if all(worker.ready for worker in self._workers):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def shutdown(self) -> None:
+        self.stopping.set()
+        for _ in self._workers:
+            self.queue.put((-1, next(self._order), None))
+        for worker in self._workers:
+            worker.thread.join(timeout=10)
+        with self._lock:
+            jobs = list(self._jobs.values())
+            self._jobs.clear()
+        for job in jobs:
+            job.future.cancel()

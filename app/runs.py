@@ -1,0 +1,180 @@
+"""Runs in the database: plain functions over a Session, with keyword-only arguments.
+
+Every state change is a conditional UPDATE (``WHERE status IN (...)``), so a run that was
+cancelled while its worker finished stays cancelled, and two writers never undo each other.
+"""
+
+from __future__ import annotations
+
+import uuid
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session, defer
+
+from app.models import UNFINISHED, Run, utcnow
+from app.storage import SERIES_FORMAT, content_hash, decode_series, encode_series
+
+
+def new_run_id() -> str:
+    return uuid.uuid4().hex
+
+
+def create_run(
+    session: Session,
+    *,
+    consist: dict[str, Any],
+    client: str | None,
+    reuse: bool = True,
+) -> Run:
+    """Store a new run; with ``reuse``, copy the result of an identical succeeded run."""
+    digest = content_hash(consist)
+    name = str(consist.get("name") or "unnamed train")[:200]
+    run = Run(
+        id=new_run_id(),
+        name=name,
+        status="queued",
+        progress=0.0,
+        consist=consist,
+        content_hash=digest,
+        client=client,
+        created_at=utcnow(),
+    )
+    source = find_succeeded(session, content_hash=digest) if reuse else None
+    if source is not None:
+        now = utcnow()
+        run.status, run.progress, run.cached, run.cached_from = "succeeded", 1.0, True, source.id
+        run.started_at = run.finished_at = now
+        run.summary, run.couplings = source.summary, source.couplings
+        run.series, run.series_format = source.series, source.series_format
+    session.add(run)
+    session.commit()
+    return run
+
+
+def find_succeeded(session: Session, *, content_hash: str) -> Run | None:
+    return session.scalars(
+        select(Run)
+        .where(Run.content_hash == content_hash, Run.status == "succeeded", Run.series.is_not(None))
+        .order_by(Run.seq.desc())
+        .limit(1)
+    ).first()
+
+
+def get_run(session: Session, *, run_id: str) -> Run | None:
+    return session.scalars(select(Run).where(Run.id == run_id)).first()
+
+
+def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], int]:
+    """Runs newest first, without their result blobs loaded, and the total count."""
+    total = session.scalar(select(func.count()).select_from(Run)) or 0
+    rows = session.scalars(
+        select(Run)
+        .options(defer(Run.consist), defer(Run.couplings))
+        .order_by(Run.seq.desc())
+        .limit(limit)
+        .offset(offset)
+    ).all()
+    return list(rows), total
+
+
+def count_unfinished(session: Session, *, client: str | None) -> int:
+    return (
+        session.scalar(
+            select(func.count())
+            .select_from(Run)
+            .where(Run.client == client, Run.status.in_(UNFINISHED))
+        )
+        or 0
+    )
+
+
+def mark_progress(session: Session, *, run_id: str, fraction: float, starting: bool) -> None:
+    """Progress 0..1 of a run; the first call (``starting``) also marks it running."""
+    values: dict[str, Any] = {"status": "running", "progress": min(max(fraction, 0.0), 1.0)}
+    if starting:
+        values["started_at"] = utcnow()
+        values["attempts"] = Run.attempts + 1
+    session.execute(
+        update(Run).where(Run.id == run_id, Run.status.in_(UNFINISHED)).values(**values)
+    )
+    session.commit()
+
+
+def store_success(
+    session: Session,
+    *,
+    run_id: str,
+    result: dict[str, Any],
+    series: dict[str, Any],
+    started_at: datetime | None = None,
+) -> bool:
+    blob = encode_series(series)
+    now = utcnow()
+    done = session.execute(
+        update(Run)
+        .where(Run.id == run_id, Run.status.in_(UNFINISHED))
+        .values(
+            status="succeeded",
+            progress=1.0,
+            error=None,
+            finished_at=now,
+            started_at=func.coalesce(Run.started_at, started_at or now),
+            summary=result.get("summary"),
+            couplings=result.get("couplings"),
+            series=blob,
+            series_format=SERIES_FORMAT,
+        )
+    )
+    session.commit()
+    return bool(done.rowcount)
+
+
+def store_failure(session: Session, *, run_id: str, reason: str, status: str = "failed") -> bool:
+    done = session.execute(
+        update(Run)
+        .where(Run.id == run_id, Run.status.in_(UNFINISHED))
+        .values(status=status, error=reason, finished_at=utcnow())
+    )
+    session.commit()
+    return bool(done.rowcount)
+
+
+# A run that was running at this many service stops in a row is suspected of taking the
+# service down with it (e.g. memory), and is failed instead of being started again.
+MAX_ATTEMPTS = 3
+
+
+def requeue_unfinished(session: Session) -> list[Run]:
+    """At start-up: runs left queued or running by a stopped service, oldest first, queued."""
+    session.execute(
+        update(Run)
+        .where(Run.status == "running", Run.attempts >= MAX_ATTEMPTS)
+        .values(
+            status="failed",
+            finished_at=utcnow(),
+            error=f"the service stopped {MAX_ATTEMPTS} times while this run was computing; "
+            "it is not started again",
+        )
+    )
+    session.execute(
+        update(Run)
+        .where(Run.status == "running")
+        .values(status="queued", progress=0.0, started_at=None)
+    )
+    session.commit()
+    return list(session.scalars(select(Run).where(Run.status == "queued").order_by(Run.seq)).all())
+
+
+def delete_run(session: Session, *, run_id: str) -> None:
+    run = get_run(session, run_id=run_id)
+    if run is not None:
+        session.delete(run)
+        session.commit()
+
+
+def run_series(run: Run) -> dict[str, Any]:
+    if run.series is None:
+        return {}
+    return decode_series(run.series)

@@ -1,0 +1,66 @@
+"""The result JSON (MODEL.md §8) as pydantic models, for the OpenAPI reference.
+
+The served JSON is the engine's ``Result.to_dict()`` unchanged; these models describe it.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Doc(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+
+class Phases(_Doc):
+    wave_at_last_vehicle_s: float | None = Field(
+        None, description="braking wave reaches the last vehicle [s]"
+    )
+    first_full_pressure_s: float | None = Field(
+        None, description="first vehicle at full pressure [s]"
+    )
+    all_full_pressure_s: float | None = Field(None, description="all vehicles at full pressure [s]")
+
+
+class SolverInfo(_Doc):
+    method: str = ""
+    rtol: float = Field(0, description="relative tolerance used [-]")
+    steps: int = Field(0, description="accepted steps")
+    wall_s: float = Field(0, description="computing time [s]")
+
+
+class Summary(_Doc):
+    end_time_s: float = Field(description="simulated time at the end [s]")
+    stopping_time_s: float | None = Field(None, description="lead vehicle stands still [s]")
+    stopping_distance_m: float | None = Field(
+        None, description="lead vehicle's braking distance [m]"
+    )
+    max_deceleration_m_s2: float = Field(description="largest deceleration of any vehicle [m/s²]")
+    energy_balance_residual: float = Field(
+        description="relative residual of the energy balance [-]"
+    )
+    phases: Phases
+    solver: SolverInfo
+    warnings: list[str] = Field(default_factory=list)
+
+
+class CouplingMaxima(_Doc):
+    index: int = Field(description="coupling number i (joins vehicle i and i+1)")
+    between: list[str] = Field(description="names of vehicle i and vehicle i+1")
+    max_compression_kn: float = Field(description="largest compression force, magnitude [kN]")
+    max_compression_time_s: float | None = Field(None, description="when [s]")
+    max_tension_kn: float = Field(description="largest tension force, magnitude [kN]")
+    max_tension_time_s: float | None = Field(None, description="when [s]")
+    min_stroke_mm: float = Field(description="largest compression stroke (negative) [mm]")
+    max_stroke_mm: float = Field(description="largest extension stroke [mm]")
+    friction_energy_kj: float = Field(description="energy dissipated by friction [kJ]")
+
+
+class ResultModel(_Doc):
+    """Result of one run (MODEL.md §8), without its series."""
+
+    model_config = ConfigDict(extra="allow", title="Result")
+
+    schema_version: int = 1
+    summary: Summary
+    couplings: list[CouplingMaxima]

@@ -1,0 +1,177 @@
+"""Selecting and down-sampling a run's series for plots and CSV downloads.
+
+Down-sampling keeps, in every bucket of consecutive samples, the sample where each
+selected series is lowest and the one where it is highest (in time order), for all series
+at once on one shared time axis. The global maximum and minimum of a series are the
+extremes of their own bucket, so no peak ever disappears from a plot.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from app.storage import COUPLING_QUANTITIES, VEHICLE_QUANTITIES
+
+QUANTITIES = COUPLING_QUANTITIES + VEHICLE_QUANTITIES
+
+
+class SelectionError(ValueError):
+    """A query parameter names something the run does not have; ``param`` says which."""
+
+    def __init__(self, param: str, message: str):
+        super().__init__(message)
+        self.param = param
+
+
+def peak_preserving_indices(rows: np.ndarray, max_points: int) -> np.ndarray:
+    """Sample indices (sorted) that keep every row's per-bucket min and max.
+
+    Parameters
+    ----------
+    rows : array (k, m) of k series over the same m samples
+    max_points : wanted number of samples; the first and last sample and each row's global
+        extrema are always kept, so with very many rows the answer may exceed it
+
+    Returns
+    -------
+    indices : int array, increasing, into the m samples
+    """
+    k, m = rows.shape
+    if m <= max_points:
+        return np.arange(m)
+    always = {0, m - 1}
+    if k == 0:
+        return np.linspace(0, m - 1, max_points).round().astype(np.int64)
+    always |= set(np.argmax(rows, axis=1).tolist()) | set(np.argmin(rows, axis=1).tolist())
+    buckets = max(1, (max_points - 2) // 2)
+    while True:
+        edges = np.linspace(0, m, buckets + 1).round().astype(np.int64)
+        chosen = np.asarray(sorted(always), dtype=np.int64)
+        parts = [chosen]
+        for start, stop in zip(edges[:-1], edges[1:], strict=True):
+            if stop <= start:
+                continue
+            window = rows[:, start:stop]
+            parts.append(start + np.argmax(window, axis=1))
+            parts.append(start + np.argmin(window, axis=1))
+        indices = np.unique(np.concatenate(parts))
+        if len(indices) <= max_points or buckets == 1:
+            return indices
+        # Every row adds up to two points per bucket: shrink the buckets until it fits.
+        buckets = max(1, int(buckets * max_points / len(indices) * 0.95))
+
+
+def _parse_numbers(text: str | None, *, param: str, count: int, what: str) -> list[int]:
+    if text is None or text.strip() == "":
+        return list(range(1, count + 1))
+    numbers: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                first, last = (int(p) for p in part.split("-", 1))
+                numbers.extend(range(first, last + 1))
+            else:
+                numbers.append(int(part))
+        except ValueError:
+            raise SelectionError(
+                param, f"{param}: {part!r} is not a {what} number or range like 1-3"
+            ) from None
+    bad = [n for n in numbers if not 1 <= n <= count]
+    if bad:
+        raise SelectionError(
+            param, f"{param}: no {what} {bad[0]} (this train has {what}s 1 to {count})"
+        )
+    return list(dict.fromkeys(numbers))
+
+
+def select(
+    series: dict[str, np.ndarray],
+    *,
+    quantities: str | None,
+    couplings: str | None,
+    vehicles: str | None,
+    max_points: int | None,
+) -> dict[str, object]:
+    """The selected rows, down-sampled to about ``max_points`` samples (None or 0: all)."""
+    t_s = series["t_s"]
+    n_couplings = series["stroke_mm"].shape[0] if "stroke_mm" in series else 0
+    n_vehicles = series["speed_kmh"].shape[0] if "speed_kmh" in series else 0
+    if quantities is None or quantities.strip() == "":
+        wanted = [q for q in QUANTITIES if q in series]
+    else:
+        wanted = list(dict.fromkeys(q.strip() for q in quantities.split(",") if q.strip()))
+        unknown = [q for q in wanted if q not in QUANTITIES]
+        if unknown:
+            raise SelectionError(
+                "quantities", f"quantities: unknown {unknown[0]!r} (known: {', '.join(QUANTITIES)})"
+            )
+    coupling_numbers = _parse_numbers(
+        couplings, param="couplings", count=n_couplings, what="coupling"
+    )
+    vehicle_numbers = _parse_numbers(vehicles, param="vehicles", count=n_vehicles, what="vehicle")
+
+    selected: dict[str, np.ndarray] = {}
+    for quantity in wanted:
+        numbers = coupling_numbers if quantity in COUPLING_QUANTITIES else vehicle_numbers
+        data = np.asarray(series[quantity]).reshape(-1, len(t_s))
+        selected[quantity] = data[[n - 1 for n in numbers]] if numbers else data[:0]
+    samples = len(t_s)
+    if max_points and samples > max_points:
+        stacked = (
+            np.concatenate([rows for rows in selected.values()], axis=0)
+            if selected
+            else np.empty((0, samples))
+        )
+        indices = peak_preserving_indices(stacked, max_points)
+    else:
+        indices = np.arange(samples)
+    out: dict[str, object] = {"t_s": t_s[indices]}
+    for quantity, rows in selected.items():
+        out[quantity] = rows[:, indices]
+    out.update(
+        couplings=coupling_numbers,
+        vehicles=vehicle_numbers,
+        samples=samples,
+        downsampled=len(indices) < samples,
+    )
+    return out
+
+
+def to_json(selection: dict[str, object]) -> dict[str, object]:
+    return {
+        key: value.tolist() if isinstance(value, np.ndarray) else value
+        for key, value in selection.items()
+    }
+
+
+def csv_columns(selection: dict[str, object]) -> list[str]:
+    """``t_s, stroke_mm_c1, ..., force_kn_c10, speed_kmh_v1, ...``"""
+    header = ["t_s"]
+    for quantity in QUANTITIES:
+        if quantity in selection:
+            suffix, numbers = (
+                ("c", selection["couplings"])
+                if quantity in COUPLING_QUANTITIES
+                else ("v", selection["vehicles"])
+            )
+            header.extend(f"{quantity}_{suffix}{n}" for n in numbers)  # type: ignore[union-attr]
+    return header
+
+
+def iter_csv(selection: dict[str, object], *, chunk_rows: int = 2000) -> Iterator[str]:
+    """The selection as CSV text, in chunks (floats written with full precision)."""
+    yield ",".join(csv_columns(selection)) + "\n"
+    columns: Sequence[np.ndarray] = [np.asarray(selection["t_s"])[None, :]] + [
+        np.asarray(selection[q]) for q in QUANTITIES if q in selection
+    ]
+    table = np.concatenate(columns, axis=0).T
+    for start in range(0, table.shape[0], chunk_rows):
+        buffer = io.StringIO()
+        for row in table[start : start + chunk_rows]:
+            buffer.write(",".join(repr(float(value)) for value in row))
+            buffer.write("\n")
+        yield buffer.getvalue()

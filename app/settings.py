@@ -1,0 +1,74 @@
+"""Service settings from the environment (prefix ``LTDSIM_``), with embedded defaults.
+
+Unset, the service runs locally: SQLite in ``./data``, a process pool of one worker per
+CPU, no API keys (open for a single local user). docs/service.md lists every setting.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import cached_property
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Everything the service can be told from outside; each field is ``LTDSIM_<NAME>``."""
+
+    model_config = SettingsConfigDict(env_prefix="LTDSIM_", extra="ignore")
+
+    data_dir: Path = Field(Path("data"), description="folder of the SQLite database")
+    database_url: str | None = Field(
+        None,
+        description="SQLAlchemy URL; default sqlite in data_dir. PostgreSQL: "
+        "postgresql+psycopg://user:password@host:5432/ltdsim",
+    )
+    host: str = "127.0.0.1"
+    port: int = 8000
+    workers: int | None = Field(None, ge=1, description="worker processes (default: CPU count)")
+    executor: Literal["process", "dask"] = "process"
+    dask_scheduler: str | None = Field(None, description="tcp://host:port of a Dask scheduler")
+    worker_task: str = Field(
+        "engine:simulate",
+        description="module:function the workers call as task(consist, progress=cb) -> Result",
+    )
+    run_timeout_s: float = Field(600.0, gt=0, description="wall-clock limit of one run [s]")
+    max_vehicles: int = Field(500, ge=1, description="most vehicles in a consist")
+    max_simulated_s: float = Field(
+        3600.0, gt=0, description="longest simulated time (duration or max_duration) [s]"
+    )
+    max_series_values: int = Field(
+        50_000_000, ge=1, description="most stored series values per run (samples x rows)"
+    )
+    max_body_bytes: int = Field(2_000_000, ge=1, description="largest request body [bytes]")
+    max_concurrent_per_client: int = Field(
+        20, ge=1, description="most queued + running runs per client (API key or address)"
+    )
+    sync_max_vehicles: int = Field(50, ge=1, description="most vehicles for POST /simulate")
+    sync_max_simulated_s: float = Field(
+        300.0, gt=0, description="longest simulated time for POST /simulate [s]"
+    )
+    cors_origins: str = Field("", description="comma-separated origins allowed by CORS")
+    api_keys: str = Field("", description="comma-separated API keys; empty: open service")
+    log_level: str = "info"
+
+    @cached_property
+    def api_key_list(self) -> list[str]:
+        return [key.strip() for key in self.api_keys.split(",") if key.strip()]
+
+    @cached_property
+    def cors_origin_list(self) -> list[str]:
+        return [origin.strip() for origin in self.cors_origins.split(",") if origin.strip()]
+
+    @property
+    def pool_size(self) -> int:
+        return self.workers or os.cpu_count() or 1
+
+    @property
+    def effective_database_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'ltdsim.sqlite').resolve()}"

@@ -1,0 +1,74 @@
+"""How results are kept: the content hash of a consist and the series as compressed float64.
+
+The series of a run (MODEL.md §8) is stored as one numpy ``.npz`` (zip/deflate) of float64
+arrays, so maxima read back from the series are bit-identical to what the engine computed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+SERIES_FORMAT = "npz-v1"
+SERIES_NAMES = ("t_s", "stroke_mm", "force_kn", "speed_kmh", "brake_force_kn", "cylinder_fraction")
+COUPLING_QUANTITIES = ("stroke_mm", "force_kn")
+VEHICLE_QUANTITIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+
+
+def _engine_version() -> str:
+    try:
+        return metadata.version("ltdsim")
+    except metadata.PackageNotFoundError:  # running from a source tree without install
+        return "source"
+
+
+def content_hash(consist: dict[str, Any]) -> str:
+    """SHA-256 of the canonical consist JSON and the engine version.
+
+    The train's top-level ``name`` is left out: it labels the run but does not change
+    the physics, so a renamed copy of a consist reuses the stored result.
+    """
+    physics = {key: value for key, value in consist.items() if key != "name"}
+    canonical = json.dumps(physics, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(f"ltdsim {_engine_version()}\n{canonical}".encode()).hexdigest()
+
+
+def encode_series(series: dict[str, Any]) -> bytes:
+    buffer = io.BytesIO()
+    arrays = {
+        name: np.asarray(series[name], dtype=np.float64) for name in SERIES_NAMES if name in series
+    }
+    np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+    return buffer.getvalue()
+
+
+def decode_series(blob: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as npz:
+        return {name: npz[name] for name in npz.files}
+
+
+def split_output(output: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """An executor's output as (result JSON without series, series arrays).
+
+    Accepts an engine ``Result`` or the dict of ``Result.to_dict(series=True)`` (what a
+    remote backend may send back), so every executor backend stores the same way.
+    """
+    if hasattr(output, "to_dict"):
+        result = output.to_dict(series=False)
+        raw_series = output.series
+    elif isinstance(output, dict):
+        result = {key: value for key, value in output.items() if key != "series"}
+        raw_series = output.get("series") or {}
+    else:
+        raise TypeError(f"an executor returned {type(output).__name__}, not a Result")
+    series = {
+        name: np.asarray(raw_series[name], dtype=np.float64)
+        for name in SERIES_NAMES
+        if name in raw_series
+    }
+    return result, series
