@@ -1,0 +1,649 @@
+"""A run as one self-contained HTML file: summary, consist, maxima table and every figure.
+
+`build_report_html` is what ``GET /api/v1/simulations/{id}/report`` serves. The figures are
+the dashboard's (docs/dashboard.md), after the seed paper's figures 2 and 4-7, drawn with the
+Python plotly package; plotly.js is embedded once in the page, so the file opens offline.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import plotly.graph_objects as go
+from plotly.offline import get_plotlyjs
+
+# viridis-like ramp from the front (dark) to the rear (light) of the train, as on the page
+_TRAIN_COLOURS = (
+    (68, 1, 84),
+    (72, 40, 120),
+    (62, 74, 137),
+    (49, 104, 142),
+    (38, 130, 142),
+    (31, 158, 137),
+    (53, 183, 121),
+    (109, 205, 89),
+    (180, 222, 44),
+)
+_PHASES = (
+    ("wave_at_last_vehicle_s", "wave at last"),
+    ("first_full_pressure_s", "first full"),
+    ("all_full_pressure_s", "all full"),
+)
+_FIGURE_CONFIG = {"displaylogo": False, "responsive": True}
+
+
+def _colour(k: int, n: int) -> str:
+    x = 0.0 if n <= 1 else k / (n - 1) * (len(_TRAIN_COLOURS) - 1)
+    i = min(int(x), len(_TRAIN_COLOURS) - 2)
+    f = x - i
+    rgb = (
+        round(a + (b - a) * f)
+        for a, b in zip(_TRAIN_COLOURS[i], _TRAIN_COLOURS[i + 1], strict=True)
+    )
+    return "rgb({},{},{})".format(*rgb)
+
+
+def _esc(value: Any) -> str:
+    return html.escape("" if value is None else str(value))
+
+
+def _plain(text: Any) -> str:
+    """User text inside a figure (its JSON sits in a <script>): no markup characters."""
+    return str(text).replace("<", "‹").replace(">", "›").replace("&", "+")
+
+
+def _num(value: Any, digits: int = 1, unit: str = "") -> str:
+    if value is None or isinstance(value, bool):
+        return "—"
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return _esc(value)
+    if not math.isfinite(x):
+        return "—"
+    text = f"{x:,.{digits}f}"
+    return f"{text} {unit}" if unit else text
+
+
+def _layout(title: str, xtitle: str, ytitle: str, **extra: Any) -> dict[str, Any]:
+    layout: dict[str, Any] = {
+        "title": {"text": title, "x": 0.01, "xanchor": "left", "font": {"size": 15}},
+        "xaxis": {"title": {"text": xtitle}, "gridcolor": "#e4e7eb", "zeroline": False},
+        "yaxis": {"title": {"text": ytitle}, "gridcolor": "#e4e7eb", "zerolinecolor": "#9aa5b1"},
+        "template": "plotly_white",
+        "height": 420,
+        "margin": {"l": 70, "r": 20, "t": 50, "b": 50},
+        "hovermode": "closest",
+        "legend": {"font": {"size": 10}},
+    }
+    layout.update(extra)
+    return layout
+
+
+def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
+    marks = [(k, label) for k, label in _PHASES if isinstance(phases.get(k), int | float)]
+    return {
+        "shapes": [
+            {
+                "type": "line",
+                "xref": "x",
+                "yref": "paper",
+                "x0": phases[k],
+                "x1": phases[k],
+                "y0": 0,
+                "y1": 1,
+                "line": {"color": "#7b8794", "width": 1, "dash": "dot"},
+            }
+            for k, _ in marks
+        ],
+        "annotations": [
+            {
+                "xref": "x",
+                "yref": "paper",
+                "x": phases[k],
+                "y": 1 - j * 0.07,
+                "text": f"{label} {phases[k]:.2f} s",
+                "showarrow": False,
+                "xanchor": "left",
+                "yanchor": "top",
+                "font": {"size": 10, "color": "#52606d"},
+            }
+            for j, (k, label) in enumerate(marks)
+        ],
+    }
+
+
+def _lines(
+    t: Sequence[float],
+    rows: Sequence[Sequence[float]],
+    names: Sequence[str],
+    *,
+    title: str,
+    ytitle: str,
+    unit: str,
+    phases: dict[str, Any] | None = None,
+) -> go.Figure:
+    n = len(rows)
+    traces = [
+        go.Scatter(
+            x=list(t),
+            y=list(row),
+            mode="lines",
+            name=names[k],
+            line={"width": 1.4, "color": _colour(k, n)},
+            hovertemplate=f"<b>{names[k]}</b><br>t = %{{x:.3f}} s<br>%{{y:.2f}} {unit}<extra></extra>",
+        )
+        for k, row in enumerate(rows)
+    ]
+    return go.Figure(traces, _layout(title, "time [s]", ytitle, **_phase_marks(phases or {})))
+
+
+def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
+    key = "max_compression_kn" if compression else "max_tension_kn"
+    tkey = "max_compression_time_s" if compression else "max_tension_time_s"
+    values = [float(c.get(key) or 0.0) for c in couplings]
+    trace = go.Bar(
+        x=[str(c.get("index")) for c in couplings],
+        y=values,
+        text=[f"{v:.1f}" for v in values],
+        textposition="outside",
+        cliponaxis=False,
+        marker_color="#2f6fb2" if compression else "#c2452d",
+        customdata=[[_plain(" – ".join(c.get("between") or [])), c.get(tkey)] for c in couplings],
+        hovertemplate="<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
+    )
+    title = (
+        "Max compression force per device (buffers) — paper fig. 6"
+        if compression
+        else "Max tension force per device (draw gear) — paper fig. 7"
+    )
+    layout = _layout(
+        title,
+        "device (coupling) number, from the front",
+        f"{'max compression' if compression else 'max tension'} [kN]",
+    )
+    layout["xaxis"]["type"] = "category"
+    layout["yaxis"]["rangemode"] = "tozero"
+    return go.Figure([trace], layout)
+
+
+def _loop(
+    t: Sequence[float], stroke: Sequence[float], force: Sequence[float], name: str
+) -> go.Figure:
+    trace = go.Scatter(
+        x=list(stroke),
+        y=list(force),
+        mode="lines+markers",
+        name=name,
+        line={"width": 1, "color": "rgba(47,111,178,0.45)"},
+        marker={
+            "size": 3,
+            "color": list(t),
+            "colorscale": "Viridis",
+            "showscale": True,
+            "colorbar": {"title": {"text": "t [s]"}},
+        },
+        hovertemplate="stroke %{x:.2f} mm<br>force %{y:.2f} kN<extra></extra>",
+    )
+    layout = _layout(
+        f"Force–stroke loop, {name} — paper fig. 2",
+        "stroke [mm]  (< 0 compression, > 0 extension)",
+        "force [kN]  (< 0 compression)",
+    )
+    layout["xaxis"]["zeroline"] = True
+    return go.Figure([trace], layout)
+
+
+def _fill_curves(curves: dict[str, Any]) -> go.Figure:
+    traces = []
+    for name, curve in curves.items():
+        points = [
+            p
+            for p in (curve or {}).get("points", [])
+            if isinstance(p, list | tuple) and len(p) == 2
+        ]
+        traces.append(
+            go.Scatter(
+                x=[p[0] for p in points],
+                y=[p[1] for p in points],
+                mode="lines+markers" if len(points) <= 40 else "lines",
+                name=_plain(name),
+            )
+        )
+    layout = _layout(
+        "Fill curves (cylinder pressure)",
+        "seconds since the distributor started",
+        "p / p_max",
+        height=320,
+    )
+    layout["yaxis"]["range"] = [0, 1.08]
+    return go.Figure(traces, layout)
+
+
+def _figure_html(fig: go.Figure, div_id: str) -> str:
+    return fig.to_html(
+        full_html=False, include_plotlyjs=False, config=_FIGURE_CONFIG, div_id=div_id
+    )
+
+
+def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]], css: str = "") -> str:
+    head = "".join(f"<th>{_esc(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{cell}</td>" for cell in row) + "</tr>" for row in rows)
+    return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _worst(couplings: list[dict[str, Any]], key: str) -> dict[str, Any] | None:
+    return max(couplings, key=lambda c: float(c.get(key) or 0.0), default=None)
+
+
+def _summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+    summary = result.get("summary") or {}
+    couplings = result.get("couplings") or []
+    phases = summary.get("phases") or {}
+    solver = summary.get("solver") or {}
+    rows = [
+        ("Stopping distance (lead vehicle)", _num(summary.get("stopping_distance_m"), 1, "m")),
+        ("Stopping time", _num(summary.get("stopping_time_s"), 2, "s")),
+        ("End of the run", _num(summary.get("end_time_s"), 2, "s")),
+        ("Max deceleration", _num(summary.get("max_deceleration_m_s2"), 3, "m/s²")),
+    ]
+    for key, label in (("max_compression_kn", "compression"), ("max_tension_kn", "tension")):
+        worst = _worst(couplings, key)
+        if worst is not None:
+            tkey = key.replace("_kn", "_time_s")
+            between = " – ".join(worst.get("between") or [])
+            rows.append(
+                (
+                    f"Worst {label}",
+                    f"{_num(worst.get(key), 1, 'kN')} in device {_esc(worst.get('index'))} "
+                    f"({_esc(between)}) at {_num(worst.get(tkey), 3, 's')}",
+                )
+            )
+    residual = summary.get("energy_balance_residual")
+    rows.append(
+        (
+            "Energy balance residual",
+            _esc(f"{residual:.2e}") if isinstance(residual, int | float) else "—",
+        )
+    )
+    rows.append(
+        (
+            "Braking phases (wave at last / first full / all full)",
+            " / ".join(_num(phases.get(k), 2) for k, _ in _PHASES) + " s",
+        )
+    )
+    rows.append(
+        (
+            "Solver",
+            f"{_esc(solver.get('method', '—'))}, rtol {_esc(solver.get('rtol', '—'))}, "
+            f"{_esc(solver.get('steps', '—'))} steps, {_num(solver.get('wall_s'), 3, 's')} wall",
+        )
+    )
+    return rows
+
+
+def _consist_html(consist: dict[str, Any]) -> str:
+    vehicles = consist.get("vehicles") or []
+    brake_system = consist.get("brake_system") or {}
+    default_curve = brake_system.get("default_fill_curve")
+    vehicle_rows = []
+    for k, v in enumerate(vehicles, start=1):
+        brake = v.get("brake") or {}
+        if brake.get("enabled", True) is False:
+            brake_text = "off"
+        elif brake.get("max_force_kn") is not None:
+            brake_text = f"max {_num(brake['max_force_kn'], 1, 'kN')}"
+        else:
+            brake_text = f"μ = {_esc(brake.get('adhesion_coefficient'))}"
+        resistance = v.get("resistance") or {}
+        vehicle_rows.append(
+            [
+                str(k),
+                _esc(v.get("name")),
+                _esc(v.get("kind")),
+                _num(v.get("mass_t"), 1),
+                _num(v.get("length_m"), 2),
+                brake_text,
+                _esc(brake.get("fill_curve") or f"{default_curve} (default)"),
+                _esc(", ".join(f"{key}={val}" for key, val in resistance.items()) or "—"),
+            ]
+        )
+    parts = [
+        "<h3>Vehicles</h3>",
+        _table(
+            ["#", "name", "kind", "mass [t]", "length [m]", "brake", "fill curve", "resistance"],
+            vehicle_rows,
+            "consist",
+        ),
+    ]
+    couplings = consist.get("couplings") or {}
+    default = couplings.get("default") or {}
+    device_rows = []
+    for side, label in (("buffer", "buffers (compression)"), ("draw_gear", "draw gear (tension)")):
+        law = default.get(side) or {}
+        device_rows.append(
+            [
+                label,
+                _esc(law.get("elastic_n_per_m")),
+                _esc(law.get("friction_n_per_m")),
+                _esc(
+                    law.get("stroke_limit_mm") if law.get("stroke_limit_mm") is not None else "none"
+                ),
+                _esc(
+                    law.get("solid_stiffness_n_per_m")
+                    if law.get("solid_stiffness_n_per_m") is not None
+                    else "—"
+                ),
+            ]
+        )
+    parts += [
+        "<h3>Couplings</h3>",
+        _table(
+            [
+                "device",
+                "elastic k [N/m]",
+                "friction k_f [N/m]",
+                "stroke limit [mm]",
+                "solid stiffness [N/m]",
+            ],
+            device_rows,
+        ),
+        f"<p>friction scale u = {_esc(default.get('friction_scale_s_per_m'))} s/m, slack = {_esc(default.get('slack_mm', 0))} mm</p>",
+    ]
+    overrides = couplings.get("overrides") or []
+    if overrides:
+        parts.append(
+            _table(
+                ["coupling", "override"],
+                [
+                    [_esc(o.get("index")), _esc({k: v for k, v in o.items() if k != "index"})]
+                    for o in overrides
+                ],
+            )
+        )
+    curves = brake_system.get("fill_curves") or {}
+    parts += [
+        "<h3>Brake system</h3>",
+        _table(
+            ["wave speed [m/s]", "brake valve vehicle", "default fill curve", "fill curves"],
+            [
+                [
+                    _esc(brake_system.get("wave_speed_m_s")),
+                    _esc(brake_system.get("valve_vehicle", 1)),
+                    _esc(default_curve),
+                    _esc(
+                        ", ".join(
+                            f"{name} ({len((c or {}).get('points', []))} points)"
+                            for name, c in curves.items()
+                        )
+                    ),
+                ]
+            ],
+        ),
+    ]
+    scenario = consist.get("scenario") or {}
+    gradient = ((scenario.get("track") or {}).get("gradient")) or []
+    parts += [
+        "<h3>Scenario</h3>",
+        _table(
+            [
+                "initial speed [km/h]",
+                "brake start [s]",
+                "end",
+                "duration [s]",
+                "max duration [s]",
+                "output every [s]",
+                "gradient",
+            ],
+            [
+                [
+                    _esc(scenario.get("initial_speed_kmh")),
+                    _esc(scenario.get("brake_start_s", 0)),
+                    _esc(scenario.get("end", "standstill")),
+                    _esc(
+                        scenario.get("duration_s")
+                        if scenario.get("duration_s") is not None
+                        else "—"
+                    ),
+                    _esc(scenario.get("max_duration_s")),
+                    _esc(scenario.get("output_interval_s")),
+                    _esc(
+                        "; ".join(
+                            f"from {g.get('from_m')} m: {g.get('permille')} ‰" for g in gradient
+                        )
+                        or "level"
+                    ),
+                ]
+            ],
+        ),
+    ]
+    return "\n".join(parts)
+
+
+def _maxima_table(couplings: list[dict[str, Any]]) -> str:
+    rows = [
+        [
+            _esc(c.get("index")),
+            _esc(" – ".join(c.get("between") or [])),
+            _num(c.get("max_compression_kn"), 2),
+            _num(c.get("max_compression_time_s"), 3),
+            _num(c.get("max_tension_kn"), 2),
+            _num(c.get("max_tension_time_s"), 3),
+            _num(c.get("min_stroke_mm"), 2),
+            _num(c.get("max_stroke_mm"), 2),
+            _num(c.get("friction_energy_kj"), 3),
+        ]
+        for c in couplings
+    ]
+    return _table(
+        [
+            "device",
+            "between",
+            "max compression [kN]",
+            "at [s]",
+            "max tension [kN]",
+            "at [s]",
+            "min stroke [mm]",
+            "max stroke [mm]",
+            "friction energy [kJ]",
+        ],
+        rows,
+        "maxima",
+    )
+
+
+def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, Any]) -> list[str]:
+    couplings = result.get("couplings") or []
+    summary = result.get("summary") or {}
+    phases = summary.get("phases") or {}
+    vehicles = consist.get("vehicles") or []
+    t = series.get("t_s") or []
+    coupling_numbers = series.get("couplings") or [c.get("index") for c in couplings]
+    vehicle_numbers = series.get("vehicles") or list(
+        range(1, len(series.get("speed_kmh") or vehicles) + 1)
+    )
+    between = {c.get("index"): " – ".join(c.get("between") or []) for c in couplings}
+    device_names = [_plain(f"device {n} ({between.get(n, '')})") for n in coupling_numbers]
+    vehicle_names = [
+        _plain(
+            f"vehicle {n} ({vehicles[n - 1].get('name', '')})"
+            if 0 < n <= len(vehicles)
+            else f"vehicle {n}"
+        )
+        for n in vehicle_numbers
+    ]
+    out: list[str] = []
+    if t and series.get("stroke_mm"):
+        out.append(
+            _figure_html(
+                _lines(
+                    t,
+                    series["stroke_mm"],
+                    device_names,
+                    title="Strokes vs time — paper fig. 4",
+                    ytitle="stroke [mm]  (< 0 compression)",
+                    unit="mm",
+                    phases=phases,
+                ),
+                "fig-strokes",
+            )
+        )
+    if t and series.get("force_kn"):
+        out.append(
+            _figure_html(
+                _lines(
+                    t,
+                    series["force_kn"],
+                    device_names,
+                    title="Forces vs time — paper fig. 5",
+                    ytitle="force [kN]  (< 0 compression)",
+                    unit="kN",
+                    phases=phases,
+                ),
+                "fig-forces",
+            )
+        )
+    if t and series.get("brake_force_kn"):
+        out.append(
+            _figure_html(
+                _lines(
+                    t,
+                    series["brake_force_kn"],
+                    vehicle_names,
+                    title="Brake force of each vehicle, with the braking phases",
+                    ytitle="brake force [kN]",
+                    unit="kN",
+                    phases=phases,
+                ),
+                "fig-brake",
+            )
+        )
+    if t and series.get("speed_kmh"):
+        out.append(
+            _figure_html(
+                _lines(
+                    t,
+                    series["speed_kmh"],
+                    vehicle_names,
+                    title="Speed vs time",
+                    ytitle="speed [km/h]",
+                    unit="km/h",
+                ),
+                "fig-speed",
+            )
+        )
+    if couplings:
+        out.append(_figure_html(_bars(couplings, compression=True), "fig-max-compression"))
+        out.append(_figure_html(_bars(couplings, compression=False), "fig-max-tension"))
+        worst = _worst(couplings, "max_compression_kn")
+        if (
+            worst is not None
+            and worst.get("index") in coupling_numbers
+            and series.get("stroke_mm")
+            and series.get("force_kn")
+        ):
+            k = coupling_numbers.index(worst["index"])
+            out.append(
+                _figure_html(
+                    _loop(t, series["stroke_mm"][k], series["force_kn"][k], device_names[k]),
+                    "fig-loop",
+                )
+            )
+    curves = (consist.get("brake_system") or {}).get("fill_curves") or {}
+    if curves:
+        out.append(_figure_html(_fill_curves(curves), "fig-fill-curves"))
+    return out
+
+
+_CSS = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif; color: #1f2933;
+       margin: 0 auto; max-width: 1100px; padding: 16px 24px 48px; }
+h1 { font-size: 22px; margin-bottom: 4px; } h2 { font-size: 18px; margin-top: 28px;
+     border-bottom: 1px solid #d9dee4; padding-bottom: 4px; } h3 { font-size: 15px; }
+.meta { color: #616e7c; font-size: 13px; }
+table { border-collapse: collapse; margin: 6px 0 12px; font-size: 13px; }
+th, td { border: 1px solid #d9dee4; padding: 3px 7px; text-align: left; }
+th { background: #f3f5f8; }
+td { font-variant-numeric: tabular-nums; }
+.warnings { background: #fff6e0; border: 1px solid #f0c36d; padding: 6px 12px; }
+.figure { margin: 8px 0 18px; }
+"""
+
+
+def build_report_html(
+    run: dict[str, Any], consist: dict[str, Any], result: dict[str, Any], series: dict[str, Any]
+) -> str:
+    """The self-contained HTML report of one run.
+
+    Parameters
+    ----------
+    run : the run as ``GET /api/v1/simulations/{id}`` shows it (id, name, status, timestamps)
+    consist : the consist JSON as posted (MODEL.md §6)
+    result : the result JSON without series (MODEL.md §8)
+    series : the series endpoint's JSON, or Result.series as lists: ``t_s`` [s], ``stroke_mm``
+        and ``force_kn`` per coupling, ``speed_kmh`` and ``brake_force_kn`` per vehicle,
+        optionally ``couplings`` / ``vehicles`` (1-based numbers of the rows). Down-sampled
+        series keep the file small; the peaks in the tables come from ``result``.
+
+    Returns
+    -------
+    str
+        a complete HTML document with plotly.js inline (no external script).
+    """
+    name = run.get("name") or consist.get("name") or run.get("id") or "run"
+    summary = result.get("summary") or {}
+    warnings = summary.get("warnings") or []
+    generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    meta = " · ".join(
+        part
+        for part in (
+            f"run {_esc(run.get('id'))}" if run.get("id") else "",
+            f"status {_esc(run.get('status'))}" if run.get("status") else "",
+            f"submitted {_esc(run.get('created_at'))}" if run.get("created_at") else "",
+            f"finished {_esc(run.get('finished_at'))}" if run.get("finished_at") else "",
+            f"report generated {generated}",
+        )
+        if part
+    )
+    summary_table = _table(
+        ["quantity", "value"], [[_esc(k), v] for k, v in _summary_rows(result)], "summary"
+    )
+    warnings_html = (
+        '<div class="warnings"><strong>Warnings</strong><ul>'
+        + "".join(f"<li>{_esc(w)}</li>" for w in warnings)
+        + "</ul></div>"
+        if warnings
+        else "<p>No warnings.</p>"
+    )
+    figures = "\n".join(
+        f'<div class="figure">{fig}</div>' for fig in _figures(consist, result, series)
+    )
+    return f"""<!doctype html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{_esc(name)} — ltdsim report</title>
+<style>{_CSS}</style>
+<script type="text/javascript">{get_plotlyjs()}</script>
+</head>
+<body>
+<h1>{_esc(name)}</h1>
+<p class="meta">{meta}</p>
+<h2>Summary</h2>
+{summary_table}
+{warnings_html}
+<h2>Per-device maxima</h2>
+{_maxima_table(result.get("couplings") or [])}
+<h2>Figures</h2>
+<p class="meta">Signs as in MODEL.md §1: stroke &lt; 0 and force &lt; 0 are compression (buffers);
+&gt; 0 is extension (draw gear). Dotted lines mark the braking phases.</p>
+{figures}
+<h2>Train and scenario</h2>
+{_consist_html(consist)}
+</body>
+</html>
+"""

@@ -1,0 +1,1 @@
+"""The browser dashboard: static HTML/CSS/ES modules served by the app at ``/``."""

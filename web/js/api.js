@@ -1,0 +1,128 @@
+// The public REST API (/api/v1), the only thing this page talks to.
+// URLs are relative so the page works behind any host, port or path prefix.
+
+const BASE = "api/v1";
+const KEY_STORAGE = "ltdsim.apiKey";
+
+export class ApiError extends Error {
+  constructor(status, message, detail) {
+    super(message);
+    this.status = status;
+    this.detail = detail; // the 422 "detail" list, or null
+  }
+}
+
+export function apiKey() {
+  return localStorage.getItem(KEY_STORAGE) || "";
+}
+
+export function setApiKey(key) {
+  if (key) localStorage.setItem(KEY_STORAGE, key);
+  else localStorage.removeItem(KEY_STORAGE);
+}
+
+/** Absolute-path URL of an API route, relative to the page's own location. */
+export function url(path, params) {
+  const u = new URL(`${BASE}${path}`, document.baseURI);
+  for (const [k, v] of Object.entries(params || {})) {
+    if (v !== undefined && v !== null && v !== "") u.searchParams.set(k, v);
+  }
+  return u.pathname + u.search;
+}
+
+function headers(extra) {
+  const h = { Accept: "application/json", ...extra };
+  const key = apiKey();
+  if (key) h.Authorization = `Bearer ${key}`;
+  return h;
+}
+
+// Listeners told about 401/403 (the page then asks for a key).
+const authListeners = [];
+export function onAuthProblem(fn) {
+  authListeners.push(fn);
+}
+
+async function errorFrom(response) {
+  let body = null;
+  try {
+    body = await response.json();
+  } catch {
+    body = null;
+  }
+  let detail = null;
+  let message = `${response.status} ${response.statusText}`;
+  if (body && Array.isArray(body.detail)) {
+    detail = body.detail;
+    message = detail.map((d) => `${d.path || (d.loc || []).join(".")}: ${d.msg}`).join("; ");
+  } else if (body && typeof body.detail === "string") {
+    message = body.detail;
+  } else if (body && body.detail && typeof body.detail === "object") {
+    message = body.detail.message || body.detail.msg || JSON.stringify(body.detail);
+  }
+  if (response.status === 401 || response.status === 403) {
+    for (const fn of authListeners) fn(response.status, message);
+  }
+  return new ApiError(response.status, message, detail);
+}
+
+export async function request(method, path, { params, body, signal } = {}) {
+  const init = { method, headers: headers(), signal };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  const response = await fetch(url(path, params), init);
+  if (!response.ok) throw await errorFrom(response);
+  if (response.status === 204) return null;
+  const type = response.headers.get("Content-Type") || "";
+  return type.includes("json") ? response.json() : response.text();
+}
+
+export const api = {
+  health: () => request("GET", "/health"),
+  presets: () => request("GET", "/presets"),
+  preset: (name) => request("GET", `/presets/${encodeURIComponent(name)}`),
+  submit: (consist) => request("POST", "/simulations", { body: consist }),
+  runs: (limit = 50, offset = 0) => request("GET", "/simulations", { params: { limit, offset } }),
+  run: (id) => request("GET", `/simulations/${encodeURIComponent(id)}`),
+  remove: (id) => request("DELETE", `/simulations/${encodeURIComponent(id)}`),
+  consist: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/consist`),
+  result: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/result`),
+  series: (id, params) =>
+    request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
+};
+
+export const links = {
+  csv: (id) => url(`/simulations/${encodeURIComponent(id)}/series`, { format: "csv" }),
+  report: (id) => url(`/simulations/${encodeURIComponent(id)}/report`),
+  result: (id) => url(`/simulations/${encodeURIComponent(id)}/result`),
+  consist: (id) => url(`/simulations/${encodeURIComponent(id)}/consist`),
+};
+
+/**
+ * Make a download link work when an API key is set: a plain <a href> cannot send the
+ * Authorization header, so with a key the file is fetched and handed over as a blob.
+ */
+export function wireDownload(anchor, filename) {
+  anchor.setAttribute("download", filename);
+  anchor.addEventListener("click", async (event) => {
+    if (!apiKey()) return; // the plain link works
+    event.preventDefault();
+    const response = await fetch(anchor.getAttribute("href"), { headers: headers({ Accept: "*/*" }) });
+    if (!response.ok) {
+      const err = await errorFrom(response);
+      anchor.dispatchEvent(new CustomEvent("download-error", { bubbles: true, detail: err.message }));
+      return;
+    }
+    const blob = await response.blob();
+    const href = URL.createObjectURL(blob);
+    const a = document.createElement("a");
+    a.href = href;
+    a.download = filename;
+    document.body.append(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(href), 10000);
+  });
+}

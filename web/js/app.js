@@ -1,0 +1,126 @@
+// Entry point: hash router (#/editor, #/runs, #/runs/{id}, #/compare?ids=a,b), API key, health.
+
+import { api, apiKey, onAuthProblem, setApiKey } from "./api.js";
+import { mountCompare } from "./compare.js";
+import { toast } from "./dom.js";
+import { mountEditor, rerender, setConsist } from "./editor.js";
+import { mountRun, mountRunList } from "./runs.js";
+
+const views = {
+  editor: document.getElementById("view-editor"),
+  runs: document.getElementById("view-runs"),
+  run: document.getElementById("view-run"),
+  compare: document.getElementById("view-compare"),
+};
+let editorMounted = false;
+
+function show(name, nav) {
+  for (const [key, el] of Object.entries(views)) el.hidden = key !== name;
+  for (const a of document.querySelectorAll("[data-nav]")) {
+    if (a.dataset.nav === nav) a.setAttribute("aria-current", "page");
+    else a.removeAttribute("aria-current");
+  }
+}
+
+function openEditorWith(consist) {
+  setConsist(consist);
+  location.hash = "#/editor";
+  toast("Train loaded into the editor");
+}
+
+const actions = {
+  openEditorWith,
+  submitted: (run) => {
+    location.hash = `#/runs/${encodeURIComponent(run.id)}`;
+  },
+  compare: (ids) => {
+    location.hash = `#/compare?ids=${ids.map(encodeURIComponent).join(",")}`;
+  },
+};
+
+async function route() {
+  const hash = location.hash.replace(/^#\/?/, "");
+  const [path, query] = hash.split("?");
+  const parts = path.split("/").filter(Boolean);
+  document.title = "ltdsim — longitudinal train dynamics";
+  try {
+    if (parts[0] === "runs" && parts[1]) {
+      show("run", "runs");
+      await mountRun(views.run, decodeURIComponent(parts[1]), actions);
+    } else if (parts[0] === "runs") {
+      show("runs", "runs");
+      await mountRunList(views.runs, actions);
+    } else if (parts[0] === "compare") {
+      show("compare", "compare");
+      const ids = (new URLSearchParams(query || "").get("ids") || "").split(",").filter(Boolean);
+      await mountCompare(views.compare, ids, {});
+      if (ids.length < 2) {
+        const holder = document.createElement("div");
+        views.compare.append(holder);
+        await mountRunList(holder, actions);
+      }
+    } else {
+      show("editor", "editor");
+      if (!editorMounted) {
+        editorMounted = true;
+        await mountEditor(views.editor, actions);
+      } else rerender();
+    }
+  } catch (err) {
+    toast(`Something went wrong: ${err.message}`, "error");
+    throw err;
+  }
+}
+
+// ---------------------------------------------------------------- API key dialog
+
+const dialog = document.getElementById("api-key-dialog");
+const keyInput = document.getElementById("api-key-input");
+const keyReason = document.getElementById("api-key-reason");
+const keyButton = document.getElementById("api-key-button");
+
+function refreshKeyButton() {
+  keyButton.textContent = apiKey() ? "API key ✓" : "API key";
+}
+
+function askForKey(reason) {
+  keyInput.value = apiKey();
+  keyReason.hidden = !reason;
+  keyReason.textContent = reason || "";
+  if (!dialog.open) dialog.showModal();
+  keyInput.focus();
+}
+
+keyButton.addEventListener("click", () => askForKey(""));
+dialog.addEventListener("close", () => {
+  if (dialog.returnValue === "save") setApiKey(keyInput.value.trim());
+  else if (dialog.returnValue === "clear") setApiKey("");
+  else return;
+  refreshKeyButton();
+  route();
+});
+onAuthProblem((status) => {
+  askForKey(status === 401 ? "The service needs an API key." : "The service refused this API key.");
+});
+
+// ---------------------------------------------------------------- health
+
+async function health() {
+  const el = document.getElementById("health");
+  try {
+    const h = await api.health();
+    const ok = h.status === "ok" || h.status === "healthy" || h.ok === true;
+    el.textContent = ok ? "service ok" : `service: ${h.status || "?"}`;
+    el.dataset.ok = ok ? "yes" : "no";
+    el.title = JSON.stringify(h, null, 1);
+  } catch (err) {
+    el.textContent = "service unreachable";
+    el.dataset.ok = "no";
+    el.title = err.message;
+  }
+}
+
+refreshKeyButton();
+window.addEventListener("hashchange", route);
+route();
+health();

@@ -1,0 +1,171 @@
+// Compare: two or more finished runs on the same axes.
+
+import { api } from "./api.js";
+import { clear, fmt, h, toast } from "./dom.js";
+import { plotCompareBars, plotCompareLines } from "./plots.js";
+
+const MAX_POINTS = 1500;
+
+/** Flatten JSON to {"brake_system.wave_speed_m_s": 250, ...} for the "what differs" list. */
+function flatten(value, prefix = "", out = {}) {
+  if (Array.isArray(value)) {
+    if (value.every((v) => typeof v !== "object" || v === null)) out[prefix] = JSON.stringify(value);
+    else value.forEach((v, k) => flatten(v, `${prefix}[${k}]`, out));
+  } else if (value && typeof value === "object") {
+    for (const [k, v] of Object.entries(value)) flatten(v, prefix ? `${prefix}.${k}` : k, out);
+  } else out[prefix] = value;
+  return out;
+}
+
+export function differences(consists) {
+  const flat = consists.map((c) => flatten(c || {}));
+  const keys = new Set(flat.flatMap((f) => Object.keys(f)));
+  const diffs = [];
+  for (const key of keys) {
+    if (key === "name") continue;
+    const values = flat.map((f) => (key in f ? f[key] : undefined));
+    if (new Set(values.map((v) => JSON.stringify(v))).size > 1) diffs.push({ key, values });
+  }
+  return diffs;
+}
+
+function labels(runs, diffs) {
+  const names = runs.map((r) => r.run.name || r.run.id);
+  const unique = new Set(names).size === names.length;
+  return runs.map((r, k) => {
+    const parts = diffs.slice(0, 2).map((d) => `${d.key.split(".").pop()}=${d.values[k] ?? "—"}`);
+    if (unique && !parts.length) return names[k];
+    if (unique) return `${names[k]} (${parts.join(", ")})`;
+    return parts.length ? parts.join(", ") : `${names[k]} #${String(r.run.id).slice(0, 6)}`;
+  });
+}
+
+let generation = 0;
+
+export async function mountCompare(root, ids, { pick }) {
+  const gen = ++generation;
+  clear(root);
+  if (ids.length < 2) {
+    root.append(
+      h(
+        "section",
+        { class: "card" },
+        h("h2", {}, "Compare runs"),
+        h("p", {}, "Pick two or more finished runs in the ", h("a", { href: "#/runs" }, "list of runs"), " and press “Compare selected”."),
+      ),
+    );
+    if (pick) pick();
+    return;
+  }
+  root.append(h("p", { class: "hint" }, "Loading runs…"));
+  let runs;
+  try {
+    runs = await Promise.all(
+      ids.map(async (id) => {
+        const [run, result, series, consist] = await Promise.all([
+          api.run(id),
+          api.result(id),
+          api.series(id, { quantities: "stroke_mm,force_kn,speed_kmh", max_points: MAX_POINTS }),
+          api.consist(id),
+        ]);
+        return { run, result, series, consist };
+      }),
+    );
+  } catch (err) {
+    if (gen !== generation) return;
+    clear(root).append(h("div", { class: "card error-text" }, `Could not load the runs: ${err.message}`));
+    return;
+  }
+  if (gen !== generation) return;
+  const diffs = differences(runs.map((r) => r.consist));
+  labels(runs, diffs).forEach((label, k) => {
+    runs[k].label = label;
+  });
+  const nDevices = Math.max(...runs.map((r) => r.result.couplings.length));
+  const worst = runs[0].result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
+  const quantity = h(
+    "select",
+    { id: "compare-quantity", "aria-label": "quantity" },
+    h("option", { value: "force_kn" }, "force [kN]"),
+    h("option", { value: "stroke_mm" }, "stroke [mm]"),
+  );
+  const device = h(
+    "select",
+    { id: "compare-device", "aria-label": "device" },
+    Array.from({ length: nDevices }, (_, k) => h("option", { value: k + 1, selected: worst && worst.index === k + 1 }, `device ${k + 1}`)),
+  );
+  const elSeries = h("div", { class: "plot", id: "plot-compare-series" });
+  const elSpeed = h("div", { class: "plot", id: "plot-compare-speed" });
+  const elComp = h("div", { class: "plot", id: "plot-compare-compression" });
+  const elTens = h("div", { class: "plot", id: "plot-compare-tension" });
+
+  const row = (label, f) => h("tr", {}, h("th", { scope: "row" }, label), runs.map((r) => h("td", { class: "num" }, f(r))));
+  const worstC = (r) => r.result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
+  const worstT = (r) => r.result.couplings.reduce((a, c) => (!a || c.max_tension_kn > a.max_tension_kn ? c : a), null);
+  clear(root).append(
+    h(
+      "section",
+      { class: "card" },
+      h("div", { class: "card-head" }, h("h2", {}, `Compare ${runs.length} runs`)),
+      h(
+        "div",
+        { class: "table-scroll" },
+        h(
+          "table",
+          { class: "grid compact", id: "compare-table" },
+          h("thead", {}, h("tr", {}, h("th", {}, ""), runs.map((r) => h("th", {}, h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label))))),
+          h(
+            "tbody",
+            {},
+            row("stopping distance", (r) => fmt(r.result.summary.stopping_distance_m, 1, "m")),
+            row("stopping time", (r) => fmt(r.result.summary.stopping_time_s, 2, "s")),
+            row("worst compression", (r) => {
+              const c = worstC(r);
+              return c ? `${fmt(c.max_compression_kn, 1, "kN")} (device ${c.index})` : "—";
+            }),
+            row("worst tension", (r) => {
+              const c = worstT(r);
+              return c ? `${fmt(c.max_tension_kn, 1, "kN")} (device ${c.index})` : "—";
+            }),
+            diffs.slice(0, 12).map((d) => row(d.key, (r) => String(d.values[runs.indexOf(r)] ?? "—"))),
+          ),
+        ),
+      ),
+      diffs.length > 12 ? h("p", { class: "hint" }, `…and ${diffs.length - 12} more differing fields`) : null,
+      !diffs.length ? h("p", { class: "hint" }, "The trains are identical.") : null,
+    ),
+    h(
+      "div",
+      { class: "plots" },
+      h("div", { class: "card plot-card" }, elComp),
+      h("div", { class: "card plot-card" }, elTens),
+      h(
+        "div",
+        { class: "card plot-card" },
+        h("div", { class: "toolbar" }, h("label", { class: "inline", for: "compare-quantity" }, "Show"), quantity, h("label", { class: "inline", for: "compare-device" }, "of"), device),
+        elSeries,
+      ),
+      h("div", { class: "card plot-card" }, elSpeed),
+    ),
+  );
+  plotCompareBars(elComp, runs, "compression");
+  plotCompareBars(elTens, runs, "tension");
+  const drawSeries = () => {
+    const q = quantity.value;
+    const index = Number(device.value);
+    plotCompareLines(elSeries, runs, {
+      title: `${q === "force_kn" ? "Force" : "Stroke"} of device ${index}`,
+      ytitle: q === "force_kn" ? "force [kN]" : "stroke [mm]",
+      unit: q === "force_kn" ? "kN" : "mm",
+      pick: (r) => {
+        const k = (r.series.couplings || r.result.couplings.map((c) => c.index)).indexOf(index);
+        return k >= 0 ? r.series[q][k] : [];
+      },
+    });
+  };
+  quantity.addEventListener("change", drawSeries);
+  device.addEventListener("change", drawSeries);
+  drawSeries();
+  plotCompareLines(elSpeed, runs, { title: "Speed of the lead vehicle", ytitle: "speed [km/h]", unit: "km/h", pick: (r) => (r.series.speed_kmh || [[]])[0] });
+  if (runs.some((r) => r.run.status !== "succeeded")) toast("Some runs have not succeeded", "error");
+}

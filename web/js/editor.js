@@ -1,0 +1,1133 @@
+// The consist editor: vehicles, couplings, brake system (fill curves), scenario, solver.
+// Every input carries data-path = its JSON path (engine.consist.format_path), so a 422
+// detail item {"path": "vehicles[3].mass_t", "msg": ...} lands next to the field it names.
+
+import { api, ApiError } from "./api.js";
+import { parseFillCurveCsv, fillCurveToCsv } from "./csv.js";
+import { clear, h, saveJson, slug, toast, fmt } from "./dom.js";
+import {
+  VEHICLE_KINDS,
+  SOLVER_METHODS,
+  clone,
+  copiesOf,
+  detailPath,
+  emptyConsist,
+  formatPath,
+  getPath,
+  newVehicle,
+  normalise,
+  parsePath,
+  setPath,
+  trainStats,
+} from "./model.js";
+import { plotFillCurves, plotGradient } from "./plots.js";
+
+const DRAFT_KEY = "ltdsim.draft";
+const G = 9.81;
+
+const state = {
+  consist: null,
+  errors: [], // [{path, msg}]
+  selected: new Set(), // vehicle indices
+  showResistance: false,
+  csvNotes: {}, // curve name -> {notes, errors}
+  presets: [],
+  root: null,
+};
+
+// ------------------------------------------------------------------ state and persistence
+
+function saveDraft() {
+  try {
+    localStorage.setItem(DRAFT_KEY, JSON.stringify(state.consist));
+  } catch {
+    /* storage full or disabled: the editor still works */
+  }
+}
+
+function loadDraft() {
+  try {
+    const text = localStorage.getItem(DRAFT_KEY);
+    return text ? JSON.parse(text) : null;
+  } catch {
+    return null;
+  }
+}
+
+/** Replace the edited consist (preset, import, a past run's consist). */
+export function setConsist(consist, { keepErrors = false } = {}) {
+  state.consist = normalise(consist);
+  state.selected.clear();
+  state.csvNotes = {};
+  if (!keepErrors) state.errors = [];
+  state.showResistance = state.consist.vehicles.some(
+    (v) => v && v.resistance && Object.values(v.resistance).some((x) => Number(x) !== 0),
+  );
+  saveDraft();
+  if (state.root) render();
+}
+
+export function currentConsist() {
+  return state.consist;
+}
+
+function changed({ structural = false } = {}) {
+  saveDraft();
+  if (structural) render();
+  else updateStats();
+}
+
+// ------------------------------------------------------------------ inputs bound to paths
+
+function toNumber(raw) {
+  const x = Number(raw.replace(",", "."));
+  return Number.isFinite(x) ? x : raw; // a non-number goes to the service as typed
+}
+
+function readValue(el, kind) {
+  if (kind === "bool") return el.checked;
+  const raw = el.value.trim();
+  switch (kind) {
+    case "text":
+      return el.value;
+    case "num":
+    case "num?":
+    case "int":
+      return raw === "" ? null : toNumber(raw);
+    case "inherit":
+      return raw === "" ? undefined : toNumber(raw);
+    case "select?":
+      return raw === "" ? undefined : el.value;
+    case "select-null":
+      return raw === "" ? null : el.value;
+    default:
+      return el.value;
+  }
+}
+
+function showValue(value) {
+  return value === null || value === undefined ? "" : String(value);
+}
+
+/**
+ * An input bound to `path` of the consist. kind: text | num | num? | inherit | int | bool |
+ * select | select? | select-null. `after(value)` runs after the state changed.
+ */
+function field(path, kind, opts = {}) {
+  const parts = parsePath(path);
+  const value = getPath(state.consist, parts);
+  let el;
+  if (kind.startsWith("select")) {
+    el = h(
+      "select",
+      { dataset: { path } },
+      (opts.options || []).map(([v, text]) =>
+        h("option", { value: v, selected: showValue(value) === v }, text),
+      ),
+    );
+  } else if (kind === "bool") {
+    el = h("input", { type: "checkbox", checked: value === undefined ? !!opts.default : !!value });
+    el.dataset.path = path;
+  } else {
+    // text inputs with a decimal keyboard: they show 2.8e6 or 1e-6 as typed and let a bad
+    // value through to the service, whose message then appears next to the field
+    const numeric = kind !== "text";
+    el = h("input", {
+      type: "text",
+      placeholder: opts.placeholder,
+      value: showValue(value),
+      size: opts.size,
+      class: opts.class,
+      inputmode: numeric ? "decimal" : undefined,
+    });
+    el.dataset.path = path;
+  }
+  if (opts.label) el.setAttribute("aria-label", opts.label);
+  if (opts.title) el.title = opts.title;
+  if (opts.id) el.id = opts.id;
+  if (opts.disabled) el.disabled = true;
+  const commit = () => {
+    const v = readValue(el, kind);
+    setPath(state.consist, parts, v);
+    clearError(path);
+    if (opts.after) opts.after(v);
+    changed({ structural: !!opts.structural });
+  };
+  el.addEventListener(kind === "bool" || kind.startsWith("select") ? "change" : "input", commit);
+  return el;
+}
+
+/** A labelled form row: <label>text <input></label> with an optional unit/hint. */
+function labelled(text, input, hint) {
+  return h(
+    "label",
+    { class: "field" },
+    h("span", { class: "label" }, text),
+    input,
+    hint ? h("span", { class: "hint" }, hint) : null,
+  );
+}
+
+// ------------------------------------------------------------------ validation messages
+
+function clearError(path) {
+  state.errors = state.errors.filter((e) => e.path !== path);
+  const root = state.root;
+  if (!root) return;
+  for (const msg of root.querySelectorAll(".field-error")) {
+    if (msg.dataset.errorFor === path) msg.remove();
+  }
+  for (const el of root.querySelectorAll("[data-path].invalid")) {
+    if (el.dataset.path === path) {
+      el.classList.remove("invalid");
+      el.removeAttribute("aria-invalid");
+    }
+  }
+  renderErrorSummary();
+}
+
+/** The element showing `path`, or the nearest ancestor path that has one. */
+function targetFor(path) {
+  let parts = parsePath(path);
+  while (parts.length) {
+    const p = formatPath(parts);
+    const el = [...state.root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === p);
+    if (el) return el;
+    parts = parts.slice(0, -1);
+  }
+  return null;
+}
+
+export function showErrors(detail) {
+  state.errors = detail.map((d) => ({ path: detailPath(d), msg: d.msg || String(d) }));
+  if (state.root) {
+    applyErrors();
+    renderErrorSummary();
+  }
+}
+
+function applyErrors() {
+  const root = state.root;
+  for (const msg of root.querySelectorAll(".field-error")) msg.remove();
+  for (const el of root.querySelectorAll(".invalid")) {
+    el.classList.remove("invalid");
+    el.removeAttribute("aria-invalid");
+  }
+  state.errors.forEach((err, k) => {
+    const el = targetFor(err.path);
+    if (!el) return;
+    const exact = el.dataset.path === err.path;
+    const id = `field-error-${k}`;
+    const msg = h(
+      "div",
+      { class: "field-error", id, role: "alert", dataset: { errorFor: err.path } },
+      exact ? err.msg : `${err.path}: ${err.msg}`,
+    );
+    el.classList.add("invalid");
+    if (/^(INPUT|SELECT|TEXTAREA)$/.test(el.tagName)) {
+      el.setAttribute("aria-invalid", "true");
+      el.setAttribute("aria-describedby", id);
+      el.insertAdjacentElement("afterend", msg);
+    } else {
+      el.append(msg);
+    }
+  });
+}
+
+function renderErrorSummary() {
+  const box = state.root && state.root.querySelector("#editor-errors");
+  if (!box) return;
+  clear(box);
+  box.hidden = state.errors.length === 0;
+  if (!state.errors.length) return;
+  box.append(
+    h("h3", {}, `The service rejected this train: ${state.errors.length} problem(s)`),
+    h(
+      "ul",
+      {},
+      state.errors.map((err) =>
+        h(
+          "li",
+          {},
+          h(
+            "button",
+            {
+              type: "button",
+              class: "link",
+              onclick: () => {
+                const el = targetFor(err.path);
+                if (el) {
+                  el.scrollIntoView({ block: "center" });
+                  if (el.focus) el.focus();
+                }
+              },
+            },
+            err.path,
+          ),
+          ": ",
+          err.msg,
+        ),
+      ),
+    ),
+  );
+}
+
+// ------------------------------------------------------------------ the sections
+
+function toolbar() {
+  const presetSelect = h(
+    "select",
+    { id: "preset-select", "aria-label": "Preset" },
+    state.presets.map((p) => h("option", { value: p.name }, p.title ? `${p.name} — ${p.title}` : p.name)),
+  );
+  if (state.presets.some((p) => p.name === "paper")) presetSelect.value = "paper";
+  const importInput = h("input", {
+    type: "file",
+    id: "import-json",
+    accept: ".json,application/json",
+    class: "visually-hidden",
+    onchange: async (event) => {
+      const file = event.target.files[0];
+      if (!file) return;
+      try {
+        setConsist(JSON.parse(await file.text()));
+        toast(`Imported ${file.name}`);
+      } catch (err) {
+        toast(`${file.name} is not valid JSON: ${err.message}`, "error");
+      }
+      event.target.value = "";
+    },
+  });
+  return h(
+    "div",
+    { class: "card toolbar-card" },
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "preset-select" }, "Start from"),
+      presetSelect,
+      h("button", { type: "button", id: "load-preset", onclick: () => loadPreset(presetSelect.value) }, "Load preset"),
+      h(
+        "button",
+        { type: "button", id: "new-train", onclick: () => setConsist(emptyConsist()) },
+        "Empty train",
+      ),
+      h("span", { class: "sep" }),
+      h("label", { class: "button", for: "import-json", tabindex: "0", onkeydown: keyClick }, "Import JSON…"),
+      importInput,
+      h(
+        "button",
+        {
+          type: "button",
+          id: "export-json",
+          onclick: () => saveJson(state.consist, `${slug(state.consist.name)}.json`),
+        },
+        "Export JSON",
+      ),
+      h("span", { class: "spacer" }),
+      h("button", { type: "button", class: "primary", id: "run-button", onclick: runConsist }, "Run simulation ▶"),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      labelled("Name", field("name", "text", { size: 60, id: "consist-name" })),
+      h("span", { id: "train-stats", class: "stats" }),
+    ),
+    h("div", { id: "editor-errors", class: "error-summary", role: "alert", hidden: true }),
+  );
+}
+
+function keyClick(event) {
+  if (event.key === "Enter" || event.key === " ") {
+    event.preventDefault();
+    event.currentTarget.click();
+  }
+}
+
+function updateStats() {
+  const el = state.root && state.root.querySelector("#train-stats");
+  if (!el) return;
+  const s = trainStats(state.consist);
+  el.textContent = `${s.vehicles} vehicles · ${s.couplings} couplings · ${fmt(s.mass_t, 1)} t · ${fmt(s.length_m, 1)} m over buffers`;
+}
+
+function curveNames() {
+  return Object.keys(state.consist.brake_system.fill_curves || {});
+}
+
+function vehicleRow(v, k) {
+  const p = `vehicles[${k}]`;
+  const brake = v.brake || {};
+  const byForce = brake.max_force_kn !== undefined && brake.max_force_kn !== null;
+  const valuePath = byForce ? `${p}.brake.max_force_kn` : `${p}.brake.adhesion_coefficient`;
+  const defaultCurve = state.consist.brake_system.default_fill_curve;
+  const mode = h(
+    "select",
+    { "aria-label": `vehicle ${k + 1} brake force from`, dataset: { path: `${p}.brake` } },
+    h("option", { value: "mu", selected: !byForce }, "adhesion μ"),
+    h("option", { value: "force", selected: byForce }, "max force kN"),
+  );
+  mode.addEventListener("change", () => {
+    const mass = Number(v.mass_t) || 0;
+    if (mode.value === "force") {
+      const mu = Number(brake.adhesion_coefficient) || 0.12;
+      delete v.brake.adhesion_coefficient;
+      v.brake.max_force_kn = Math.round(mu * mass * G * 10) / 10;
+    } else {
+      const force = Number(brake.max_force_kn) || 0;
+      delete v.brake.max_force_kn;
+      v.brake.adhesion_coefficient = mass > 0 && force > 0 ? Math.round((force / (mass * G)) * 1000) / 1000 : 0.12;
+    }
+    changed({ structural: true });
+  });
+  const selectBox = h("input", {
+    type: "checkbox",
+    checked: state.selected.has(k),
+    "aria-label": `select vehicle ${k + 1}`,
+    dataset: { select: k },
+    onchange: (e) => {
+      if (e.target.checked) state.selected.add(k);
+      else state.selected.delete(k);
+      updateSelectionButtons();
+    },
+  });
+  const act = (label, text, fn, disabled) =>
+    h("button", { type: "button", class: "icon", title: label, "aria-label": `${label} vehicle ${k + 1}`, dataset: { action: label, index: k }, disabled, onclick: fn }, text);
+  return h(
+    "tr",
+    {},
+    h("td", {}, selectBox),
+    h("td", { class: "num", dataset: { path: p } }, String(k + 1)),
+    h("td", {}, field(`${p}.name`, "text", { label: `vehicle ${k + 1} name`, size: 14 })),
+    h(
+      "td",
+      {},
+      field(`${p}.kind`, "select", { label: `vehicle ${k + 1} kind`, options: VEHICLE_KINDS.map((x) => [x, x]) }),
+    ),
+    h("td", {}, field(`${p}.mass_t`, "num", { label: `vehicle ${k + 1} mass [t]`, class: "w-num" })),
+    h("td", {}, field(`${p}.length_m`, "num", { label: `vehicle ${k + 1} length over buffers [m]`, class: "w-num" })),
+    h(
+      "td",
+      { class: "center" },
+      field(`${p}.brake.enabled`, "bool", { label: `vehicle ${k + 1} brake on`, default: true, structural: true }),
+    ),
+    h("td", {}, mode),
+    h(
+      "td",
+      {},
+      field(valuePath, "num", {
+        label: `vehicle ${k + 1} ${byForce ? "max brake force [kN]" : "adhesion coefficient"}`,
+        class: "w-num",
+        disabled: brake.enabled === false,
+      }),
+    ),
+    h(
+      "td",
+      {},
+      field(`${p}.brake.fill_curve`, "select?", {
+        label: `vehicle ${k + 1} fill curve`,
+        options: [["", `default${defaultCurve ? ` (${defaultCurve})` : ""}`], ...curveNames().map((n) => [n, n])],
+        disabled: brake.enabled === false,
+      }),
+    ),
+    state.showResistance
+      ? ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"].map((key) =>
+          h("td", {}, field(`${p}.resistance.${key}`, "inherit", { label: `vehicle ${k + 1} resistance ${key}`, class: "w-num", placeholder: "0" })),
+        )
+      : null,
+    h(
+      "td",
+      { class: "actions" },
+      act("Move up", "↑", () => moveVehicle(k, -1), k === 0),
+      act("Move down", "↓", () => moveVehicle(k, 1), k === state.consist.vehicles.length - 1),
+      act("Duplicate", "copy", () => insertVehicles(k + 1, copiesOf([v], state.consist.vehicles, 1))),
+      act("Remove", "✕", () => removeVehicles([k]), state.consist.vehicles.length <= 1),
+    ),
+  );
+}
+
+function insertVehicles(at, vehicles) {
+  state.consist.vehicles.splice(at, 0, ...vehicles);
+  state.selected.clear();
+  state.errors = [];
+  changed({ structural: true });
+}
+
+function moveVehicle(k, delta) {
+  const vs = state.consist.vehicles;
+  const j = k + delta;
+  if (j < 0 || j >= vs.length) return;
+  [vs[k], vs[j]] = [vs[j], vs[k]];
+  state.selected.clear();
+  state.errors = [];
+  changed({ structural: true });
+  // keep the keyboard on the moved vehicle's button
+  const btn = state.root.querySelector(`[data-action="${delta < 0 ? "Move up" : "Move down"}"][data-index="${j}"]`);
+  if (btn && !btn.disabled) btn.focus();
+}
+
+function removeVehicles(indices) {
+  const drop = new Set(indices);
+  if (drop.size >= state.consist.vehicles.length) {
+    toast("A train needs at least one vehicle", "error");
+    return;
+  }
+  state.consist.vehicles = state.consist.vehicles.filter((_, k) => !drop.has(k));
+  state.selected.clear();
+  state.errors = [];
+  changed({ structural: true });
+}
+
+function updateSelectionButtons() {
+  const none = state.selected.size === 0;
+  for (const id of ["repeat-selected", "remove-selected"]) {
+    const b = state.root.querySelector(`#${id}`);
+    if (b) b.disabled = none;
+  }
+  const count = state.root.querySelector("#selection-count");
+  if (count) count.textContent = none ? "no vehicle selected" : `${state.selected.size} selected`;
+}
+
+function vehiclesCard() {
+  const vs = state.consist.vehicles;
+  const timesInput = h("input", { type: "number", id: "repeat-times", min: 1, step: 1, value: 1, class: "w-int", "aria-label": "repeat how many times" });
+  const selectAll = h("input", {
+    type: "checkbox",
+    "aria-label": "select all vehicles",
+    checked: vs.length > 0 && state.selected.size === vs.length,
+    onchange: (e) => {
+      state.selected = new Set(e.target.checked ? vs.map((_, k) => k) : []);
+      for (const box of state.root.querySelectorAll("[data-select]")) box.checked = e.target.checked;
+      updateSelectionButtons();
+    },
+  });
+  const card = h(
+    "section",
+    { class: "card", id: "vehicles-card", "aria-labelledby": "vehicles-title" },
+    h(
+      "div",
+      { class: "card-head" },
+      h("h2", { id: "vehicles-title" }, "Vehicles"),
+      h("span", { class: "hint" }, "numbered from the front; coupling i joins vehicle i and i+1"),
+    ),
+    h(
+      "div",
+      { class: "table-scroll tall", dataset: { path: "vehicles" } },
+      h(
+        "table",
+        { class: "grid", id: "vehicles-table" },
+        h(
+          "thead",
+          {},
+          h(
+            "tr",
+            {},
+            h("th", {}, selectAll),
+            h("th", {}, "#"),
+            h("th", {}, "Name"),
+            h("th", {}, "Kind"),
+            h("th", {}, "Mass [t]"),
+            h("th", {}, "Length [m]"),
+            h("th", {}, "Brake"),
+            h("th", {}, "Brake force from"),
+            h("th", {}, "μ / kN"),
+            h("th", {}, "Fill curve"),
+            state.showResistance
+              ? [h("th", { title: "Davis a" }, "a [N]"), h("th", { title: "Davis b" }, "b [N·s/m]"), h("th", { title: "Davis c" }, "c [N·s²/m²]")]
+              : null,
+            h("th", {}, ""),
+          ),
+        ),
+        h("tbody", {}, vs.map((v, k) => vehicleRow(v, k))),
+      ),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h(
+        "button",
+        {
+          type: "button",
+          id: "add-vehicle",
+          onclick: () => {
+            const last = vs[vs.length - 1];
+            const add = last ? copiesOf([last], vs, 1) : [newVehicle(1, "locomotive")];
+            if (last && last.kind === "locomotive") add[0] = newVehicle(vs.length, "coach");
+            insertVehicles(vs.length, add);
+          },
+        },
+        "Add vehicle",
+      ),
+      h("span", { class: "sep" }),
+      h("span", { id: "selection-count", class: "hint" }),
+      h("label", { class: "inline", for: "repeat-times" }, "Repeat selected"),
+      timesInput,
+      h(
+        "button",
+        {
+          type: "button",
+          id: "repeat-selected",
+          onclick: () => {
+            const times = Math.max(1, Math.floor(Number(timesInput.value) || 1));
+            const picked = [...state.selected].sort((a, b) => a - b);
+            const block = picked.map((k) => vs[k]);
+            insertVehicles(picked[picked.length - 1] + 1, copiesOf(block, vs, times));
+            toast(`Added ${block.length * times} vehicle(s)`);
+          },
+        },
+        "times",
+      ),
+      h("button", { type: "button", id: "remove-selected", onclick: () => removeVehicles([...state.selected]) }, "Remove selected"),
+      h("span", { class: "spacer" }),
+      h(
+        "label",
+        { class: "inline" },
+        h("input", {
+          type: "checkbox",
+          id: "show-resistance",
+          checked: state.showResistance,
+          onchange: (e) => {
+            state.showResistance = e.target.checked;
+            render();
+          },
+        }),
+        " running resistance columns (Davis a + b·v + c·v²)",
+      ),
+    ),
+  );
+  return card;
+}
+
+const DEVICE_FIELDS = [
+  ["elastic_n_per_m", "elastic k [N/m]", "num"],
+  ["friction_n_per_m", "friction k_f [N/m]", "num"],
+  ["stroke_limit_mm", "stroke limit [mm]", "num?"],
+  ["solid_stiffness_n_per_m", "solid stiffness [N/m]", "num?"],
+];
+
+function couplingsCard() {
+  const c = state.consist.couplings;
+  const d = c.default || {};
+  const deviceRows = ["buffer", "draw_gear"].map((dev) =>
+    h(
+      "tr",
+      {},
+      h("th", { scope: "row", dataset: { path: `couplings.default.${dev}` } }, dev === "buffer" ? "Buffers (compression)" : "Draw gear (tension)"),
+      DEVICE_FIELDS.map(([key, label, kind]) =>
+        h("td", {}, field(`couplings.default.${dev}.${key}`, kind, { label: `default ${dev} ${label}`, class: "w-big", placeholder: kind === "num?" ? "none" : undefined })),
+      ),
+    ),
+  );
+  const overrideKeys = [
+    ...["buffer", "draw_gear"].flatMap((dev) => DEVICE_FIELDS.map(([key, label]) => [`${dev}.${key}`, `${dev === "buffer" ? "buf" : "draw"} ${label}`])),
+    ["friction_scale_s_per_m", "u [s/m]"],
+    ["slack_mm", "slack [mm]"],
+  ];
+  const overrides = c.overrides || [];
+  const n = state.consist.vehicles.length;
+  const overrideTable = h(
+    "div",
+    { class: "table-scroll", dataset: { path: "couplings.overrides" } },
+    h(
+      "table",
+      { class: "grid compact", id: "overrides-table" },
+      h(
+        "thead",
+        {},
+        h("tr", {}, h("th", {}, "Coupling #"), overrideKeys.map(([, label]) => h("th", {}, label)), h("th", {}, "")),
+      ),
+      h(
+        "tbody",
+        {},
+        overrides.map((ov, k) =>
+          h(
+            "tr",
+            {},
+            h("td", { dataset: { path: `couplings.overrides[${k}]` } }, field(`couplings.overrides[${k}].index`, "int", { label: `override ${k + 1} coupling number`, class: "w-int", min: 1 })),
+            overrideKeys.map(([key, label]) =>
+              h(
+                "td",
+                {},
+                field(`couplings.overrides[${k}].${key}`, "inherit", {
+                  label: `override ${k + 1} ${label}`,
+                  class: "w-big",
+                  placeholder: showValue(getPath(d, parsePath(key))) || "—",
+                }),
+              ),
+            ),
+            h(
+              "td",
+              {},
+              h(
+                "button",
+                {
+                  type: "button",
+                  class: "icon",
+                  "aria-label": `remove override ${k + 1}`,
+                  onclick: () => {
+                    overrides.splice(k, 1);
+                    state.errors = [];
+                    changed({ structural: true });
+                  },
+                },
+                "✕",
+              ),
+            ),
+          ),
+        ),
+      ),
+    ),
+  );
+  return h(
+    "section",
+    { class: "card", id: "couplings-card", "aria-labelledby": "couplings-title" },
+    h(
+      "div",
+      { class: "card-head" },
+      h("h2", { id: "couplings-title" }, "Couplings"),
+      h("span", { class: "hint" }, "F = k·Δ + k_f·|Δ|·tanh(u·Δ̇) on each side (paper eq. 3, MODEL.md §2)"),
+    ),
+    h("h3", { dataset: { path: "couplings.default" } }, "Default device (every coupling)"),
+    h(
+      "table",
+      { class: "grid compact", id: "coupling-default" },
+      h("thead", {}, h("tr", {}, h("th", {}, ""), DEVICE_FIELDS.map(([, label]) => h("th", {}, label)))),
+      h("tbody", {}, deviceRows),
+    ),
+    h(
+      "div",
+      { class: "form-row" },
+      labelled("Friction scale u [s/m]", field("couplings.default.friction_scale_s_per_m", "num", { class: "w-big" })),
+      labelled("Slack [mm]", field("couplings.default.slack_mm", "num", { class: "w-num" }), "0 = tightened couplers (paper)"),
+    ),
+    h("h3", {}, "Per-coupling overrides ", h("span", { class: "hint" }, `empty = as default; coupling numbers 1…${Math.max(n - 1, 1)}`)),
+    overrides.length ? overrideTable : h("p", { class: "hint", dataset: { path: "couplings.overrides" } }, "No overrides: every coupling uses the default device."),
+    h(
+      "div",
+      { class: "toolbar" },
+      h(
+        "button",
+        {
+          type: "button",
+          id: "add-override",
+          onclick: () => {
+            const used = new Set(overrides.map((o) => o.index));
+            let index = 1;
+            while (used.has(index) && index < n - 1) index += 1;
+            overrides.push({ index });
+            changed({ structural: true });
+          },
+        },
+        "Add override",
+      ),
+    ),
+  );
+}
+
+function renameCurve(oldName, newName) {
+  const bs = state.consist.brake_system;
+  if (!newName || newName === oldName) return;
+  if (bs.fill_curves[newName]) {
+    toast(`There is already a curve named ${newName}`, "error");
+    render();
+    return;
+  }
+  const curves = {};
+  for (const [name, curve] of Object.entries(bs.fill_curves)) curves[name === oldName ? newName : name] = curve;
+  bs.fill_curves = curves;
+  if (bs.default_fill_curve === oldName) bs.default_fill_curve = newName;
+  for (const v of state.consist.vehicles) if (v.brake && v.brake.fill_curve === oldName) v.brake.fill_curve = newName;
+  state.csvNotes[newName] = state.csvNotes[oldName];
+  changed({ structural: true });
+}
+
+function applyCsv(name, text, source) {
+  const parsed = parseFillCurveCsv(text);
+  state.csvNotes[name] = { notes: parsed.notes, errors: parsed.errors, source };
+  if (!parsed.errors.length) {
+    state.consist.brake_system.fill_curves[name] = { points: parsed.points };
+    state.errors = state.errors.filter((e) => !e.path.startsWith(`brake_system.fill_curves.${name}`));
+    toast(`Fill curve ${name}: ${parsed.points.length} points from ${source}`);
+  }
+  changed({ structural: true });
+}
+
+function curveCard(name) {
+  const base = `brake_system.fill_curves.${name}`;
+  const curve = state.consist.brake_system.fill_curves[name] || {};
+  const points = Array.isArray(curve.points) ? curve.points : [];
+  const note = state.csvNotes[name];
+  const nameInput = h("input", { type: "text", value: name, size: 10, "aria-label": `name of fill curve ${name}`, dataset: { path: base, curveName: name } });
+  nameInput.addEventListener("change", () => renameCurve(name, nameInput.value.trim()));
+  const paste = h("textarea", { rows: 3, cols: 22, placeholder: "paste CSV: seconds, p/p_max", "aria-label": `CSV for fill curve ${name}`, dataset: { csvPaste: name } });
+  const upload = h("input", {
+    type: "file",
+    accept: ".csv,.tsv,.txt,text/csv,text/plain",
+    id: `csv-upload-${slug(name)}`,
+    class: "visually-hidden",
+    dataset: { csvUpload: name },
+    onchange: async (e) => {
+      const file = e.target.files[0];
+      if (file) applyCsv(name, await file.text(), file.name);
+    },
+  });
+  return h(
+    "div",
+    { class: "curve", dataset: { curve: name } },
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline" }, "Curve ", nameInput),
+      h("span", { class: "hint" }, `${points.length} points`),
+      h("span", { class: "spacer" }),
+      h(
+        "button",
+        {
+          type: "button",
+          class: "icon",
+          "aria-label": `remove fill curve ${name}`,
+          title: "Remove curve",
+          onclick: () => {
+            delete state.consist.brake_system.fill_curves[name];
+            const bs = state.consist.brake_system;
+            if (bs.default_fill_curve === name) bs.default_fill_curve = curveNames()[0] ?? null;
+            changed({ structural: true });
+          },
+        },
+        "✕",
+      ),
+    ),
+    h(
+      "div",
+      { class: "curve-body" },
+      h(
+        "div",
+        { class: "table-scroll points", dataset: { path: `${base}.points` } },
+        h(
+          "table",
+          { class: "grid compact" },
+          h("thead", {}, h("tr", {}, h("th", {}, "t [s]"), h("th", {}, "p/p_max"), h("th", {}, ""))),
+          h(
+            "tbody",
+            {},
+            points.map((pt, j) =>
+              h(
+                "tr",
+                { dataset: { path: `${base}.points[${j}]` } },
+                h("td", {}, field(`${base}.points[${j}][0]`, "num", { label: `${name} point ${j + 1} time [s]`, class: "w-num", after: refreshFillPreview })),
+                h("td", {}, field(`${base}.points[${j}][1]`, "num", { label: `${name} point ${j + 1} fraction`, class: "w-num", after: refreshFillPreview })),
+                h(
+                  "td",
+                  {},
+                  h(
+                    "button",
+                    {
+                      type: "button",
+                      class: "icon",
+                      "aria-label": `remove point ${j + 1} of ${name}`,
+                      onclick: () => {
+                        points.splice(j, 1);
+                        changed({ structural: true });
+                      },
+                    },
+                    "✕",
+                  ),
+                ),
+              ),
+            ),
+          ),
+        ),
+      ),
+      h(
+        "div",
+        { class: "csv-box" },
+        paste,
+        h(
+          "div",
+          { class: "row-actions" },
+          h("button", { type: "button", onclick: () => applyCsv(name, paste.value, "pasted text") }, "Use pasted CSV"),
+          h("label", { class: "button", for: upload.id, tabindex: "0", onkeydown: keyClick }, "Upload CSV…"),
+          upload,
+          h(
+            "button",
+            {
+              type: "button",
+              onclick: () => {
+                points.push(points.length ? [Number(points[points.length - 1][0]) + 1, 1] : [0, 0]);
+                changed({ structural: true });
+              },
+            },
+            "Add point",
+          ),
+          h("button", { type: "button", class: "ghost", onclick: () => { paste.value = fillCurveToCsv(points); } }, "Copy to box"),
+        ),
+        note
+          ? h(
+              "div",
+              { class: note.errors.length ? "error-text" : "hint", dataset: { csvNote: name } },
+              note.errors.length ? note.errors.join("; ") : `${note.source}: ${note.notes.join("; ") || "read"}`,
+            )
+          : null,
+      ),
+    ),
+  );
+}
+
+function refreshFillPreview() {
+  const el = state.root && state.root.querySelector("#plot-fill-preview");
+  if (el) plotFillCurves(el, state.consist.brake_system.fill_curves || {});
+}
+
+function brakeCard() {
+  const bs = state.consist.brake_system;
+  const names = curveNames();
+  return h(
+    "section",
+    { class: "card", id: "brakes-card", "aria-labelledby": "brakes-title" },
+    h(
+      "div",
+      { class: "card-head" },
+      h("h2", { id: "brakes-title" }, "Brake system"),
+      h("span", { class: "hint" }, "vehicle i starts at t_i = brake start + d_i / wave speed; B_i = B_max · φ(t − t_i) (MODEL.md §3)"),
+    ),
+    h(
+      "div",
+      { class: "form-row" },
+      labelled("Wave speed [m/s]", field("brake_system.wave_speed_m_s", "num", { class: "w-num", id: "wave-speed" }), "paper: 250"),
+      labelled("Brake valve vehicle #", field("brake_system.valve_vehicle", "int", { class: "w-int", min: 1 })),
+      labelled(
+        "Default fill curve",
+        field("brake_system.default_fill_curve", "select-null", {
+          options: [["", "(none)"], ...names.map((n) => [n, n])],
+          structural: true,
+        }),
+      ),
+    ),
+    h(
+      "div",
+      { class: "split" },
+      h(
+        "div",
+        { dataset: { path: "brake_system.fill_curves" } },
+        h("h3", {}, "Fill curves ", h("span", { class: "hint" }, "cylinder pressure p/p_max vs seconds since the distributor started")),
+        names.map((name) => curveCard(name)),
+        h(
+          "div",
+          { class: "toolbar" },
+          h(
+            "button",
+            {
+              type: "button",
+              id: "add-curve",
+              onclick: () => {
+                let k = names.length + 1;
+                while (state.consist.brake_system.fill_curves[`curve ${k}`]) k += 1;
+                state.consist.brake_system.fill_curves[`curve ${k}`] = { points: [[0, 0], [4, 1]] };
+                if (!bs.default_fill_curve) bs.default_fill_curve = `curve ${k}`;
+                changed({ structural: true });
+              },
+            },
+            "Add curve",
+          ),
+        ),
+      ),
+      h("div", { class: "plot small", id: "plot-fill-preview", role: "img", "aria-label": "fill curve preview" }),
+    ),
+  );
+}
+
+function scenarioCard() {
+  const s = state.consist.scenario;
+  const gradient = s.track.gradient;
+  return h(
+    "section",
+    { class: "card", id: "scenario-card", "aria-labelledby": "scenario-title" },
+    h("div", { class: "card-head" }, h("h2", { id: "scenario-title" }, "Scenario and solver")),
+    h(
+      "div",
+      { class: "form-row" },
+      labelled("Initial speed [km/h]", field("scenario.initial_speed_kmh", "num", { class: "w-num", id: "initial-speed" })),
+      labelled("Brake start [s]", field("scenario.brake_start_s", "num", { class: "w-num" })),
+      labelled(
+        "End",
+        field("scenario.end", "select", {
+          options: [["standstill", "at standstill"], ["duration", "after a duration"]],
+          structural: true,
+          id: "scenario-end",
+        }),
+      ),
+      labelled("Duration [s]", field("scenario.duration_s", "num?", { class: "w-num", id: "duration", disabled: s.end !== "duration", placeholder: s.end === "duration" ? "" : "n/a" })),
+      labelled("Max duration [s]", field("scenario.max_duration_s", "num", { class: "w-num" })),
+      labelled("Output every [s]", field("scenario.output_interval_s", "num", { class: "w-num" })),
+      labelled("Solver", field("solver.method", "select", { options: SOLVER_METHODS.map((m) => [m, m]) })),
+      labelled("rtol", field("solver.rtol", "num", { class: "w-num" })),
+    ),
+    h(
+      "div",
+      { class: "split" },
+      h(
+        "div",
+        {},
+        h("h3", {}, "Gradient profile ", h("span", { class: "hint" }, "‰, positive uphill; from_m is measured from the train's front at t = 0, ahead positive")),
+        h(
+          "div",
+          { class: "table-scroll", dataset: { path: "scenario.track.gradient" } },
+          h(
+            "table",
+            { class: "grid compact", id: "gradient-table" },
+            h("thead", {}, h("tr", {}, h("th", {}, "from [m]"), h("th", {}, "gradient [‰]"), h("th", {}, ""))),
+            h(
+              "tbody",
+              {},
+              gradient.map((seg, j) =>
+                h(
+                  "tr",
+                  { dataset: { path: `scenario.track.gradient[${j}]` } },
+                  h("td", {}, field(`scenario.track.gradient[${j}].from_m`, "num", { label: `segment ${j + 1} from [m]`, class: "w-num", after: refreshGradientPreview })),
+                  h("td", {}, field(`scenario.track.gradient[${j}].permille`, "num", { label: `segment ${j + 1} gradient [‰]`, class: "w-num", after: refreshGradientPreview })),
+                  h(
+                    "td",
+                    {},
+                    h(
+                      "button",
+                      {
+                        type: "button",
+                        class: "icon",
+                        "aria-label": `remove gradient segment ${j + 1}`,
+                        disabled: gradient.length <= 1,
+                        onclick: () => {
+                          gradient.splice(j, 1);
+                          changed({ structural: true });
+                        },
+                      },
+                      "✕",
+                    ),
+                  ),
+                ),
+              ),
+            ),
+          ),
+        ),
+        h(
+          "div",
+          { class: "toolbar" },
+          h(
+            "button",
+            {
+              type: "button",
+              id: "add-gradient",
+              onclick: () => {
+                const last = gradient[gradient.length - 1];
+                gradient.push({ from_m: (Number(last && last.from_m) || 0) + 1000, permille: 0 });
+                changed({ structural: true });
+              },
+            },
+            "Add segment",
+          ),
+        ),
+      ),
+      h("div", { class: "plot small", id: "plot-gradient-preview", role: "img", "aria-label": "gradient profile preview" }),
+    ),
+  );
+}
+
+function refreshGradientPreview() {
+  const el = state.root && state.root.querySelector("#plot-gradient-preview");
+  if (el) plotGradient(el, state.consist.scenario.track.gradient || []);
+}
+
+// ------------------------------------------------------------------ actions
+
+async function loadPreset(name) {
+  try {
+    setConsist(await api.preset(name));
+    toast(`Loaded preset ${name}`);
+  } catch (err) {
+    toast(`Could not load preset ${name}: ${err.message}`, "error");
+  }
+}
+
+let onSubmitted = null;
+
+async function runConsist() {
+  const button = state.root.querySelector("#run-button");
+  button.disabled = true;
+  try {
+    const run = await api.submit(clone(state.consist));
+    state.errors = [];
+    renderErrorSummary();
+    toast(run.cached ? "Same train already computed: reusing the stored result" : "Run submitted");
+    if (onSubmitted) onSubmitted(run);
+  } catch (err) {
+    if (err instanceof ApiError && err.status === 422 && Array.isArray(err.detail)) {
+      showErrors(err.detail);
+      const box = state.root.querySelector("#editor-errors");
+      box.scrollIntoView({ block: "nearest" });
+      toast(`The service rejected the train: ${err.detail.length} problem(s), shown next to the fields`, "error");
+    } else {
+      toast(`Could not submit: ${err.message}`, "error");
+    }
+  } finally {
+    button.disabled = false;
+  }
+}
+
+// ------------------------------------------------------------------ rendering
+
+function render() {
+  const root = state.root;
+  const focused = document.activeElement;
+  const focusPath = focused && focused.dataset ? focused.dataset.path : null;
+  const focusId = focused && focused.id;
+  const scroll = window.scrollY;
+  clear(root);
+  root.append(toolbar(), vehiclesCard(), couplingsCard(), brakeCard(), scenarioCard());
+  updateStats();
+  updateSelectionButtons();
+  applyErrors();
+  renderErrorSummary();
+  refreshFillPreview();
+  refreshGradientPreview();
+  const again =
+    (focusPath && [...root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === focusPath)) ||
+    (focusId && root.querySelector(`#${CSS.escape(focusId)}`));
+  if (again && again.focus) again.focus({ preventScroll: true });
+  window.scrollTo(0, scroll);
+}
+
+/** Mount the editor into `root`; `submitted(run)` is called after a successful POST. */
+export async function mountEditor(root, { submitted }) {
+  state.root = root;
+  onSubmitted = submitted;
+  try {
+    const listed = await api.presets();
+    state.presets = normalisePresetList(listed);
+  } catch (err) {
+    state.presets = [];
+    toast(`Could not list presets: ${err.message}`, "error");
+  }
+  if (!state.consist) {
+    const draft = loadDraft();
+    if (draft) setConsist(draft);
+    else if (state.presets.some((p) => p.name === "paper")) {
+      try {
+        setConsist(await api.preset("paper"));
+      } catch {
+        setConsist(emptyConsist());
+      }
+    } else setConsist(emptyConsist());
+  }
+  render();
+}
+
+export function rerender() {
+  if (state.root) render();
+}
+
+/** GET /presets may list names, or objects with a name (and a title/description). */
+function normalisePresetList(listed) {
+  const items = Array.isArray(listed) ? listed : listed.items || listed.presets || Object.keys(listed);
+  return items.map((p) =>
+    typeof p === "string" ? { name: p, title: "" } : { name: p.name, title: p.title || p.description || p.consist_name || "" },
+  );
+}
