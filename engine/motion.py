@@ -155,6 +155,7 @@ def evaluate(
     dY,
     jac,
     dYdt,
+    work,
 ):
     """Right-hand side dY/dt, Jacobian coefficients and dF/dt (MODEL.md §4).
 
@@ -171,15 +172,19 @@ def evaluate(
                    D_i = d(B_i s + R_i)/dv_i, dWf_i/dy_i, dWf_i/dw_i (couplings),
                    dWb/dv_i, dWr/dv_i, a_i (accelerations, vehicles)
     dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up)
+
+    work : (3, n + 1) scratch space (speeds, forces, da/dt), so that nothing is allocated
     """
     n = vehicles.shape[0]
     nc = n - 1
-    v = np.empty(n)
+    v = work[0]
     speeds(Y, n, v)
     x1 = Y[2 * nc + 1]
 
     # couplings: force law of paper eq. 3; force[i] is F_i with F_0 = F_n = 0
-    force = np.zeros(n + 1)
+    force = work[1]
+    force[0] = 0.0
+    force[n] = 0.0
     for i in range(nc):
         w = Y[nc + i]
         f, fr, k, c, k_fr = coupling_force(Y[i], w, couplings[i])
@@ -194,7 +199,7 @@ def evaluate(
     brake_power = 0.0
     resistance_power = 0.0
     brake_power_dt = 0.0
-    da_dt = np.zeros(n)
+    da_dt = work[2]
     shift = 0.0  # sum of the strokes ahead of vehicle i: it has run x1 - shift
     for i in range(n):
         m = vehicles[i, V_MASS]
@@ -260,24 +265,25 @@ def evaluate(
 
 
 @njit(cache=True)
-def solve_linear(alpha, vehicles, jac, r, out):
+def solve_linear(alpha, vehicles, jac, r, out, work):
     """Solve (alpha*I - J) out = r for the Jacobian J of `evaluate` at one state.
 
     J is dense in the stroke-rate coordinates but banded in absolute speeds, so the
     system is transformed (v_{i+1} = v_i - w_i), reduced onto the speeds and solved as a
     symmetric positive definite tridiagonal system (Thomas algorithm, no pivoting needed:
     the mass-scaled matrix is M*alpha + C + D + K/alpha with K, C, D >= 0).
+    `work` is (5, n) scratch space.
     """
     n = vehicles.shape[0]
     nc = n - 1
-    rv = np.empty(n)
+    rv = work[0]
     rv[0] = r[2 * nc]
     for i in range(nc):
         rv[i + 1] = rv[i] - r[nc + i]
     inv = 1.0 / alpha
-    diag = np.empty(n)
-    upper = np.empty(n)  # upper[i] couples speed i and i+1
-    rhs = np.empty(n)
+    diag = work[1]
+    upper = work[2]  # upper[i] couples speed i and i+1
+    rhs = work[3]
     for i in range(n):
         m = vehicles[i, 0]
         d = m * alpha + jac[2, i]
@@ -296,7 +302,7 @@ def solve_linear(alpha, vehicles, jac, r, out):
         factor = upper[i - 1] / diag[i - 1]
         diag[i] -= factor * upper[i - 1]
         rhs[i] -= factor * rhs[i - 1]
-    dv = np.empty(n)
+    dv = work[4]
     dv[n - 1] = rhs[n - 1] / diag[n - 1]
     for i in range(n - 2, -1, -1):
         dv[i] = (rhs[i] - upper[i] * dv[i + 1]) / diag[i]

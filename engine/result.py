@@ -68,6 +68,7 @@ def build_result(
     train: Train,
     *,
     samples: np.ndarray,
+    dt: float,
     final_state: np.ndarray,
     t_end: float,
     peaks: np.ndarray,
@@ -79,7 +80,6 @@ def build_result(
     n = train.n
     nc = n - 1
     m = train.mass_kg
-    dt = consist.scenario.output_interval_s
     brakes = train.brakes
 
     # ----- series: states sampled every dt, plus the final state if it falls between

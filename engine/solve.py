@@ -24,7 +24,7 @@ Backends
 ``auto``         the compiled backend.
 
 Tolerances: `rtol` from the consist; absolute tolerances rtol * scale with scales of 1 mm
-for strokes, 1 cm/s for stroke rates, 1 m/s for the lead speed, 10 m for its position and
+for strokes, 0.1 m/s for stroke rates, 1 m/s for the lead speed, 10 m for its position and
 the initial kinetic energy for the work integrals, so that a 100x tighter rtol is a 100x
 tighter run in every component.
 """
@@ -272,11 +272,15 @@ def rodas_advance(
     Ys = np.empty(N)
     rhs = np.empty(N)
     Ynew = np.empty(N)
+    work = np.zeros((3, n + 1))
+    work_solve = np.zeros((5, n))
     ct, cf, co = curve_times, curve_fractions, curve_offsets
     mp, gf, gs = midpoint, gradient_from, gradient_sin
-    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0)
+    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work)
     counters[C_EVALS] += 1
     rejected = False
+    h_acc = 0.0
+    err_acc = 1.0
     nb = breaks.shape[0]
     bidx = 0
     while True:
@@ -310,14 +314,16 @@ def rodas_advance(
                     Ys[j] = acc
                 left = hit and alpha_c[s] == 1.0
                 ts = t_target if left else t + alpha_c[s] * h_try
-                evaluate(ts, Ys, left, vehicles, couplings, ct, cf, co, mp, gf, gs, fs, jacs, fts)
+                evaluate(
+                    ts, Ys, left, vehicles, couplings, ct, cf, co, mp, gf, gs, fs, jacs, fts, work
+                )
                 counters[C_EVALS] += 1
             for j in range(N):
                 acc = fs[j] + h_try * g_c[s] * ft0[j]
                 for q in range(s):
                     acc += c_c[s, q] / h_try * K[q, j]
                 rhs[j] = acc
-            solve_linear(alpha, vehicles, jac0, rhs, K[s])
+            solve_linear(alpha, vehicles, jac0, rhs, K[s], work_solve)
         err = 0.0
         finite = True
         for j in range(N):
@@ -340,7 +346,9 @@ def rodas_advance(
             continue
         if err <= 1.0:
             t_new = t_target if hit else t + h_try
-            evaluate(t_new, Ynew, hit, vehicles, couplings, ct, cf, co, mp, gf, gs, f1, jac1, ft1)
+            evaluate(
+                t_new, Ynew, hit, vehicles, couplings, ct, cf, co, mp, gf, gs, f1, jac1, ft1, work
+            )
             counters[C_EVALS] += 1
             theta = accept_step(
                 t,
@@ -362,17 +370,26 @@ def rodas_advance(
                 for j in range(N):
                     Y[j] = _hermite(theta, h_try, Y[j], f0[j], Ynew[j], f1[j])
                 return STATUS_STANDSTILL, t + theta * h_try, h
-            fac = 6.0 if err == 0.0 else min(6.0, max(0.2, 0.9 * err**-0.25))
+            # step-size control of Hairer's RODAS: the standard estimate, and
+            # Gustafsson's predictive one once there is a previous accepted step
+            quot = min(5.0, max(1.0 / 6.0, err**0.25 / 0.9))
+            if h_acc > 0.0:
+                pred = h_acc / h_try * (err * err / err_acc) ** 0.25 / 0.9
+                quot = max(quot, min(5.0, max(1.0 / 6.0, pred)))
+            h_acc = h_try
+            err_acc = max(1e-2, err)
+            h_new = h_try / quot
             if rejected:
-                fac = min(fac, 1.0)
-            h_new = h_try * fac
+                h_new = min(h_new, h_try)
             if hit and h_new < h and err < 1.0:
                 h_new = h  # a step shortened to land on a corner says little of the next one
             t = t_new
             for j in range(N):
                 Y[j] = Ynew[j]
             if hit:
-                evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0)
+                evaluate(
+                    t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work
+                )
                 counters[C_EVALS] += 1
             else:
                 f0, f1 = f1, f0
@@ -381,7 +398,7 @@ def rodas_advance(
             h = h_new
             rejected = False
         else:
-            h = h_try * max(0.2, 0.9 * err**-0.25)
+            h = h_try / min(5.0, max(1.0 / 6.0, err**0.25 / 0.9))
             counters[C_REJECTED] += 1
             rejected = True
 
@@ -392,7 +409,7 @@ def rodas_advance(
 class _Run:
     """The mutable bookkeeping of one integration, shared by the backends."""
 
-    def __init__(self, consist: Consist, train: Train, rtol: float):
+    def __init__(self, consist: Consist, train: Train, rtol: float, series: bool = True):
         self.consist = consist
         self.train = train
         self.rtol = rtol
@@ -403,13 +420,16 @@ class _Run:
         self.kinetic0 = 0.5 * float(train.mass_kg.sum()) * v0 * v0
         scale = np.empty(train.n_state)
         scale[:nc] = 1e-3
-        scale[nc : 2 * nc] = 1e-2
+        # 0.1 m/s: at rtol 1e-6 the stroke rates are then held to 1e-7 m/s, a thousandth
+        # of the width 1/u = 1e-4 m/s in which the friction term switches (MODEL.md §9)
+        scale[nc : 2 * nc] = 1e-1
         scale[2 * nc] = 1.0
         scale[2 * nc + 1] = 10.0
         scale[2 * nc + 2 :] = max(self.kinetic0, 1.0)
         self.atol = rtol * scale
         self.t_end = consist.t_end_s
-        self.dt = consist.scenario.output_interval_s
+        # without series, sample only the start and the end
+        self.dt = consist.scenario.output_interval_s if series else 2.0 * self.t_end
         self.end_at_standstill = consist.scenario.end == "standstill"
         self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2))
         self.counters = np.zeros(4, dtype=np.int64)
@@ -542,15 +562,16 @@ def _integrate_scipy(run: _Run, method: str, progress: Progress | None) -> str:
     n, N = train.n, train.n_state
     jac_buf = np.zeros((8, n))
     ft_buf = np.empty(N)
+    work = np.zeros((3, n + 1))
 
     def fun(t: float, Y: np.ndarray) -> np.ndarray:
         dY = np.empty(N)
-        evaluate(t, Y, False, *args, dY, jac_buf, ft_buf)
+        evaluate(t, Y, False, *args, dY, jac_buf, ft_buf, work)
         return dY
 
     def jac(t: float, Y: np.ndarray) -> sparse.csc_matrix:
         coeff = np.zeros((8, n))
-        evaluate(t, Y, False, *args, np.empty(N), coeff, np.empty(N))
+        evaluate(t, Y, False, *args, np.empty(N), coeff, np.empty(N), work)
         return sparse.csc_matrix(jacobian_matrix(train, coeff))
 
     solver_class = {"scipy-radau": integrate.Radau, "scipy-bdf": integrate.BDF}[method]
@@ -607,13 +628,19 @@ def _integrate_scipy(run: _Run, method: str, progress: Progress | None) -> str:
     return "end"
 
 
-def simulate(consist: Consist | dict[str, Any], *, progress: Progress | None = None) -> Result:
+def simulate(
+    consist: Consist | dict[str, Any],
+    *,
+    progress: Progress | None = None,
+    series: bool = True,
+) -> Result:
     """Run a consist to its end and return the result (MODEL.md §5, §8).
 
     Parameters
     ----------
     consist : Consist or consist JSON (validated here)
     progress : callable(fraction in [0, 1]), called every few percent of the run
+    series : False to skip the sampled series (peaks and summary are unchanged)
 
     Raises
     ------
@@ -629,7 +656,7 @@ def simulate(consist: Consist | dict[str, Any], *, progress: Progress | None = N
     method = consist.solver.method
     if method == "auto":
         method = "compiled"
-    run = _Run(consist, train, consist.solver.rtol)
+    run = _Run(consist, train, consist.solver.rtol, series)
     _report(progress, 0.0)
     if run.start():
         ending = "standstill"
@@ -642,6 +669,7 @@ def simulate(consist: Consist | dict[str, Any], *, progress: Progress | None = N
         consist,
         train,
         samples=run.samples[: run.counters[C_SAMPLES]],
+        dt=run.dt,
         final_state=run.Y,
         t_end=run.t,
         peaks=run.peaks,
@@ -659,21 +687,28 @@ def simulate(consist: Consist | dict[str, Any], *, progress: Progress | None = N
     return result
 
 
-def _simulate_quiet(consist: Consist | dict[str, Any]) -> Result:
-    return simulate(consist)
+def _simulate_for_batch(consist: Consist | dict[str, Any], series: bool) -> Result:
+    return simulate(consist, series=series)
 
 
 def simulate_many(
-    consists: Iterable[Consist | dict[str, Any]], workers: int | None = None
+    consists: Iterable[Consist | dict[str, Any]],
+    workers: int | None = None,
+    *,
+    series: bool = False,
 ) -> list[Result]:
-    """Run many consists on a process pool (default: one worker per CPU), in order."""
+    """Run many consists on a process pool (default: one worker per CPU), in order.
+
+    Series are left out unless asked for: a study of many runs wants the peaks, and the
+    series of a thousand runs would be gigabytes to send back from the workers.
+    """
     items = list(consists)
     workers = workers or os.cpu_count() or 1
     if workers == 1 or len(items) <= 1:
-        return [simulate(c) for c in items]
+        return [simulate(c, series=series) for c in items]
     with ProcessPoolExecutor(max_workers=workers, initializer=warm_up) as pool:
         chunk = max(1, len(items) // (8 * workers))
-        return list(pool.map(_simulate_quiet, items, chunksize=chunk))
+        return list(pool.map(_simulate_for_batch, items, [series] * len(items), chunksize=chunk))
 
 
 _WARM = False

@@ -1,0 +1,199 @@
+"""`ltdsim bench`: wall time and accuracy of the solvers on the cases of docs/performance.md.
+
+Each case runs several times after a warm-up run; the figure is the median wall time of
+`engine.simulate` (the kernel's own `wall_s` plus building the train and the result).
+Accuracy is the largest deviation of any coupling's compression or tension peak from a run
+of the scipy Radau path at a 100x tighter tolerance, relative to that peak (peaks below 1 %
+of the run's largest peak are compared against that 1 % instead, so that a near-zero peak
+does not blow up the ratio). The ratio column is the plain scipy Radau path at the same
+tolerance, in the same process, divided by the compiled path.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import statistics
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from engine import presets
+from engine.result import Result
+from engine.solve import simulate, simulate_many, warm_up
+
+
+@dataclass
+class Row:
+    case: str
+    target: str
+    median_s: float
+    steps: int | None = None
+    peak_deviation: float | None = None
+    scipy_ratio: float | None = None
+    extra: str = ""
+    ok: bool | None = None
+
+
+def peak_deviation(result: Result, reference: Result) -> float:
+    """Largest relative deviation of the compression/tension peaks (see module doc)."""
+    worst = 0.0
+    for key in ("max_compression_kn", "max_tension_kn"):
+        got = np.array([c[key] for c in result.couplings])
+        ref = np.array([c[key] for c in reference.couplings])
+        floor = 0.01 * max(ref.max(initial=0.0), 1e-12)
+        worst = max(worst, float(np.max(np.abs(got - ref) / np.maximum(ref, floor), initial=0.0)))
+    return worst
+
+
+def _with_solver(consist: dict[str, Any], method: str, rtol: float) -> dict[str, Any]:
+    data = copy.deepcopy(consist)
+    data["solver"] = {"method": method, "rtol": rtol}
+    return data
+
+
+def _timed(consist: dict[str, Any], repeats: int) -> tuple[float, Result]:
+    times = []
+    result = None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = simulate(consist, series=False)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), result
+
+
+def freight(wagons: int) -> dict[str, Any]:
+    """The freight-100 preset with `wagons` wagons behind the locomotive."""
+    data = presets.load("freight-100")
+    data["vehicles"] = data["vehicles"][:1] + [
+        {**data["vehicles"][1], "name": f"wagon {i}"} for i in range(1, wagons + 1)
+    ]
+    data["name"] = f"Locomotive + {wagons} freight wagons"
+    return data
+
+
+def paper_12s() -> dict[str, Any]:
+    data = presets.load("paper")
+    data["scenario"].update(end="duration", duration_s=12.0)
+    return data
+
+
+def batch(count: int) -> list[dict[str, Any]]:
+    """`count` variants of the paper preset: wave speed 150-300 m/s, mu 0.08-0.14."""
+    rng = np.random.default_rng(20141)
+    base = presets.load("paper")
+    items = []
+    for _ in range(count):
+        data = copy.deepcopy(base)
+        data["brake_system"]["wave_speed_m_s"] = float(rng.uniform(150.0, 300.0))
+        mu = float(rng.uniform(0.08, 0.14))
+        for vehicle in data["vehicles"]:
+            vehicle["brake"]["adhesion_coefficient"] = mu
+        items.append(data)
+    return items
+
+
+def accuracy_case(
+    name: str, consist: dict[str, Any], target_s: float, tolerance: float, repeats: int
+) -> Row:
+    rtol = consist["solver"]["rtol"]
+    median, result = _timed(_with_solver(consist, "compiled", rtol), repeats)
+    reference = simulate(_with_solver(consist, "scipy-radau", rtol / 100.0), series=False)
+    scipy_s, _ = _timed(_with_solver(consist, "scipy-radau", rtol), 1)
+    deviation = peak_deviation(result, reference)
+    return Row(
+        case=name,
+        target=f"<= {target_s * 1e3:g} ms, peaks within {tolerance:.1%}",
+        median_s=median,
+        steps=result.summary["solver"]["steps"],
+        peak_deviation=deviation,
+        scipy_ratio=scipy_s / median,
+        ok=median <= target_s and deviation <= tolerance,
+    )
+
+
+def run_rows(quick: bool = False) -> list[Row]:
+    repeats = 1 if quick else 7
+    warm_up()
+    rows = [
+        accuracy_case("paper preset to standstill", presets.load("paper"), 0.030, 0.005, repeats)
+    ]
+    median, result = _timed(_with_solver(paper_12s(), "compiled", 1e-6), repeats * 3)
+    rows.append(
+        Row(
+            case="paper preset, 12 s",
+            target="<= 10 ms",
+            median_s=median,
+            steps=result.summary["solver"]["steps"],
+            ok=median <= 0.010,
+        )
+    )
+    wagons = 20 if quick else 100
+    rows.append(
+        accuracy_case(
+            f"locomotive + {wagons} wagons, G brake, 120 s",
+            freight(wagons),
+            2.0,
+            0.01,
+            1 if quick else 3,
+        )
+    )
+    sizes = (25, 50) if quick else (25, 50, 100, 200)
+    scaling = {}
+    for size in sizes:
+        scaling[size], _ = _timed(freight(size), 1 if quick else 3)
+    ratio = scaling[sizes[-1]] / scaling[sizes[0]]
+    rows.append(
+        Row(
+            case=f"scaling {'/'.join(map(str, sizes))} wagons",
+            target=f"time({sizes[-1]})/time({sizes[0]}) <= 12" if not quick else "runs",
+            median_s=scaling[sizes[-1]],
+            extra=", ".join(f"{k}: {v * 1e3:.0f} ms" for k, v in scaling.items())
+            + f"; ratio {ratio:.1f}",
+            ok=ratio <= 12 if not quick else True,
+        )
+    )
+    count = 40 if quick else 1000
+    workers = os.cpu_count() or 1
+    start = time.perf_counter()
+    results = simulate_many(batch(count), workers=workers)
+    elapsed = time.perf_counter() - start
+    rows.append(
+        Row(
+            case=f"{count}-run batch of the paper preset (simulate_many, {workers} workers)",
+            target="<= 30 s" if not quick else "runs",
+            median_s=elapsed,
+            extra=f"{count / elapsed:.0f} runs/s",
+            ok=(elapsed <= 30.0 and len(results) == count) if not quick else len(results) == count,
+        )
+    )
+    return rows
+
+
+def _format(rows: list[Row]) -> str:
+    lines = [
+        f"{'case':52} {'median':>10} {'steps':>7} {'peak dev':>9} {'vs scipy':>9}  target",
+    ]
+    for r in rows:
+        dev = f"{r.peak_deviation:.3%}" if r.peak_deviation is not None else "-"
+        ratio = f"{r.scipy_ratio:.0f}x" if r.scipy_ratio is not None else "-"
+        steps = str(r.steps) if r.steps is not None else "-"
+        mark = "ok" if r.ok else "MISSED"
+        wall = f"{r.median_s * 1e3:.1f} ms" if r.median_s < 1 else f"{r.median_s:.2f} s"
+        lines.append(f"{r.case:52} {wall:>10} {steps:>7} {dev:>9} {ratio:>9}  {r.target} [{mark}]")
+        if r.extra:
+            lines.append(f"{'':52}   {r.extra}")
+    return "\n".join(lines)
+
+
+def run_bench(quick: bool = False, as_json: bool = False) -> int:
+    """Print the benchmark; exit code 0 (a missed target is reported, not an error)."""
+    rows = run_rows(quick=quick)
+    if as_json:
+        print(json.dumps([asdict(r) for r in rows], indent=2))
+    else:
+        print(_format(rows))
+    return 0
