@@ -61,9 +61,11 @@ def decode_json(body: bytes) -> Any:
     if not body.strip():
         raise ConsistRejected([issue((), "the request body is empty; send the consist JSON")])
     try:
-        return json.loads(body)
+        text = body.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise ConsistRejected([issue((), "the request body is not UTF-8 text")]) from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise ConsistRejected(
             [issue((), f"invalid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}")]

@@ -212,6 +212,7 @@ def _selection(
 @router.get(
     "/simulations/{run_id}/series",
     response_model=SeriesPublic,
+    response_model_exclude_none=True,
     responses={
         **_NOT_FOUND,
         409: {"description": "not succeeded (yet)"},

@@ -1,0 +1,33 @@
+"""A worker task for the pool tests: the real engine, slowed down or crashing on request.
+
+``LTDSIM_WORKER_TASK=tests.app.slow_task:simulate``. The consist's ``name`` (which the
+physics ignores) says what to do: ``"slow 3"`` spreads the run over about 3 s of wall time
+(the engine's own progress callbacks wait), ``"crash"`` ends the worker process with
+``os._exit(3)`` halfway through; any other name runs at full speed.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from typing import Any
+
+import engine
+
+
+def simulate(consist: dict[str, Any], progress: Callable[[float], None] | None = None) -> Any:
+    name = str(consist.get("name", ""))
+    delay_s = float(name.split()[1]) if name.startswith("slow ") else 0.0
+    start = time.monotonic()
+
+    def slowed(fraction: float) -> None:
+        if name == "crash" and fraction >= 0.5:
+            os._exit(3)
+        wait = start + delay_s * fraction - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        if progress is not None:
+            progress(fraction)
+
+    return engine.simulate(consist, progress=slowed)

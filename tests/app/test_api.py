@@ -1,0 +1,346 @@
+"""The REST API against a real app (uvicorn, process pool, SQLite): happy path and errors."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+import engine
+from engine import presets
+from tests.app.conftest import small_consist, submit, wait_for
+
+API = "/api/v1"
+
+
+def _without_wall_time(summary: dict[str, Any]) -> dict[str, Any]:
+    # wall_s is the computing time: the only field two runs of one consist differ in.
+    return {**summary, "solver": {k: v for k, v in summary["solver"].items() if k != "wall_s"}}
+
+
+# --------------------------------------------------------------------------- happy path
+
+
+def _without_nulls(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _without_nulls(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [_without_nulls(v) for v in value]
+    return value
+
+
+def test_health_reports_pool_and_database(client: httpx.Client) -> None:
+    health = client.get(f"{API}/health").json()
+    assert health["status"] == "ok"
+    assert health["auth"] == "open"
+    assert health["database"] == {"ok": True, "backend": "sqlite"}
+    assert health["pool"]["executor"] == "process"
+    assert health["pool"]["workers"] == health["pool"]["alive"] == 2
+    assert all(p["pid"] for p in health["pool"]["processes"])
+
+
+def test_paper_preset_served_maxima_equal_the_engine(client: httpx.Client) -> None:
+    paper = client.get(f"{API}/presets/paper").json()
+    assert paper == presets.load("paper")  # postable unchanged
+    created = client.post(f"{API}/simulations", json=paper, params={"reuse": "false"})
+    assert created.status_code == 202
+    body = created.json()
+    assert created.headers["location"] == f"{API}/simulations/{body['id']}" == body["url"]
+    assert body["status"] in ("queued", "running") and body["cached"] is False
+
+    run = wait_for(client, body["id"])
+    assert run["status"] == "succeeded", run
+    assert run["progress"] == 1.0
+    assert run["created_at"] <= run["started_at"] <= run["finished_at"]
+    served = client.get(f"{API}/simulations/{body['id']}/result").json()
+
+    expected = engine.simulate(paper).to_dict()
+    # Deterministic engine, float64 stored as JSON: the maxima are bit-identical.
+    assert served["couplings"] == expected["couplings"]
+    assert _without_wall_time(served["summary"]) == _without_wall_time(expected["summary"])
+    assert _without_wall_time(run["summary"]) == _without_wall_time(expected["summary"])
+    # The seed's middle devices carry about 55 kN in compression (MODEL.md §7).
+    assert 45 < served["couplings"][5]["max_compression_kn"] < 65
+    assert client.get(f"{API}/simulations/{body['id']}/consist").json() == paper
+
+
+def test_identical_consist_reuses_the_stored_result(client: httpx.Client) -> None:
+    consist = small_consist(3, speed_kmh=91.0)
+    first = wait_for(client, submit(client, consist, reuse="false")["id"])
+    renamed = {**consist, "name": "the same train, renamed"}
+    second = submit(client, renamed)
+    assert second["cached"] is True and second["status"] == "succeeded"
+    assert second["cached_from"] == first["id"]
+    assert second["name"] == "the same train, renamed"
+    a = client.get(f"{API}/simulations/{first['id']}/result").json()
+    b = client.get(f"{API}/simulations/{second['id']}/result").json()
+    assert a == b
+    # A different consist is computed afresh.
+    other = submit(client, small_consist(3, speed_kmh=92.0))
+    assert other["cached"] is False
+
+
+def test_series_selection_downsampling_and_csv(client: httpx.Client) -> None:
+    consist = small_consist(4, duration_s=5.0, speed_kmh=120.0)
+    run = wait_for(client, submit(client, consist)["id"])
+    full = engine.simulate(consist).series
+    url = f"{API}/simulations/{run['id']}/series"
+
+    every = client.get(url, params={"max_points": 0}).json()
+    assert every["samples"] == len(full["t_s"]) and every["downsampled"] is False
+    assert every["couplings"] == [1, 2, 3] and every["vehicles"] == [1, 2, 3, 4]
+    assert every["force_kn"] == full["force_kn"].tolist()  # float64 kept exactly
+
+    picked = client.get(
+        url,
+        params={
+            "quantities": "force_kn,speed_kmh",
+            "couplings": "2",
+            "vehicles": "1,4",
+            "max_points": 50,
+        },
+    ).json()
+    assert set(picked) >= {"t_s", "force_kn", "speed_kmh"} and "stroke_mm" not in picked
+    assert picked["couplings"] == [2] and picked["vehicles"] == [1, 4]
+    assert picked["downsampled"] is True and len(picked["t_s"]) <= 50
+    assert max(picked["force_kn"][0]) == full["force_kn"][1].max()
+    assert min(picked["force_kn"][0]) == full["force_kn"][1].min()
+    assert picked["t_s"] == sorted(picked["t_s"])
+
+    text = client.get(url, params={"format": "csv", "couplings": "1-3", "vehicles": "2"})
+    assert text.status_code == 200 and text.headers["content-type"].startswith("text/csv")
+    rows = list(csv.reader(io.StringIO(text.text)))
+    header = rows[0]
+    assert header[:4] == ["t_s", "stroke_mm_c1", "stroke_mm_c2", "stroke_mm_c3"]
+    assert header[4:7] == ["force_kn_c1", "force_kn_c2", "force_kn_c3"]
+    assert header[7:] == ["speed_kmh_v2", "brake_force_kn_v2", "cylinder_fraction_v2"]
+    assert len(rows) == 1 + len(full["t_s"])
+    column = [float(row[header.index("force_kn_c3")]) for row in rows[1:]]
+    assert column == full["force_kn"][2].tolist()
+
+
+@pytest.mark.parametrize(
+    ("params", "param"),
+    [
+        ({"quantities": "pressure"}, "quantities"),
+        ({"couplings": "9"}, "couplings"),
+        ({"vehicles": "0"}, "vehicles"),
+        ({"couplings": "x"}, "couplings"),
+        ({"max_points": "-1"}, "max_points"),
+        ({"format": "xml"}, "format"),
+    ],
+)
+def test_series_bad_selection_is_422_naming_the_parameter(
+    client: httpx.Client, params: dict[str, str], param: str
+) -> None:
+    run = wait_for(client, submit(client, small_consist(3))["id"])
+    response = client.get(f"{API}/simulations/{run['id']}/series", params=params)
+    assert response.status_code == 422
+    assert [item["loc"] for item in response.json()["detail"]] == [["query", param]]
+
+
+def test_synchronous_simulate_returns_the_result(client: httpx.Client) -> None:
+    consist = small_consist(3, speed_kmh=80.0)
+    response = client.post(f"{API}/simulate", json=consist)
+    assert response.status_code == 200, response.text
+    assert response.json()["couplings"] == engine.simulate(consist).to_dict()["couplings"]
+    with_series = client.post(f"{API}/simulate", json=consist, params={"series": "true"}).json()
+    assert len(with_series["series"]["stroke_mm"]) == 2
+
+
+def test_pagination_newest_first(client: httpx.Client) -> None:
+    ids = [submit(client, small_consist(2, speed_kmh=50.0 + k))["id"] for k in range(5)]
+    first = client.get(f"{API}/simulations", params={"limit": 3, "offset": 0}).json()
+    second = client.get(f"{API}/simulations", params={"limit": 3, "offset": 3}).json()
+    assert first["limit"] == 3 and first["offset"] == 0 and first["total"] == second["total"] >= 5
+    assert [item["id"] for item in first["items"]] == ids[::-1][:3]
+    assert [item["id"] for item in second["items"]][:2] == ids[::-1][3:5]
+    assert client.get(f"{API}/simulations", params={"limit": 0}).status_code == 422
+    beyond = client.get(f"{API}/simulations", params={"offset": first["total"]}).json()
+    assert beyond["items"] == []
+
+
+def test_delete_finished_run_then_404(client: httpx.Client) -> None:
+    run = wait_for(client, submit(client, small_consist(2, speed_kmh=33.0))["id"])
+    assert client.delete(f"{API}/simulations/{run['id']}").status_code == 204
+    assert client.get(f"{API}/simulations/{run['id']}").status_code == 404
+
+
+@pytest.mark.parametrize(
+    "path", ["", "/result", "/series", "/consist", "/report"], ids=lambda p: p or "run"
+)
+def test_unknown_run_is_404(client: httpx.Client, path: str) -> None:
+    response = client.get(f"{API}/simulations/0123456789abcdef{path}")
+    assert response.status_code == 404
+    assert "no simulation" in response.json()["detail"]
+
+
+def test_unknown_preset_and_delete_are_404(client: httpx.Client) -> None:
+    assert client.get(f"{API}/presets/no-such-train").status_code == 404
+    assert client.delete(f"{API}/simulations/0123456789abcdef").status_code == 404
+    assert "paper" in [p["name"] for p in client.get(f"{API}/presets").json()]
+
+
+def test_report_is_html_or_501_without_the_module(client: httpx.Client) -> None:
+    run = wait_for(client, submit(client, small_consist(3, speed_kmh=70.0))["id"])
+    response = client.get(f"{API}/simulations/{run['id']}/report")
+    try:
+        import app.report  # noqa: F401
+    except ModuleNotFoundError:
+        assert response.status_code == 501
+        assert "app.report" in response.json()["detail"]
+    else:
+        assert response.status_code == 200, response.text
+        assert response.headers["content-type"].startswith("text/html")
+
+
+def test_dashboard_plotly_and_openapi(client: httpx.Client) -> None:
+    index = client.get("/")
+    assert index.status_code == 200 and "<html" in index.text.lower()
+    plotly_js = client.get("/vendor/plotly.min.js")
+    import plotly
+
+    bundled = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
+    assert plotly_js.status_code == 200 and len(plotly_js.content) == bundled.stat().st_size
+    schema = client.get("/openapi.json").json()
+    consist_schema = schema["components"]["schemas"]["ConsistModel"]
+    # FastAPI leaves out nulls when it writes the schema; they are the defaults anyway.
+    (example,) = consist_schema["examples"]
+    assert example == _without_nulls(presets.load("paper"))
+    assert engine.parse_consist(example).n_vehicles == 11
+    body = schema["paths"][f"{API}/simulations"]["post"]["requestBody"]
+    assert body["content"]["application/json"]["schema"]["$ref"].endswith("/ConsistModel")
+    mass = schema["components"]["schemas"]["Vehicle"]["properties"]["mass_t"]
+    assert "[t]" in mass["description"]
+
+
+# --------------------------------------------------------------------------- invalid input
+
+
+def _paper() -> dict[str, Any]:
+    return copy.deepcopy(presets.load("paper"))
+
+
+def _negative_mass(c: dict) -> None:
+    c["vehicles"][3]["mass_t"] = -5
+
+
+def _nan_string(c: dict) -> None:
+    c["vehicles"][2]["length_m"] = "NaN"
+
+
+def _non_monotone_fill_curve(c: dict) -> None:
+    c["brake_system"]["fill_curves"]["P"]["points"] = [[0, 0], [2.0, 0.5], [1.0, 1.0]]
+
+
+def _unknown_curve(c: dict) -> None:
+    c["vehicles"][4]["brake"]["fill_curve"] = "Q"
+
+
+def _override_out_of_range(c: dict) -> None:
+    c["couplings"]["overrides"] = [{"index": 11, "buffer": {"elastic_n_per_m": 3e6}}]
+
+
+def _both_brake_forces(c: dict) -> None:
+    c["vehicles"][1]["brake"]["max_force_kn"] = 50
+
+
+def _neither_brake_force(c: dict) -> None:
+    del c["vehicles"][1]["brake"]["adhesion_coefficient"]
+
+
+INVALID = [
+    (_negative_mass, "vehicles[3].mass_t"),
+    (_nan_string, "vehicles[2].length_m"),
+    (_non_monotone_fill_curve, "brake_system.fill_curves.P.points[2][0]"),
+    (_unknown_curve, "vehicles[4].brake.fill_curve"),
+    (_override_out_of_range, "couplings.overrides[0].index"),
+    (_both_brake_forces, "vehicles[1].brake"),
+    (_neither_brake_force, "vehicles[1].brake"),
+]
+
+
+@pytest.mark.parametrize(
+    ("change", "path"), INVALID, ids=[c.__name__.strip("_") for c, _ in INVALID]
+)
+@pytest.mark.parametrize("endpoint", ["/simulations", "/simulate"])
+def test_invalid_consist_is_422_with_the_engines_issues(
+    client: httpx.Client, change: Any, path: str, endpoint: str
+) -> None:
+    consist = _paper()
+    change(consist)
+    with pytest.raises(engine.ConsistError) as rejected:
+        engine.parse_consist(consist)
+    response = client.post(f"{API}{endpoint}", json=consist)
+    assert response.status_code == 422
+    detail = response.json()["detail"]
+    assert path in [item["path"] for item in detail]
+    # One source of validation: exactly the engine's list, loc prefixed as FastAPI does.
+    assert detail == [{**item, "loc": ["body", *item["loc"]]} for item in rejected.value.to_list()]
+
+
+def test_nan_literal_is_read_and_rejected_by_path(client: httpx.Client) -> None:
+    # JSON has no NaN; Python's json (and many clients) write it as the bare word NaN. The
+    # service reads it so that the engine can name the field, instead of a syntax error.
+    text = json.dumps(_paper()).replace('"mass_t": 47', '"mass_t": NaN', 1)
+    assert "NaN" in text
+    response = client.post(
+        f"{API}/simulations", content=text, headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422
+    assert response.json()["detail"] == [
+        {
+            "loc": ["body", "vehicles", 1, "mass_t"],
+            "path": "vehicles[1].mass_t",
+            "msg": "must be a finite number",
+        }
+    ]
+    assert not math.isnan(_paper()["vehicles"][1]["mass_t"])
+
+
+@pytest.mark.parametrize(
+    ("body", "words"),
+    [
+        (b'{"vehicles": [', "invalid JSON"),
+        (b"", "empty"),
+        (b"\xff\xfe", "UTF-8"),
+        (b"[1, 2]", "object"),
+    ],
+    ids=["truncated", "empty", "binary", "array"],
+)
+def test_unreadable_body_is_422(client: httpx.Client, body: bytes, words: str) -> None:
+    response = client.post(
+        f"{API}/simulations", content=body, headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422
+    detail = response.json()["detail"]
+    assert detail[0]["loc"] == ["body"] and words in detail[0]["msg"]
+
+
+def test_service_limits_name_the_field(client: httpx.Client) -> None:
+    too_long = small_consist(3, duration_s=500.0)  # app limit: 400 s
+    too_long["scenario"]["max_duration_s"] = 600.0
+    response = client.post(f"{API}/simulations", json=too_long)
+    assert response.status_code == 422
+    assert response.json()["detail"][0]["path"] == "scenario.duration_s"
+    assert "LTDSIM_MAX_SIMULATED_S" in response.json()["detail"][0]["msg"]
+
+    many = _paper()
+    many["vehicles"] = many["vehicles"] + many["vehicles"][1:]  # 21 > 20
+    response = client.post(f"{API}/simulations", json=many)
+    assert response.status_code == 422
+    assert response.json()["detail"][0]["path"] == "vehicles"
+    assert "LTDSIM_MAX_VEHICLES" in response.json()["detail"][0]["msg"]
+
+    huge = _paper()
+    huge["name"] = "x" * 300_000  # body limit 200 kB
+    response = client.post(f"{API}/simulations", json=huge)
+    assert response.status_code == 413
+    assert "LTDSIM_MAX_BODY_BYTES" in response.json()["detail"]
