@@ -1,0 +1,317 @@
+"""The dashboard in a real browser against a real service (issue 5's acceptance tests)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from engine import presets
+
+pytestmark = pytest.mark.browser
+
+RUN_TIMEOUT_MS = 90_000
+
+
+# ---------------------------------------------------------------- page helpers
+
+
+def open_editor(page: Any, base_url: str) -> None:
+    page.goto(f"{base_url}/#/editor")
+    page.wait_for_selector("#vehicles-table tbody tr")
+
+
+def load_preset(page: Any, name: str) -> None:
+    page.select_option("#preset-select", name)
+    page.click("#load-preset")
+    page.wait_for_function(
+        "n => document.querySelectorAll('#vehicles-table tbody tr').length === n",
+        arg=len(presets.load(name)["vehicles"]),
+    )
+
+
+def set_duration(page: Any, seconds: float) -> None:
+    """A short scenario (end after a duration) where the paper's full stop is not needed."""
+    page.select_option("#scenario-end", "duration")
+    page.fill("#duration", str(seconds))
+
+
+def field(page: Any, path: str) -> Any:
+    return page.locator(f'[data-path="{path}"]')
+
+
+def run_and_wait(page: Any) -> str:
+    """Press Run, follow the run page until its results are plotted; the run id."""
+    page.click("#run-button")
+    page.wait_for_url(re.compile(r"#/runs/[^/]+$"))
+    run_id = page.url.rsplit("#/runs/", 1)[1]
+    wait_for_results(page)
+    return run_id
+
+
+def wait_for_results(page: Any) -> None:
+    page.wait_for_function(
+        """() => ['plot-max-compression', 'plot-strokes', 'plot-brake', 'plot-loop']
+              .every(id => { const el = document.getElementById(id);
+                             return el && el.data && el.data.length > 0; })""",
+        timeout=RUN_TIMEOUT_MS,
+    )
+
+
+def plot_data(page: Any, plot_id: str) -> list[dict[str, Any]]:
+    """The traces a Plotly graph div shows (name, x, y, visible)."""
+    return page.evaluate(
+        """id => document.getElementById(id).data.map(
+               t => ({name: t.name, x: Array.from(t.x), y: Array.from(t.y), visible: t.visible}))""",
+        plot_id,
+    )
+
+
+def plot_layout(page: Any, plot_id: str) -> dict[str, Any]:
+    return page.evaluate(
+        "id => JSON.parse(JSON.stringify(document.getElementById(id).layout))", plot_id
+    )
+
+
+# ---------------------------------------------------------------- tests
+
+
+def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    shot(page, "editor")
+    run_id = run_and_wait(page)
+    page.wait_for_timeout(300)  # let the last plots settle before the picture
+    shot(page, "results")
+
+    result = api.get(f"/simulations/{run_id}/result").json()
+    couplings = result["couplings"]
+    assert len(couplings) == 10  # engine + 10 coaches: 10 devices
+
+    for plot_id, key in (
+        ("plot-max-compression", "max_compression_kn"),
+        ("plot-max-tension", "max_tension_kn"),
+    ):
+        (bars,) = plot_data(page, plot_id)
+        assert bars["x"] == [str(k) for k in range(1, 11)]
+        # the bars are the API's numbers, not re-derived from the down-sampled series
+        assert bars["y"] == pytest.approx([c[key] for c in couplings], rel=1e-12)
+
+    # time plots: one line per device / vehicle, with the three braking phase marks
+    strokes = plot_data(page, "plot-strokes")
+    assert len(strokes) == 10 and strokes[0]["name"].startswith("1 engine")
+    assert len(plot_data(page, "plot-forces")) == 10
+    assert len(plot_data(page, "plot-brake")) == 11
+    phases = result["summary"]["phases"]
+    marks = sorted(s["x0"] for s in plot_layout(page, "plot-brake")["shapes"])
+    assert marks == pytest.approx(sorted(phases.values()))
+
+    # summary panel: stopping distance and the worst device as the API reports them
+    summary = page.locator("#summary-panel")
+    distance = result["summary"]["stopping_distance_m"]
+    assert f"{distance:,.1f} m" in summary.inner_text()
+    worst = max(couplings, key=lambda c: c["max_compression_kn"])
+    assert f"device {worst['index']}" in page.locator("#fig-worst-compression").inner_text()
+
+    # the run is listed and reopens by its URL in a fresh load
+    page.goto(f"{server.base_url}/#/runs")
+    page.wait_for_selector(f'tr[data-run-id="{run_id}"]')
+    shot(page, "runs")
+    page.goto("about:blank")
+    page.goto(f"{server.base_url}/#/runs/{run_id}")
+    wait_for_results(page)
+    assert page.locator("#run-title").inner_text() == presets.load("paper")["name"]
+    console.assert_clean()
+
+
+def test_invalid_mass_shows_the_api_message_next_to_the_field(page, server, api, console, shot):
+    console.allow(r"status of 422")  # the browser logs the rejected POST itself
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    mass = field(page, "vehicles[3].mass_t")
+    mass.fill("-5")
+    page.click("#run-button")
+    message = page.locator('[data-error-for="vehicles[3].mass_t"]')
+    message.wait_for()
+
+    bad = presets.load("paper")
+    bad["vehicles"][3]["mass_t"] = -5
+    response = api.post("/simulations", json=bad)
+    assert response.status_code == 422
+    (item,) = [d for d in response.json()["detail"] if d["path"] == "vehicles[3].mass_t"]
+    assert message.inner_text() == item["msg"]
+    # next to the field: right after the input, which is marked invalid
+    assert mass.evaluate("el => el.nextElementSibling.dataset.errorFor") == "vehicles[3].mass_t"
+    assert mass.get_attribute("aria-invalid") == "true"
+    assert "vehicles[3].mass_t" in page.locator("#editor-errors").inner_text()
+    assert "#/editor" in page.url  # nothing was submitted
+    shot(page, "error")
+
+    # correcting the field clears its message
+    mass.fill("47")
+    assert message.count() == 0
+    console.assert_clean()
+
+
+MEASURED_CSV = """# cylinder pressure measured on the brake test stand
+time [s];p/pmax
+0;0
+0,5;0,02
+2,0;0,20
+4,0;0,60
+7,0;1,0
+"""
+MEASURED_POINTS = [[0, 0], [0.5, 0.02], [2.0, 0.2], [4.0, 0.6], [7.0, 1.0]]
+
+
+def test_uploaded_fill_curve_is_used(page, server, api, console, shot, tmp_path: Path):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    set_duration(page, 6)  # the preset's curve is full at 4.5 s
+    baseline_id = run_and_wait(page)
+    baseline = plot_data(page, "plot-brake")
+
+    open_editor(page, server.base_url)  # the draft is kept: same train, same duration
+    csv_file = tmp_path / "measured-P.csv"
+    csv_file.write_text(MEASURED_CSV, encoding="utf-8")
+    page.set_input_files('[data-csv-upload="P"]', str(csv_file))
+    page.wait_for_selector('[data-csv-note="P"]')
+    assert "skipped 1 header line" in page.locator('[data-csv-note="P"]').inner_text()
+    preview = plot_data(page, "plot-fill-preview")
+    assert preview[0]["x"][: len(MEASURED_POINTS)] == [p[0] for p in MEASURED_POINTS]
+    shot(page, "editor-with-curve")
+    run_id = run_and_wait(page)
+    assert run_id != baseline_id
+    shot(page, "results")
+
+    consist = api.get(f"/simulations/{run_id}/consist").json()
+    assert consist["brake_system"]["fill_curves"]["P"]["points"] == MEASURED_POINTS
+
+    # vehicle 1 (the brake valve vehicle, so its distributor starts at 0 s): B_max * 0.2 at
+    # 2 s with the slow measured curve; the preset's P curve is past half pressure by then
+    measured = plot_data(page, "plot-brake")
+    t_old, b_old = baseline[0]["x"], baseline[0]["y"]
+    t_new, b_new = measured[0]["x"], measured[0]["y"]
+
+    def at(ts: list[float], ys: list[float], t: float) -> float:
+        k = min(range(len(ts)), key=lambda j: abs(ts[j] - t))
+        return ys[k]
+
+    b_max = max(b_old)  # full pressure is reached in the baseline's 6 s, not the measured 7 s
+    assert at(t_new, b_new, 2.0) == pytest.approx(0.2 * b_max, rel=0.03)
+    assert at(t_old, b_old, 2.0) - at(t_new, b_new, 2.0) > 0.25 * b_max
+    console.assert_clean()
+
+
+def test_compare_two_wave_speeds(page, server, api, console, shot):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    set_duration(page, 8)
+    fast = run_and_wait(page)
+    open_editor(page, server.base_url)
+    page.fill("#wave-speed", "200")
+    slow = run_and_wait(page)
+
+    page.goto(f"{server.base_url}/#/runs")
+    for run_id in (fast, slow):
+        page.locator(f'tr[data-run-id="{run_id}"] input[type="checkbox"]').check()
+    page.click("#compare-selected")
+    page.wait_for_function(
+        "() => ['plot-compare-compression', 'plot-compare-series'].every(id => "
+        "{ const el = document.getElementById(id); return el && el.data && el.data.length === 2; })"
+    )
+    page.wait_for_timeout(300)
+    shot(page, "compare")
+
+    bars = plot_data(page, "plot-compare-compression")
+    names = [b["name"] for b in bars]
+    assert any("250" in n for n in names) and any("200" in n for n in names)
+    for bar, run_id in zip(bars, (fast, slow), strict=True):
+        result = api.get(f"/simulations/{run_id}/result").json()
+        assert bar["y"] == pytest.approx([c["max_compression_kn"] for c in result["couplings"]])
+    # a slower wave makes the rear run harder into the braked front: the peaks differ
+    assert bars[0]["y"] != pytest.approx(bars[1]["y"], rel=1e-3)
+    lines = plot_data(page, "plot-compare-series")
+    assert len(lines) == 2 and all(len(line["x"]) > 100 for line in lines)
+    assert "brake_system.wave_speed_m_s" in page.locator("#compare-table").inner_text()
+    console.assert_clean()
+
+
+def test_csv_and_report_downloads(page, server, api, console, shot, browser):
+    consist = presets.load("paper")
+    consist["name"] = "Download check <paper, 5 s>"
+    consist["scenario"].update(end="duration", duration_s=5)
+    run = api.post("/simulations", json=consist).json()
+    page.goto(f"{server.base_url}/#/runs/{run['id']}")
+    wait_for_results(page)
+
+    with page.expect_download() as download:
+        page.click("#download-csv")
+    text = Path(download.value.path()).read_text(encoding="utf-8")
+    rows = list(csv.reader(io.StringIO(text)))
+    header = rows[0]
+    assert header[0] == "t_s"
+    assert "stroke_mm_c1" in header and "force_kn_c10" in header
+    times = [float(r[0]) for r in rows[1:]]
+    # full data, not the plot's down-sampling: every output interval of 0.01 s to 5 s
+    assert len(times) == pytest.approx(5 / 0.01 + 1, abs=2)
+    assert times == sorted(times) and times[-1] == pytest.approx(5.0, abs=0.011)
+
+    with page.expect_download() as download:
+        page.click("#download-report")
+    report_path = Path(download.value.path())
+    report = report_path.read_text(encoding="utf-8")
+    assert "Download check &lt;paper, 5 s&gt;" in report
+    assert "<table" in report
+    assert "Plotly.newPlot" in report and "plotly.js v" in report  # plotly.js inline
+    assert not re.search(r"<script[^>]*\bsrc\s*=\s*[\"']?(https?:)?//", report, re.I)
+
+    # it opens offline: every figure renders with the network switched off
+    offline = browser.new_context(viewport={"width": 1280, "height": 800}, offline=True)
+    try:
+        view = offline.new_page()
+        errors: list[str] = []
+        view.on("pageerror", lambda exc: errors.append(str(exc)))
+        view.on("console", lambda msg: errors.append(msg.text) if msg.type == "error" else None)
+        copy = report_path.with_name("report.html")
+        copy.write_text(report, encoding="utf-8")
+        view.goto(copy.as_uri())
+        view.wait_for_function("() => document.querySelectorAll('.js-plotly-plot').length >= 7")
+        shot(view, "report")
+        assert not errors
+    finally:
+        offline.close()
+    console.assert_clean()
+
+
+def test_api_key_is_asked_for_and_sent(browser, tmp_path, shot):
+    """With LTDSIM_API_KEYS set the page asks for a key, keeps it and sends it."""
+    from tests.support.server import ServerProcess
+
+    with ServerProcess(tmp_path, env={"LTDSIM_WORKERS": "1", "LTDSIM_API_KEYS": "s3cret"}) as srv:
+        context = browser.new_context(viewport={"width": 1280, "height": 800})
+        try:
+            pg = context.new_page()
+            errors: list[str] = []
+            pg.on("pageerror", lambda exc: errors.append(str(exc)))
+            pg.goto(f"{srv.base_url}/#/runs")
+            dialog = pg.locator("#api-key-dialog")
+            dialog.wait_for(state="visible")
+            shot(pg, "asks-key")
+            pg.fill("#api-key-input", "s3cret")
+            pg.click('#api-key-form button[value="save"]')
+            pg.wait_for_selector("#runs-table")
+            pg.wait_for_function("() => !document.querySelector('#runs-table .error-text')")
+            assert pg.evaluate("localStorage.getItem('ltdsim.apiKey')") == "s3cret"
+            listed = httpx.get(
+                f"{srv.base_url}/api/v1/simulations", headers={"Authorization": "Bearer s3cret"}
+            )
+            assert listed.status_code == 200
+            assert not errors
+        finally:
+            context.close()
