@@ -2,8 +2,8 @@
 
 The service connects one ``distributed.Client`` to ``LTDSIM_DASK_SCHEDULER`` and submits
 one task per run. The task (`run_on_worker`) needs only ``engine`` and ``distributed`` on
-the worker: this module is registered with cloudpickle to travel *by value*, so a worker
-never imports ``app`` (no web stack, no database driver, no settings).
+the worker: it travels *by value* (cloudpickle, see `bind_worker_task`), so a worker never
+imports ``app`` (no web stack, no database driver, no settings).
 
 Progress: the task's progress callback logs structured events on a topic of this executor
 (``Worker.log_event``); the scheduler forwards them to the client's topic subscription, and
@@ -33,6 +33,7 @@ import sys
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from concurrent.futures import Future, InvalidStateError
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -119,6 +120,20 @@ def run_on_worker(task_spec: str, run_id: str, consist: dict, topic: str) -> tup
         return ("error", "internal", f"internal error in the Dask worker: {detail}")
 
 
+def bind_worker_task(task_spec: str, topic: str) -> Callable[[str, dict], tuple]:
+    """`run_on_worker` for one executor, as the callable it submits: ``run(run_id, consist)``.
+
+    A closure on purpose: ``distributed`` first tries the standard pickle, which would send
+    a module-level function by reference (the worker would import ``app``); a closure makes
+    it fall back to cloudpickle, which sends this module's functions by value.
+    """
+
+    def run(run_id: str, consist: dict) -> tuple:
+        return run_on_worker(task_spec, run_id, consist, topic)
+
+    return run
+
+
 # ---- client side (in the service) -----------------------------------------------------------
 
 
@@ -158,6 +173,7 @@ class DaskExecutor:
         self.run_timeout_s = run_timeout_s
         self.task = task
         self.topic = f"ltdsim-progress-{uuid.uuid4().hex}"
+        self._worker_task = bind_worker_task(task, self.topic)
         try:
             self.client = distributed.Client(
                 scheduler, timeout=connect_timeout_s, set_as_default=False
@@ -181,14 +197,7 @@ class DaskExecutor:
         self._dispatcher.start()
         self._supervisor.start()
         self.client.subscribe_topic(self.topic, self._on_event)
-        log.info("Dask executor connected to %s (dashboard %s)", scheduler, self.dashboard_link)
-
-    @property
-    def dashboard_link(self) -> str | None:
-        try:
-            return self.client.dashboard_link
-        except Exception:  # noqa: BLE001 - no dashboard on the scheduler
-            return None
+        log.info("Dask executor connected to the scheduler at %s", scheduler)
 
     # -- the Executor interface
 
@@ -211,11 +220,9 @@ class DaskExecutor:
             self._by_key[job.key] = job
         job.future.add_done_callback(lambda done: self._on_caller_cancel(job, done))
         job.dask_future = self.client.submit(
-            run_on_worker,
-            self.task,
+            self._worker_task,
             run_id,
             consist,
-            self.topic,
             key=job.key,
             pure=False,
             retries=0,  # the run's own errors are values; lost workers are the scheduler's
@@ -239,7 +246,6 @@ class DaskExecutor:
         description: dict[str, Any] = {
             "executor": "dask",
             "scheduler": self.scheduler,
-            "dashboard": self.dashboard_link,
             "workers": 0,
             "alive": 0,
             "busy": busy,
@@ -355,16 +361,14 @@ class DaskExecutor:
             self._finish(job)
 
     def _finish(self, job: _Job, *, result: Any = None, error: RunFailed | None = None) -> None:
-        """Settle the run's future once, release its task and forget it."""
+        """Settle the run's future once, then release its task and forget it."""
         with self._lock:
             if self._jobs.get(job.run_id) is job:
                 del self._jobs[job.run_id]
             self._by_key.pop(job.key, None)
-        dask_future, job.dask_future = job.dask_future, None
-        if dask_future is not None and not dask_future.done():
-            dask_future.cancel()  # the worker's next progress call stops the computation
-        if dask_future is not None:
-            dask_future.release()
+            dask_future, job.dask_future = job.dask_future, None
+        # Settled first: cancelling the task below calls _on_dask_done, which must find the
+        # run's outcome decided already.
         try:
             if error is not None:
                 job.future.set_exception(error)
@@ -372,6 +376,10 @@ class DaskExecutor:
                 job.future.set_result(result)
         except InvalidStateError:
             pass  # settled already (cancelled by its caller, or a late outcome)
+        if dask_future is not None:
+            if not dask_future.done():
+                dask_future.cancel()  # the worker's next progress call stops the computation
+            dask_future.release()
 
 
 def make_executor(settings: Settings) -> DaskExecutor:
