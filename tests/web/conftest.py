@@ -55,7 +55,13 @@ def browser() -> Iterator[object]:
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory, browser: object) -> Iterator[ServerProcess]:
     """One ``ltdsim serve`` for the browser suite (runs are independent of each other)."""
-    with ServerProcess(tmp_path_factory.mktemp("web-server"), env={"LTDSIM_WORKERS": "2"}) as srv:
+    env = {
+        "LTDSIM_WORKERS": "2",
+        # the real engine; a consist named "slow N" is spread over N s of wall time, so the
+        # progress bar and cancel can be watched (tests/app/slow_task.py)
+        "LTDSIM_WORKER_TASK": "tests.app.slow_task:simulate",
+    }
+    with ServerProcess(tmp_path_factory.mktemp("web-server"), env=env) as srv:
         yield srv
 
 

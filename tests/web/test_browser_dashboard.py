@@ -315,3 +315,59 @@ def test_api_key_is_asked_for_and_sent(browser, tmp_path, shot):
             assert not errors
         finally:
             context.close()
+
+
+def test_progress_bar_and_cancel(page, server, api, console, shot):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    page.fill("#consist-name", "slow 20")  # spread over 20 s of wall time by the test task
+    set_duration(page, 10)
+    page.click("#run-button")
+    page.wait_for_url(re.compile(r"#/runs/[^/]+$"))
+    run_id = page.url.rsplit("#/runs/", 1)[1]
+    # the bar follows GET /simulations/{id}: it moves while the run is running
+    page.wait_for_function(
+        "() => document.getElementById('run-progress').value > 0.05", timeout=RUN_TIMEOUT_MS
+    )
+    assert page.locator("#run-status").inner_text().startswith("running")
+    shot(page, "running")
+    page.click("#cancel-run")
+    page.wait_for_function(
+        "() => document.getElementById('run-status').innerText.startsWith('cancelled')",
+        timeout=RUN_TIMEOUT_MS,
+    )
+    assert api.get(f"/simulations/{run_id}").json()["status"] == "cancelled"
+    assert page.locator("#cancel-run").is_hidden()
+    console.assert_clean()
+
+
+CSV_VARIANTS = {
+    "comma, header": "t_s,p_over_pmax\n0,0\n0.5,0.2\n4.5,1\n",
+    "semicolon, decimal comma": "Zeit;p/pmax\n0;0\n0,5;0,2\n4,5;1\n",
+    "tab, two header lines, CRLF": "measured 2024-05-01\r\nt\tp\r\n0\t0\r\n0.5\t0.2\r\n4.5\t1\r\n",
+    "pressure in bar": "t [s],p [bar]\n0,0\n0.5,0.76\n4.5,3.8\n",
+}
+
+
+@pytest.mark.parametrize("variant", CSV_VARIANTS)
+def test_fill_curve_csv_formats(page, server, variant):
+    """The page's CSV reader (web/js/csv.js) on the formats measured curves come in."""
+    page.goto(f"{server.base_url}/#/runs")
+    parsed = page.evaluate(
+        "async text => (await import('./js/csv.js')).parseFillCurveCsv(text)",
+        CSV_VARIANTS[variant],
+    )
+    assert parsed["errors"] == []
+    assert [len(p) for p in parsed["points"]] == [2, 2, 2]
+    flat = [x for point in parsed["points"] for x in point]
+    assert flat == pytest.approx([0, 0, 0.5, 0.2, 4.5, 1.0], abs=1e-12)
+
+
+def test_fill_curve_csv_reports_bad_rows(page, server):
+    page.goto(f"{server.base_url}/#/runs")
+    parsed = page.evaluate(
+        "async text => (await import('./js/csv.js')).parseFillCurveCsv(text)",
+        "t,p\n0,0\n1,x\n2,1\n",
+    )
+    assert parsed["points"] == [[0, 0], [2, 1]]
+    assert parsed["errors"] == ['line 3: expected two numbers (seconds, fraction), got "1,x"']

@@ -117,8 +117,10 @@ export async function mountCompare(root, ids, { pick }) {
           h(
             "tbody",
             {},
-            row("stopping distance", (r) => fmt(r.result.summary.stopping_distance_m, 1, "m")),
+            row("stopping distance", (r) => (Number.isFinite(r.result.summary.stopping_distance_m) ? fmt(r.result.summary.stopping_distance_m, 1, "m") : "not stopped")),
             row("stopping time", (r) => fmt(r.result.summary.stopping_time_s, 2, "s")),
+            row("simulated time", (r) => fmt(r.result.summary.end_time_s, 2, "s")),
+            row("max deceleration", (r) => fmt(r.result.summary.max_deceleration_m_s2, 2, "m/s²")),
             row("worst compression", (r) => {
               const c = worstC(r);
               return c ? `${fmt(c.max_compression_kn, 1, "kN")} (device ${c.index})` : "—";

@@ -131,6 +131,10 @@ export function plotMaxBars(el, couplings, which) {
   );
   layout.xaxis.type = "category";
   layout.yaxis.rangemode = "tozero";
+  // a device that never works on this side shows 0, not an axis of nano-newtons
+  const top = Math.max(0, ...y);
+  if (top < 1) layout.yaxis.range = [0, 1];
+  layout.yaxis.exponentformat = "power";
   layout.margin.t = 44;
   return draw(el, [trace], layout);
 }
@@ -211,8 +215,8 @@ export function plotCompareBars(el, runs, which) {
   }));
   const layout = baseLayout(compression ? "Max compression per device" : "Max tension per device", "device number", compression ? "max compression [kN]" : "max tension [kN]", { barmode: "group" });
   layout.xaxis.type = "category";
-  layout.legend = { orientation: "h", y: -0.22, font: { size: 11 } };
-  layout.margin.b = 80;
+  layout.legend = { orientation: "h", y: -0.3, font: { size: 11 } };
+  layout.margin.b = 90;
   return draw(el, traces, layout);
 }
 
@@ -228,8 +232,8 @@ export function plotCompareLines(el, runs, { title, ytitle, unit, pick }) {
     hovertemplate: `<b>${run.label}</b><br>t = %{x:.3f} s<br>%{y:.2f} ${unit}<extra></extra>`,
   }));
   const layout = baseLayout(title, "time [s]", ytitle);
-  layout.legend = { orientation: "h", y: -0.22, font: { size: 11 } };
-  layout.margin.b = 80;
+  layout.legend = { orientation: "h", y: -0.3, font: { size: 11 } };
+  layout.margin.b = 90;
   return draw(el, traces, layout);
 }
 

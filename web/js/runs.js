@@ -323,7 +323,9 @@ function summaryPanel({ id, run, result, consist }) {
     h(
       "div",
       { class: "figures" },
-      fig("Stopping distance", fmt(s.stopping_distance_m, 1, "m"), `lead vehicle, time ${fmt(s.stopping_time_s, 2, "s")}`, "fig-stopping"),
+      Number.isFinite(s.stopping_distance_m)
+        ? fig("Stopping distance", fmt(s.stopping_distance_m, 1, "m"), `lead vehicle, time ${fmt(s.stopping_time_s, 2, "s")}`, "fig-stopping")
+        : fig("Stopping distance", "not stopped", `the run ended at ${fmt(s.end_time_s, 2, "s")} (scenario: end after a duration)`, "fig-stopping"),
       fig("Max deceleration", fmt(s.max_deceleration_m_s2, 2, "m/s²")),
       comp
         ? fig("Worst compression", fmt(comp.max_compression_kn, 1, "kN"), `device ${comp.index} (${(comp.between || []).join("–")}) at ${fmt(comp.max_compression_time_s, 2, "s")}`, "fig-worst-compression")
