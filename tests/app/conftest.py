@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import copy
+import os
 import socket
 import threading
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,10 +16,12 @@ from typing import Any
 import httpx
 import pytest
 import uvicorn
+from sqlalchemy import create_engine, make_url, text
 
 from app.main import create_app
 from app.settings import Settings
 from engine import presets
+from tests.support.parts import require
 
 TERMINAL = ("succeeded", "failed", "cancelled")
 
@@ -123,3 +127,45 @@ def client(base_url: str) -> Iterator[httpx.Client]:
 @pytest.fixture()
 def tmp_data(tmp_path: Path) -> Path:
     return tmp_path / "data"
+
+
+# --------------------------------------------------------------------------- databases
+
+
+def postgres_base_url() -> str | None:
+    """LTDSIM_TEST_POSTGRES_URL (set by .ci/run), with the psycopg 3 driver named."""
+    url = os.environ.get("LTDSIM_TEST_POSTGRES_URL")
+    if not url:
+        return None
+    for prefix in ("postgresql://", "postgres://"):
+        if url.startswith(prefix):
+            return "postgresql+psycopg://" + url[len(prefix) :]
+    return url
+
+
+@contextmanager
+def fresh_postgres_database() -> Iterator[str]:
+    """A new, empty PostgreSQL database for one test; dropped afterwards."""
+    base = postgres_base_url()
+    require(base is not None, "LTDSIM_TEST_POSTGRES_URL is not set (a PostgreSQL server is needed)")
+    assert base is not None
+    name = f"ltdsim_test_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(base, isolation_level="AUTOCOMMIT")
+    try:
+        with admin.connect() as connection:
+            connection.execute(text(f'CREATE DATABASE "{name}"'))
+        yield make_url(base).set(database=name).render_as_string(hide_password=False)
+    finally:
+        with admin.connect() as connection:
+            connection.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """An empty database of each backend: SQLite in tmp_path, and a real PostgreSQL."""
+    if request.param == "sqlite":
+        yield f"sqlite:///{tmp_path / 'ltdsim.sqlite'}"
+    else:
+        with fresh_postgres_database() as url:
+            yield url

@@ -1,0 +1,147 @@
+"""Storage on SQLite and on a real PostgreSQL: migrations, exact results, state changes,
+and runs that survive a stop of the service."""
+
+from __future__ import annotations
+
+import httpx
+import numpy as np
+import pytest
+from sqlalchemy import inspect, text
+
+import engine
+from app import db, runs
+from app.settings import Settings
+from app.storage import split_output
+from tests.app.conftest import serve_app, small_consist, submit, wait_for
+
+API = "/api/v1"
+
+
+@pytest.fixture()
+def sessions(database_url: str):  # type: ignore[no-untyped-def]
+    sql = db.make_engine(database_url)
+    db.upgrade(sql)
+    yield db.make_sessionmaker(sql)
+    sql.dispose()
+
+
+def _computed(consist: dict) -> tuple[dict, dict]:
+    return split_output(engine.simulate(consist))
+
+
+def test_migrations_make_the_schema_and_are_idempotent(database_url: str) -> None:
+    sql = db.make_engine(database_url)
+    try:
+        db.upgrade(sql)
+        db.upgrade(sql)  # every start-up runs it again
+        with sql.connect() as connection:
+            versions = (
+                connection.execute(text("SELECT version_num FROM alembic_version")).scalars().all()
+            )
+        assert versions == ["0001"]
+        columns = {column["name"] for column in inspect(sql).get_columns("runs")}
+        assert {
+            "id",
+            "status",
+            "progress",
+            "consist",
+            "content_hash",
+            "series",
+            "summary",
+        } <= columns
+        if sql.dialect.name == "sqlite":
+            with sql.connect() as connection:
+                assert connection.execute(text("PRAGMA journal_mode")).scalar() == "wal"
+    finally:
+        sql.dispose()
+
+
+def test_result_and_series_read_back_exactly(database_url: str, sessions) -> None:  # type: ignore[no-untyped-def]
+    consist = small_consist(4, duration_s=3.0)
+    result, series = _computed(consist)
+    with sessions() as session:
+        run = runs.create_run(session, consist=consist, client="test")
+        assert runs.store_success(session, run_id=run.id, result=result, series=series)
+        run_id = run.id
+
+    # A new engine: nothing comes from a cache of this process.
+    fresh = db.make_sessionmaker(db.make_engine(database_url))
+    with fresh() as session:
+        stored = runs.get_run(session, run_id=run_id)
+        assert stored is not None and stored.status == "succeeded"
+        assert stored.consist == consist
+        assert stored.couplings == result["couplings"]  # float64 maxima bit-identical
+        assert stored.summary == result["summary"]
+        assert stored.created_at.tzinfo is not None
+        back = runs.run_series(stored)
+        assert set(back) == set(series)
+        for name, values in series.items():
+            assert back[name].dtype == np.float64
+            assert np.array_equal(back[name], values), name
+        # An identical consist reuses the stored result.
+        again = runs.create_run(session, consist=consist, client="test")
+        assert again.cached and again.cached_from == run_id and again.status == "succeeded"
+        assert (
+            runs.create_run(session, consist=consist, client="test", reuse=False).status == "queued"
+        )
+
+
+def test_state_changes_are_conditional(sessions) -> None:  # type: ignore[no-untyped-def]
+    consist = small_consist(2)
+    result, series = _computed(consist)
+    with sessions() as session:
+        run = runs.create_run(session, consist=consist, client=None)
+        runs.mark_progress(session, run_id=run.id, fraction=0.0, starting=True)
+        assert runs.store_failure(
+            session, run_id=run.id, reason="cancelled by request", status="cancelled"
+        )
+        # The worker finishing afterwards does not undo the cancellation.
+        assert not runs.store_success(session, run_id=run.id, result=result, series=series)
+        assert not runs.store_failure(session, run_id=run.id, reason="late")
+        session.expire_all()
+        stored = runs.get_run(session, run_id=run.id)
+        assert stored.status == "cancelled" and stored.error == "cancelled by request"
+        assert stored.summary is None
+
+
+def test_unfinished_runs_are_queued_again(sessions) -> None:  # type: ignore[no-untyped-def]
+    with sessions() as session:
+        queued = runs.create_run(session, consist=small_consist(2, speed_kmh=40.0), client=None)
+        running = runs.create_run(session, consist=small_consist(2, speed_kmh=41.0), client=None)
+        runs.mark_progress(session, run_id=running.id, fraction=0.0, starting=True)
+        runs.mark_progress(session, run_id=running.id, fraction=0.4, starting=False)
+        doomed = runs.create_run(session, consist=small_consist(2, speed_kmh=42.0), client=None)
+        for _ in range(runs.MAX_ATTEMPTS):
+            runs.mark_progress(session, run_id=doomed.id, fraction=0.0, starting=True)
+
+        pending = runs.requeue_unfinished(session)
+        assert [run.id for run in pending] == [queued.id, running.id]
+        session.expire_all()
+        again = runs.get_run(session, run_id=running.id)
+        assert again.status == "queued" and again.progress == 0 and again.started_at is None
+        failed = runs.get_run(session, run_id=doomed.id)
+        assert failed.status == "failed" and "not started again" in failed.error
+
+
+def test_service_resumes_runs_left_in_the_database(database_url: str, sessions) -> None:  # type: ignore[no-untyped-def]
+    # What a killed service leaves behind: one run queued, one running at 40 %.
+    left = [small_consist(3, speed_kmh=60.0), small_consist(3, speed_kmh=61.0)]
+    with sessions() as session:
+        ids = [runs.create_run(session, consist=c, client=None).id for c in left]
+        runs.mark_progress(session, run_id=ids[1], fraction=0.4, starting=True)
+
+    settings = Settings(database_url=database_url, workers=1)
+    with serve_app(settings) as url, httpx.Client(base_url=url, timeout=30) as client:
+        for run_id, consist in zip(ids, left, strict=True):
+            run = wait_for(client, run_id)
+            assert run["status"] == "succeeded", run
+            served = client.get(f"{API}/simulations/{run_id}/result").json()
+            assert served["couplings"] == engine.simulate(consist).to_dict()["couplings"]
+        kept = submit(client, small_consist(3, speed_kmh=62.0))["id"]
+        wait_for(client, kept)
+
+    # Stopped and started again: every run is still there, newest first.
+    with serve_app(settings) as url, httpx.Client(base_url=url, timeout=30) as client:
+        listed = client.get(f"{API}/simulations").json()
+        assert [item["id"] for item in listed["items"]] == [kept, *ids[::-1]]
+        assert all(item["status"] == "succeeded" for item in listed["items"])

@@ -1,0 +1,98 @@
+"""Down-sampling keeps every peak: the global max and min of every series survive."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.series import SelectionError, csv_columns, peak_preserving_indices, select
+
+
+def _rows(seed: int, k: int, m: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 40, m)
+    rows = np.sin(t[None, :] * rng.uniform(0.5, 5, (k, 1))) + 0.1 * rng.standard_normal((k, m))
+    # One-sample spikes, the kind a plain stride or an average would lose.
+    for row in rows:
+        row[rng.integers(m)] += rng.uniform(5, 50)
+        row[rng.integers(m)] -= rng.uniform(5, 50)
+    return rows
+
+
+@pytest.mark.parametrize(
+    ("seed", "k", "m", "max_points"),
+    [(1, 1, 100_000, 500), (2, 20, 40_000, 2000), (3, 53, 4_000, 300), (4, 5, 10_001, 11)],
+)
+def test_global_extrema_of_every_series_survive(seed: int, k: int, m: int, max_points: int) -> None:
+    rows = _rows(seed, k, m)
+    indices = peak_preserving_indices(rows, max_points)
+    assert np.all(np.diff(indices) > 0)  # increasing: the time order is kept
+    assert indices[0] == 0 and indices[-1] == m - 1
+    kept = rows[:, indices]
+    np.testing.assert_array_equal(kept.max(axis=1), rows.max(axis=1))
+    np.testing.assert_array_equal(kept.min(axis=1), rows.min(axis=1))
+    # It really down-samples (only the forced extrema may push it past max_points).
+    assert len(indices) <= max(max_points, 2 * k + 2)
+    assert len(indices) < m
+
+
+def test_every_local_peak_survives_not_only_the_global_one() -> None:
+    # 20 one-sample spikes of different heights, far apart, in 100k samples of noise:
+    # each is the extreme of its bucket, so each must be in a 200-point plot.
+    rng = np.random.default_rng(8)
+    rows = 0.01 * rng.standard_normal((2, 100_000))
+    positions = np.arange(20) * 5000 + 2500
+    rows[0, positions] = np.linspace(1, 20, 20)
+    rows[1, positions] = -np.linspace(1, 20, 20)
+    indices = peak_preserving_indices(rows, 200)
+    assert set(positions.tolist()) <= set(indices.tolist())
+    assert len(indices) <= 200
+
+
+def test_short_series_are_returned_whole() -> None:
+    rows = _rows(6, 2, 50)
+    np.testing.assert_array_equal(peak_preserving_indices(rows, 100), np.arange(50))
+
+
+def _series(n: int = 3, m: int = 1000) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(7)
+    return {
+        "t_s": np.arange(m) * 0.01,
+        "stroke_mm": rng.standard_normal((n - 1, m)),
+        "force_kn": rng.standard_normal((n - 1, m)),
+        "speed_kmh": rng.standard_normal((n, m)),
+        "brake_force_kn": rng.standard_normal((n, m)),
+        "cylinder_fraction": rng.standard_normal((n, m)),
+    }
+
+
+def test_selection_and_csv_columns() -> None:
+    picked = select(
+        _series(4), quantities="force_kn,speed_kmh", couplings="1,3", vehicles="2-3", max_points=100
+    )
+    assert picked["couplings"] == [1, 3] and picked["vehicles"] == [2, 3]
+    assert picked["force_kn"].shape[0] == 2 and picked["downsampled"] is True
+    assert csv_columns(picked) == [
+        "t_s", "force_kn_c1", "force_kn_c3", "speed_kmh_v2", "speed_kmh_v3",
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "param"),
+    [
+        ({"quantities": "torque"}, "quantities"),
+        ({"couplings": "4"}, "couplings"),
+        ({"vehicles": "a"}, "vehicles"),
+    ],
+)
+def test_bad_selection_names_the_parameter(kwargs: dict, param: str) -> None:
+    arguments = {
+        "quantities": None,
+        "couplings": None,
+        "vehicles": None,
+        "max_points": None,
+        **kwargs,
+    }
+    with pytest.raises(SelectionError) as error:
+        select(_series(4), **arguments)
+    assert error.value.param == param
