@@ -7,32 +7,39 @@
 #   docker build --build-arg BASE_IMAGE=ltdsim-base:bookworm -t ltdsim .
 ARG BASE_IMAGE=python:3.11-slim-bookworm
 
-# ---- build: a virtualenv from the wheelhouse only (works air-gapped) ----------------------
-FROM ${BASE_IMAGE} AS build
+# ---- deps: a virtualenv from the wheelhouse only (works air-gapped; cached while the
+# wheelhouse is unchanged) --------------------------------------------------------------------
+FROM ${BASE_IMAGE} AS deps
 ENV PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_NO_INDEX=1 \
     PIP_FIND_LINKS=/wheelhouse
 COPY docker/wheelhouse/ /wheelhouse/
 RUN python3 -m venv /opt/ltdsim \
-    && /opt/ltdsim/bin/python -m pip install --upgrade pip
+    && /opt/ltdsim/bin/python -m pip install --upgrade pip \
+    && /opt/ltdsim/bin/python -m pip install --requirement /wheelhouse/requirements.txt
+
+# ---- build: the ltdsim wheel from this source tree (build backend from the wheelhouse) ------
+FROM deps AS build
 WORKDIR /src
 COPY pyproject.toml README.md ./
 COPY engine/ engine/
 COPY app/ app/
 COPY web/ web/
-# Not editable: the runtime stage gets the installed package, not this source tree.
-RUN /opt/ltdsim/bin/python -m pip install . \
-    && /opt/ltdsim/bin/python -m pip check
+RUN /opt/ltdsim/bin/python -m pip wheel --no-deps --wheel-dir /dist .
 
 # ---- runtime: the same base, the venv, a non-root user, a warmed numba cache ---------------
 FROM ${BASE_IMAGE} AS runtime
-RUN groupadd --system --gid 10001 ltdsim \
-    && useradd --system --uid 10001 --gid 10001 --no-log-init \
+RUN groupadd --gid 10001 ltdsim \
+    && useradd --uid 10001 --gid 10001 --no-log-init \
         --home-dir /home/ltdsim --create-home --shell /usr/sbin/nologin ltdsim \
     && mkdir -p /data /opt/numba-cache \
     && chown ltdsim:ltdsim /data /opt/numba-cache
-COPY --from=build /opt/ltdsim /opt/ltdsim
+COPY --from=deps /opt/ltdsim /opt/ltdsim
+COPY --from=build /dist/ /tmp/dist/
+RUN /opt/ltdsim/bin/python -m pip install --no-cache-dir --no-index --no-deps /tmp/dist/*.whl \
+    && /opt/ltdsim/bin/python -m pip check \
+    && rm -rf /tmp/dist
 COPY docker/healthcheck.py /opt/ltdsim/bin/ltdsim-healthcheck
 # NUMBA_CACHE_DIR: compiled kernels live outside the read-only site-packages, owned by the
 # service user, so a run host with another CPU can still add its own variant.
@@ -53,4 +60,6 @@ VOLUME ["/data"]
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
     CMD ["python", "/opt/ltdsim/bin/ltdsim-healthcheck"]
-CMD ["ltdsim", "serve", "--host", "0.0.0.0"]
+# = `ltdsim serve --host 0.0.0.0`, but through LTDSIM_HOST so that `--env LTDSIM_HOST=...`
+# (e.g. 127.0.0.1 with --network=host) still applies.
+CMD ["ltdsim", "serve"]

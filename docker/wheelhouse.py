@@ -33,12 +33,19 @@ PYTHON_VERSION = "3.11"
 GLIBC_MINOR = 36
 
 
-def requirements(pyproject: Path = ROOT / "pyproject.toml") -> list[str]:
+def _pyproject(path: Path = ROOT / "pyproject.toml") -> dict:
+    return tomllib.loads(path.read_text(encoding="utf-8"))
+
+
+def build_requirements() -> list[str]:
+    """The build backend pip needs to build ltdsim itself in the image [PEP 508 strings]."""
+    return list(_pyproject()["build-system"]["requires"])
+
+
+def requirements() -> list[str]:
     """pip, the build backend and the runtime dependencies of ltdsim [PEP 508 strings]."""
-    data = tomllib.loads(pyproject.read_text(encoding="utf-8"))
-    build = data["build-system"]["requires"]
     # pip itself too: the base image's pip (Debian's 23.0) is upgraded from the wheelhouse.
-    return ["pip", *build, *data["project"]["dependencies"]]
+    return ["pip", *build_requirements(), *_pyproject()["project"]["dependencies"]]
 
 
 def manylinux_platforms(arch: str, glibc_minor: int = GLIBC_MINOR) -> list[str]:
@@ -62,6 +69,9 @@ def download(dest: Path, arch: str, *, force: bool = False) -> bool:
     for tag in manylinux_platforms(arch):
         cmd += ["--platform", tag]
     subprocess.run([*cmd, *reqs], check=True)
+    # What the image installs before its own source arrives (a layer that stays cached).
+    runtime = requirements()[1 + len(build_requirements()) :]
+    (dest / "requirements.txt").write_text("\n".join(runtime) + "\n")
     stamp.write_text(digest + "\n")
     return True
 

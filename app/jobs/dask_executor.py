@@ -63,6 +63,7 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])
 # Progress is sent at most this often per run, so a fast run does not flood the scheduler.
 PROGRESS_EVERY_S = 0.2
 _SUPERVISE_EVERY_S = 0.25
+_CLUSTER_REFRESH_S = 2.0
 _CONNECT_TIMEOUT_S = 60.0
 _ERRORS: dict[str, type[RunFailed]] = {"invalid": RunInvalid, "solver": RunSolverError}
 
@@ -194,6 +195,8 @@ class DaskExecutor:
         self._supervisor = threading.Thread(
             target=self._supervise, name="ltdsim-dask-supervisor", daemon=True
         )
+        self._cluster: tuple[dict[str, Any], str | None] = ({}, None)
+        self._refresh_cluster()
         self._dispatcher.start()
         self._supervisor.start()
         self.client.subscribe_topic(self.topic, self._on_event)
@@ -252,14 +255,20 @@ class DaskExecutor:
             "queued": len(jobs) - busy,
             "run_timeout_s": self.run_timeout_s,
         }
-        try:
-            workers = self.client.scheduler_info(n_workers=-1).get("workers", {})
-        except Exception as exc:  # noqa: BLE001 - health reports it, it does not raise
-            description["error"] = f"scheduler unreachable: {exc}"
-            return description
+        workers, error = self._cluster
+        if error:
+            description["error"] = error
         description["workers"] = sum(int(w.get("nthreads", 1)) for w in workers.values())
         description["alive"] = len(workers)
         return description
+
+    def _refresh_cluster(self) -> None:
+        """Cache the scheduler's worker list, so that info() (GET /health) never blocks."""
+        try:
+            workers = self.client.scheduler_info(n_workers=-1).get("workers", {})
+            self._cluster = (dict(workers), None)
+        except Exception as exc:  # noqa: BLE001 - health reports it, it does not raise
+            self._cluster = ({}, f"scheduler unreachable: {exc}")
 
     def shutdown(self) -> None:
         """Disconnect; unfinished runs end as RunCancelled, their tasks are released."""
@@ -306,8 +315,12 @@ class DaskExecutor:
                 log.exception("progress callback of run %s failed", job.run_id)
 
     def _supervise(self) -> None:
-        """Enforce the per-run time limit."""
+        """Enforce the per-run time limit; refresh the cached cluster description."""
+        refreshed = time.monotonic()
         while not self._stopping.wait(_SUPERVISE_EVERY_S):
+            if time.monotonic() - refreshed > _CLUSTER_REFRESH_S:
+                self._refresh_cluster()
+                refreshed = time.monotonic()
             if not self.run_timeout_s:
                 continue
             now = time.monotonic()

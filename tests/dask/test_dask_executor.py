@@ -272,7 +272,10 @@ def test_engine_errors_are_not_retried(settled):
 
 
 def test_info_describes_the_cluster(settled):
-    info = settled.info()
+    # info() serves GET /health from a cache refreshed every 2 s: it never blocks.
+    deadline = time.monotonic() + 10
+    while (info := settled.info())["alive"] != 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
     assert info["executor"] == "dask"
     assert (info["workers"], info["alive"]) == (2, 2)
     assert info["scheduler"].startswith("tcp://127.0.0.1:")
