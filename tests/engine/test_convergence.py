@@ -97,3 +97,11 @@ def test_mixed_train_exercises_what_it_is_for(mixed):
         c = result.couplings[override["index"] - 1]
         assert c["min_stroke_mm"] < -override.get("slack_mm", 0) / 2
         assert c["max_compression_kn"] > 1.0
+
+
+@pytest.mark.parametrize("case", ["paper", "mixed"])
+def test_scipy_bdf_agrees_with_the_tight_reference(case):
+    """The third backend: BDF at the default rtol within 0.5 % of the compiled 1e-8 run."""
+    assert_peaks_close(
+        run(case, "scipy-bdf", 1e-6), run(case, "compiled", 1e-8), f"{case}: scipy-bdf"
+    )
