@@ -118,7 +118,8 @@ export function plotMaxBars(el, couplings, which) {
     y,
     name: compression ? "max compression" : "max tension",
     marker: { color: compression ? "#2f6fb2" : "#c2452d" },
-    text: y.map((v) => v.toFixed(1)),
+    // value labels as in the paper's bar charts, while they still fit
+    text: y.length <= 24 ? y.map((v) => v.toFixed(1)) : undefined,
     textposition: "outside",
     cliponaxis: false,
     customdata: couplings.map((c) => [(c.between || []).join(" – "), c[tkey]]),

@@ -9,6 +9,11 @@ const POLL_MS = 600;
 const MAX_POINTS = 2000;
 const LOOP_POINTS = 8000;
 
+/** Points per line: fewer for long trains, so that four plots of n lines stay responsive. */
+function plotPoints(n) {
+  return n > 20 ? Math.max(400, Math.floor((MAX_POINTS * 20) / n)) : MAX_POINTS;
+}
+
 // Each mount bumps the generation; a poll loop of an older view stops by itself.
 let generation = 0;
 
@@ -223,7 +228,7 @@ export async function mountRun(root, id, { openEditorWith }) {
     progress.value = run.status === "succeeded" ? 1 : run.progress || 0;
     progressText.textContent =
       run.status === "queued"
-        ? "waiting for a worker…"
+        ? "waiting for a free worker… (you may leave this page: the run goes on and stays in the list)"
         : run.status === "running"
           ? `${Math.round((run.progress || 0) * 100)} %`
           : run.status === "succeeded"
@@ -252,11 +257,11 @@ export async function mountRun(root, id, { openEditorWith }) {
   clear(body).append(h("p", { class: "hint" }, "Loading results…"));
   let result, series, consist;
   try {
-    [result, series, consist] = await Promise.all([
-      api.result(id),
-      api.series(id, { quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn", max_points: MAX_POINTS }),
-      api.consist(id),
-    ]);
+    [result, consist] = await Promise.all([api.result(id), api.consist(id)]);
+    series = await api.series(id, {
+      quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
+      max_points: plotPoints((consist.vehicles || []).length),
+    });
   } catch (err) {
     if (gen !== generation) return;
     clear(body).append(h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`));
@@ -414,9 +419,15 @@ function renderResults(body, ctx) {
     couplings.map((c) => h("option", { value: c.index, selected: worst && c.index === worst.index }, `device ${c.index} (${(c.between || []).join("–")})`)),
   );
   const end = t.length ? t[t.length - 1] : 0;
+  // the paper's figures show the braking phases and the rebound after them (0–10 s for
+  // its train): open on that window, scaled to when the last brake is full
+  const phases = s.phases || {};
+  const allFull = Number(phases.all_full_pressure_s);
+  const window = Math.max(10, Math.ceil(Number.isFinite(allFull) ? allFull * 1.8 : 10));
+  const xrange = end > 1.3 * window ? [0, window] : undefined;
   const windowButtons = [
-    ["0–10 s", [0, 10]],
-    ["0–20 s", [0, 20]],
+    [`0–${window} s`, [0, window]],
+    [`0–${2 * window} s`, [0, 2 * window]],
     ["whole run", null],
   ]
     .filter(([, r]) => !r || r[1] < end)
@@ -448,9 +459,6 @@ function renderResults(body, ctx) {
     ),
   );
 
-  const phases = s.phases || {};
-  // the paper's figures show the first 10 s: the braking phases and the rebound
-  const xrange = end > 12 ? [0, 10] : undefined;
   const cNames = couplingNames(result, series);
   const vNames = vehicleNames(consist, series);
   plotLines(elStroke, { t, rows: series.stroke_mm || [], names: cNames, legendNames: shortNames(cNames), legendTitle: "device", title: "Strokes vs time — paper fig. 4", ytitle: "stroke [mm]  (< 0 compression)", unit: "mm", digits: 2, phases, xrange });
