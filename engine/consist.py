@@ -546,12 +546,25 @@ def parse_consist(data: Any) -> Consist:
             else:
                 overrides[index] = (k, {key: v for key, v in oobj.items() if key != "index"})
         if default is not None:
-            base = _read_coupling(r, default, ("couplings", "default"), 0)
+            default_path = ("couplings", "default")
+            base = _read_coupling(r, default, default_path, 0)
+            # a fault of the default is reported once, at the default, not again under
+            # every override merged over it
+            known = {
+                (issue.path[len(default_path) :], issue.message)
+                for issue in r.issues
+                if issue.path[: len(default_path)] == default_path
+            }
             for index in range(1, n):
                 if index in overrides:
                     k, ov = overrides[index]
-                    couplings.append(
-                        _read_coupling(r, _merge(default, ov), ("couplings", "overrides", k), index)
+                    opath = ("couplings", "overrides", k)
+                    sub = _Reader()
+                    couplings.append(_read_coupling(sub, _merge(default, ov), opath, index))
+                    r.issues.extend(
+                        issue
+                        for issue in sub.issues
+                        if (issue.path[len(opath) :], issue.message) not in known
                     )
                 elif base is not None:
                     couplings.append(
