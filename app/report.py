@@ -477,65 +477,40 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
         for n in vehicle_numbers
     ]
     out: list[str] = []
-    if t and series.get("stroke_mm"):
-        out.append(
-            _figure_html(
-                _lines(
-                    t,
-                    series["stroke_mm"],
-                    device_names,
-                    title="Strokes vs time — paper fig. 4",
-                    ytitle="stroke [mm]  (< 0 compression)",
-                    unit="mm",
-                    phases=phases,
-                ),
-                "fig-strokes",
+    time_figures = (
+        (
+            "stroke_mm",
+            device_names,
+            "Strokes vs time — paper fig. 4",
+            "stroke [mm]  (< 0 compression)",
+            "mm",
+            "fig-strokes",
+        ),
+        (
+            "force_kn",
+            device_names,
+            "Forces vs time — paper fig. 5",
+            "force [kN]  (< 0 compression)",
+            "kN",
+            "fig-forces",
+        ),
+        (
+            "brake_force_kn",
+            vehicle_names,
+            "Brake force of each vehicle, with the braking phases",
+            "brake force [kN]",
+            "kN",
+            "fig-brake",
+        ),
+        ("speed_kmh", vehicle_names, "Speed vs time", "speed [km/h]", "km/h", "fig-speed"),
+    )
+    for key, names, title, ytitle, unit, div_id in time_figures:
+        if t and series.get(key):
+            marks = phases if key != "speed_kmh" else None
+            figure = _lines(
+                t, series[key], names, title=title, ytitle=ytitle, unit=unit, phases=marks
             )
-        )
-    if t and series.get("force_kn"):
-        out.append(
-            _figure_html(
-                _lines(
-                    t,
-                    series["force_kn"],
-                    device_names,
-                    title="Forces vs time — paper fig. 5",
-                    ytitle="force [kN]  (< 0 compression)",
-                    unit="kN",
-                    phases=phases,
-                ),
-                "fig-forces",
-            )
-        )
-    if t and series.get("brake_force_kn"):
-        out.append(
-            _figure_html(
-                _lines(
-                    t,
-                    series["brake_force_kn"],
-                    vehicle_names,
-                    title="Brake force of each vehicle, with the braking phases",
-                    ytitle="brake force [kN]",
-                    unit="kN",
-                    phases=phases,
-                ),
-                "fig-brake",
-            )
-        )
-    if t and series.get("speed_kmh"):
-        out.append(
-            _figure_html(
-                _lines(
-                    t,
-                    series["speed_kmh"],
-                    vehicle_names,
-                    title="Speed vs time",
-                    ytitle="speed [km/h]",
-                    unit="km/h",
-                ),
-                "fig-speed",
-            )
-        )
+            out.append(_figure_html(figure, div_id))
     if couplings:
         out.append(_figure_html(_bars(couplings, compression=True), "fig-max-compression"))
         out.append(_figure_html(_bars(couplings, compression=False), "fig-max-tension"))

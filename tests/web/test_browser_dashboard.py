@@ -371,3 +371,72 @@ def test_fill_curve_csv_reports_bad_rows(page, server):
     )
     assert parsed["points"] == [[0, 0], [2, 1]]
     assert parsed["errors"] == ['line 3: expected two numbers (seconds, fraction), got "1,x"']
+
+
+def vehicle_names(page: Any) -> list[str]:
+    return page.eval_on_selector_all(
+        '#vehicles-table input[data-path$=".name"]', "els => els.map(e => e.value)"
+    )
+
+
+def test_editor_operations_export_and_import(page, server, api, console, shot, tmp_path):
+    console.allow(r"status of 422")
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+
+    # repeat the last coach 3 times: numbered names keep counting
+    page.check('[data-select="10"]')
+    page.fill("#repeat-times", "3")
+    page.click("#repeat-selected")
+    assert vehicle_names(page)[-4:] == ["coach 10", "coach 11", "coach 12", "coach 13"]
+    # duplicate, move and remove, by keyboard where it matters
+    page.click('[data-action="Duplicate"][data-index="0"]')
+    assert vehicle_names(page)[:2] == ["engine", "engine (2)"]
+    page.click('[data-action="Remove"][data-index="1"]')
+    page.focus('[data-action="Move up"][data-index="13"]')
+    page.keyboard.press("Enter")
+    assert vehicle_names(page)[-2:] == ["coach 13", "coach 12"]
+    page.focus("#add-vehicle")
+    page.keyboard.press("Enter")
+    assert len(vehicle_names(page)) == 15
+    page.click('[data-action="Remove"][data-index="14"]')
+
+    # an override of a coupling that does not exist and a gradient that goes backwards:
+    # both messages land next to their fields
+    page.click("#add-override")
+    field(page, "couplings.overrides[0].index").fill("99")
+    field(page, "couplings.overrides[0].buffer.elastic_n_per_m").fill("3e6")
+    page.click("#add-gradient")
+    field(page, "scenario.track.gradient[1].from_m").fill("0")
+    page.click("#run-button")
+    page.locator('[data-error-for="couplings.overrides[0].index"]').wait_for()
+    assert "1 to 13" in page.locator('[data-error-for="couplings.overrides[0].index"]').inner_text()
+    gradient_error = page.locator('[data-error-for="scenario.track.gradient[1].from_m"]')
+    assert "must increase" in gradient_error.inner_text()
+    shot(page, "two-errors")
+
+    field(page, "couplings.overrides[0].index").fill("2")
+    field(page, "scenario.track.gradient[1].from_m").fill("500")
+    field(page, "scenario.track.gradient[1].permille").fill("5")
+    set_duration(page, 3)
+    with page.expect_download() as download:
+        page.click("#export-json")
+    exported = Path(download.value.path()).read_text(encoding="utf-8")
+    saved = tmp_path / "train.json"
+    saved.write_text(exported, encoding="utf-8")
+
+    page.click("#new-train")
+    assert len(vehicle_names(page)) == 1
+    page.set_input_files("#import-json", str(saved))
+    page.wait_for_function(
+        "() => document.querySelectorAll('#vehicles-table tbody tr').length === 14"
+    )
+    run_id = run_and_wait(page)
+    consist = api.get(f"/simulations/{run_id}/consist").json()
+    assert consist["couplings"]["overrides"] == [{"index": 2, "buffer": {"elastic_n_per_m": 3e6}}]
+    assert consist["scenario"]["track"]["gradient"] == [
+        {"from_m": 0, "permille": 0},
+        {"from_m": 500, "permille": 5},
+    ]
+    assert [v["name"] for v in consist["vehicles"]][-2:] == ["coach 13", "coach 12"]
+    console.assert_clean()

@@ -89,8 +89,7 @@ export const api = {
   remove: (id) => request("DELETE", `/simulations/${encodeURIComponent(id)}`),
   consist: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/consist`),
   result: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/result`),
-  series: (id, params) =>
-    request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
+  series: (id, params) => request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
 };
 
 export const links = {

@@ -51,7 +51,13 @@ export async function mountCompare(root, ids, { pick }) {
         "section",
         { class: "card" },
         h("h2", {}, "Compare runs"),
-        h("p", {}, "Pick two or more finished runs in the ", h("a", { href: "#/runs" }, "list of runs"), " and press “Compare selected”."),
+        h(
+          "p",
+          {},
+          "Pick two or more finished runs in the ",
+          h("a", { href: "#/runs" }, "list of runs"),
+          " and press “Compare selected”.",
+        ),
       ),
     );
     if (pick) pick();
@@ -82,7 +88,10 @@ export async function mountCompare(root, ids, { pick }) {
     runs[k].label = label;
   });
   const nDevices = Math.max(...runs.map((r) => r.result.couplings.length));
-  const worst = runs[0].result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
+  const worst = runs[0].result.couplings.reduce(
+    (a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a),
+    null,
+  );
   const quantity = h(
     "select",
     { id: "compare-quantity", "aria-label": "quantity" },
@@ -92,16 +101,26 @@ export async function mountCompare(root, ids, { pick }) {
   const device = h(
     "select",
     { id: "compare-device", "aria-label": "device" },
-    Array.from({ length: nDevices }, (_, k) => h("option", { value: k + 1, selected: worst && worst.index === k + 1 }, `device ${k + 1}`)),
+    Array.from({ length: nDevices }, (_, k) =>
+      h("option", { value: k + 1, selected: worst && worst.index === k + 1 }, `device ${k + 1}`),
+    ),
   );
   const elSeries = h("div", { class: "plot", id: "plot-compare-series" });
   const elSpeed = h("div", { class: "plot", id: "plot-compare-speed" });
   const elComp = h("div", { class: "plot", id: "plot-compare-compression" });
   const elTens = h("div", { class: "plot", id: "plot-compare-tension" });
 
-  const row = (label, f) => h("tr", {}, h("th", { scope: "row" }, label), runs.map((r) => h("td", { class: "num" }, f(r))));
-  const worstC = (r) => r.result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
-  const worstT = (r) => r.result.couplings.reduce((a, c) => (!a || c.max_tension_kn > a.max_tension_kn ? c : a), null);
+  const row = (label, f) =>
+    h(
+      "tr",
+      {},
+      h("th", { scope: "row" }, label),
+      runs.map((r) => h("td", { class: "num" }, f(r))),
+    );
+  const worstC = (r) =>
+    r.result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
+  const worstT = (r) =>
+    r.result.couplings.reduce((a, c) => (!a || c.max_tension_kn > a.max_tension_kn ? c : a), null);
   clear(root).append(
     h(
       "section",
@@ -113,11 +132,26 @@ export async function mountCompare(root, ids, { pick }) {
         h(
           "table",
           { class: "grid compact", id: "compare-table" },
-          h("thead", {}, h("tr", {}, h("th", {}, ""), runs.map((r) => h("th", {}, h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label))))),
+          h(
+            "thead",
+            {},
+            h(
+              "tr",
+              {},
+              h("th", {}, ""),
+              runs.map((r) =>
+                h("th", {}, h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label)),
+              ),
+            ),
+          ),
           h(
             "tbody",
             {},
-            row("stopping distance", (r) => (Number.isFinite(r.result.summary.stopping_distance_m) ? fmt(r.result.summary.stopping_distance_m, 1, "m") : "not stopped")),
+            row("stopping distance", (r) =>
+              Number.isFinite(r.result.summary.stopping_distance_m)
+                ? fmt(r.result.summary.stopping_distance_m, 1, "m")
+                : "not stopped",
+            ),
             row("stopping time", (r) => fmt(r.result.summary.stopping_time_s, 2, "s")),
             row("simulated time", (r) => fmt(r.result.summary.end_time_s, 2, "s")),
             row("max deceleration", (r) => fmt(r.result.summary.max_deceleration_m_s2, 2, "m/s²")),
@@ -144,7 +178,14 @@ export async function mountCompare(root, ids, { pick }) {
       h(
         "div",
         { class: "card plot-card" },
-        h("div", { class: "toolbar" }, h("label", { class: "inline", for: "compare-quantity" }, "Show"), quantity, h("label", { class: "inline", for: "compare-device" }, "of"), device),
+        h(
+          "div",
+          { class: "toolbar" },
+          h("label", { class: "inline", for: "compare-quantity" }, "Show"),
+          quantity,
+          h("label", { class: "inline", for: "compare-device" }, "of"),
+          device,
+        ),
         elSeries,
       ),
       h("div", { class: "card plot-card" }, elSpeed),
@@ -168,6 +209,11 @@ export async function mountCompare(root, ids, { pick }) {
   quantity.addEventListener("change", drawSeries);
   device.addEventListener("change", drawSeries);
   drawSeries();
-  plotCompareLines(elSpeed, runs, { title: "Speed of the lead vehicle", ytitle: "speed [km/h]", unit: "km/h", pick: (r) => (r.series.speed_kmh || [[]])[0] });
+  plotCompareLines(elSpeed, runs, {
+    title: "Speed of the lead vehicle",
+    ytitle: "speed [km/h]",
+    unit: "km/h",
+    pick: (r) => (r.series.speed_kmh || [[]])[0],
+  });
   if (runs.some((r) => r.run.status !== "succeeded")) toast("Some runs have not succeeded", "error");
 }

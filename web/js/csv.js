@@ -11,7 +11,10 @@ function detectDelimiter(lines) {
 }
 
 function toNumber(text, decimalComma) {
-  let s = text.trim().replace(/^"(.*)"$/, "$1").trim();
+  let s = text
+    .trim()
+    .replace(/^"(.*)"$/, "$1")
+    .trim();
   if (decimalComma) s = s.replace(",", ".");
   if (s === "" || !/^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$/.test(s)) return NaN;
   return Number(s);
@@ -24,7 +27,9 @@ function toNumber(text, decimalComma) {
 export function parseFillCurveCsv(text) {
   const notes = [];
   const errors = [];
-  const lines = String(text).replace(/^\uFEFF/, "").split(/\r\n|\r|\n/);
+  const lines = String(text)
+    .replace(/^\uFEFF/, "")
+    .split(/\r\n|\r|\n/);
   const content = lines.filter((l) => l.trim() !== "" && !l.trim().startsWith("#"));
   const delimiter = detectDelimiter(content);
   const decimalComma = delimiter === ";" || delimiter === "\t";

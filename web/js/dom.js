@@ -32,9 +32,12 @@ export function toast(message, kind = "info") {
   el.dataset.kind = kind;
   el.hidden = false;
   clearTimeout(toastTimer);
-  toastTimer = setTimeout(() => {
-    el.hidden = true;
-  }, kind === "error" ? 8000 : 3500);
+  toastTimer = setTimeout(
+    () => {
+      el.hidden = true;
+    },
+    kind === "error" ? 8000 : 3500,
+  );
 }
 
 /** Number formatting with a fixed count of significant decimals; "—" for missing. */

@@ -157,6 +157,15 @@ function field(path, kind, opts = {}) {
   return el;
 }
 
+/** The ✕ button of a table row; `label` names what it removes, for screen readers. */
+function removeButton(label, onRemove, disabled = false) {
+  return h(
+    "button",
+    { type: "button", class: "icon", title: "Remove", "aria-label": label, disabled, onclick: onRemove },
+    "✕",
+  );
+}
+
 /** A labelled form row: <label>text <input></label> with an optional unit/hint. */
 function labelled(text, input, hint) {
   return h(
@@ -306,7 +315,11 @@ function toolbar() {
       { class: "toolbar" },
       h("label", { class: "inline", for: "preset-select" }, "Start from"),
       presetSelect,
-      h("button", { type: "button", id: "load-preset", onclick: () => loadPreset(presetSelect.value) }, "Load preset"),
+      h(
+        "button",
+        { type: "button", id: "load-preset", onclick: () => loadPreset(presetSelect.value) },
+        "Load preset",
+      ),
       h(
         "button",
         { type: "button", id: "new-train", onclick: () => setConsist(emptyConsist()) },
@@ -325,7 +338,11 @@ function toolbar() {
         "Export JSON",
       ),
       h("span", { class: "spacer" }),
-      h("button", { type: "button", class: "primary", id: "run-button", onclick: runConsist }, "Run simulation ▶"),
+      h(
+        "button",
+        { type: "button", class: "primary", id: "run-button", onclick: runConsist },
+        "Run simulation ▶",
+      ),
     ),
     h(
       "div",
@@ -376,7 +393,8 @@ function vehicleRow(v, k) {
     } else {
       const force = Number(brake.max_force_kn) || 0;
       delete v.brake.max_force_kn;
-      v.brake.adhesion_coefficient = mass > 0 && force > 0 ? Math.round((force / (mass * G)) * 1000) / 1000 : 0.12;
+      v.brake.adhesion_coefficient =
+        mass > 0 && force > 0 ? Math.round((force / (mass * G)) * 1000) / 1000 : 0.12;
     }
     changed({ structural: true });
   });
@@ -392,7 +410,19 @@ function vehicleRow(v, k) {
     },
   });
   const act = (label, text, fn, disabled) =>
-    h("button", { type: "button", class: "icon", title: label, "aria-label": `${label} vehicle ${k + 1}`, dataset: { action: label, index: k }, disabled, onclick: fn }, text);
+    h(
+      "button",
+      {
+        type: "button",
+        class: "icon",
+        title: label,
+        "aria-label": `${label} vehicle ${k + 1}`,
+        dataset: { action: label, index: k },
+        disabled,
+        onclick: fn,
+      },
+      text,
+    );
   return h(
     "tr",
     {},
@@ -402,14 +432,25 @@ function vehicleRow(v, k) {
     h(
       "td",
       {},
-      field(`${p}.kind`, "select", { label: `vehicle ${k + 1} kind`, options: VEHICLE_KINDS.map((x) => [x, x]) }),
+      field(`${p}.kind`, "select", {
+        label: `vehicle ${k + 1} kind`,
+        options: VEHICLE_KINDS.map((x) => [x, x]),
+      }),
     ),
     h("td", {}, field(`${p}.mass_t`, "num", { label: `vehicle ${k + 1} mass [t]`, class: "w-num" })),
-    h("td", {}, field(`${p}.length_m`, "num", { label: `vehicle ${k + 1} length over buffers [m]`, class: "w-num" })),
+    h(
+      "td",
+      {},
+      field(`${p}.length_m`, "num", { label: `vehicle ${k + 1} length over buffers [m]`, class: "w-num" }),
+    ),
     h(
       "td",
       { class: "center" },
-      field(`${p}.brake.enabled`, "bool", { label: `vehicle ${k + 1} brake on`, default: true, structural: true }),
+      field(`${p}.brake.enabled`, "bool", {
+        label: `vehicle ${k + 1} brake on`,
+        default: true,
+        structural: true,
+      }),
     ),
     h("td", {}, mode),
     h(
@@ -426,13 +467,24 @@ function vehicleRow(v, k) {
       {},
       field(`${p}.brake.fill_curve`, "select?", {
         label: `vehicle ${k + 1} fill curve`,
-        options: [["", `default${defaultCurve ? ` (${defaultCurve})` : ""}`], ...curveNames().map((n) => [n, n])],
+        options: [
+          ["", `default${defaultCurve ? ` (${defaultCurve})` : ""}`],
+          ...curveNames().map((n) => [n, n]),
+        ],
         disabled: brake.enabled === false,
       }),
     ),
     state.showResistance
       ? ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"].map((key) =>
-          h("td", {}, field(`${p}.resistance.${key}`, "inherit", { label: `vehicle ${k + 1} resistance ${key}`, class: "w-num", placeholder: "0" })),
+          h(
+            "td",
+            {},
+            field(`${p}.resistance.${key}`, "inherit", {
+              label: `vehicle ${k + 1} resistance ${key}`,
+              class: "w-num",
+              placeholder: "0",
+            }),
+          ),
         )
       : null,
     h(
@@ -462,7 +514,9 @@ function moveVehicle(k, delta) {
   state.errors = [];
   changed({ structural: true });
   // keep the keyboard on the moved vehicle's button
-  const btn = state.root.querySelector(`[data-action="${delta < 0 ? "Move up" : "Move down"}"][data-index="${j}"]`);
+  const btn = state.root.querySelector(
+    `[data-action="${delta < 0 ? "Move up" : "Move down"}"][data-index="${j}"]`,
+  );
   if (btn && !btn.disabled) btn.focus();
 }
 
@@ -490,7 +544,15 @@ function updateSelectionButtons() {
 
 function vehiclesCard() {
   const vs = state.consist.vehicles;
-  const timesInput = h("input", { type: "number", id: "repeat-times", min: 1, step: 1, value: 1, class: "w-int", "aria-label": "repeat how many times" });
+  const timesInput = h("input", {
+    type: "number",
+    id: "repeat-times",
+    min: 1,
+    step: 1,
+    value: 1,
+    class: "w-int",
+    "aria-label": "repeat how many times",
+  });
   const selectAll = h("input", {
     type: "checkbox",
     "aria-label": "select all vehicles",
@@ -533,12 +595,20 @@ function vehiclesCard() {
             h("th", {}, "μ / kN"),
             h("th", {}, "Fill curve"),
             state.showResistance
-              ? [h("th", { title: "Davis a" }, "a [N]"), h("th", { title: "Davis b" }, "b [N·s/m]"), h("th", { title: "Davis c" }, "c [N·s²/m²]")]
+              ? [
+                  h("th", { title: "Davis a" }, "a [N]"),
+                  h("th", { title: "Davis b" }, "b [N·s/m]"),
+                  h("th", { title: "Davis c" }, "c [N·s²/m²]"),
+                ]
               : null,
             h("th", {}, ""),
           ),
         ),
-        h("tbody", {}, vs.map((v, k) => vehicleRow(v, k))),
+        h(
+          "tbody",
+          {},
+          vs.map((v, k) => vehicleRow(v, k)),
+        ),
       ),
     ),
     h(
@@ -577,7 +647,11 @@ function vehiclesCard() {
         },
         "times",
       ),
-      h("button", { type: "button", id: "remove-selected", onclick: () => removeVehicles([...state.selected]) }, "Remove selected"),
+      h(
+        "button",
+        { type: "button", id: "remove-selected", onclick: () => removeVehicles([...state.selected]) },
+        "Remove selected",
+      ),
       h("span", { class: "spacer" }),
       h(
         "label",
@@ -612,14 +686,28 @@ function couplingsCard() {
     h(
       "tr",
       {},
-      h("th", { scope: "row", dataset: { path: `couplings.default.${dev}` } }, dev === "buffer" ? "Buffers (compression)" : "Draw gear (tension)"),
+      h(
+        "th",
+        { scope: "row", dataset: { path: `couplings.default.${dev}` } },
+        dev === "buffer" ? "Buffers (compression)" : "Draw gear (tension)",
+      ),
       DEVICE_FIELDS.map(([key, label, kind]) =>
-        h("td", {}, field(`couplings.default.${dev}.${key}`, kind, { label: `default ${dev} ${label}`, class: "w-big", placeholder: kind === "num?" ? "none" : undefined })),
+        h(
+          "td",
+          {},
+          field(`couplings.default.${dev}.${key}`, kind, {
+            label: `default ${dev} ${label}`,
+            class: "w-big",
+            placeholder: kind === "num?" ? "none" : undefined,
+          }),
+        ),
       ),
     ),
   );
   const overrideKeys = [
-    ...["buffer", "draw_gear"].flatMap((dev) => DEVICE_FIELDS.map(([key, label]) => [`${dev}.${key}`, `${dev === "buffer" ? "buf" : "draw"} ${label}`])),
+    ...["buffer", "draw_gear"].flatMap((dev) =>
+      DEVICE_FIELDS.map(([key, label]) => [`${dev}.${key}`, `${dev === "buffer" ? "buf" : "draw"} ${label}`]),
+    ),
     ["friction_scale_s_per_m", "u [s/m]"],
     ["slack_mm", "slack [mm]"],
   ];
@@ -634,7 +722,13 @@ function couplingsCard() {
       h(
         "thead",
         {},
-        h("tr", {}, h("th", {}, "Coupling #"), overrideKeys.map(([, label]) => h("th", {}, label)), h("th", {}, "")),
+        h(
+          "tr",
+          {},
+          h("th", {}, "Coupling #"),
+          overrideKeys.map(([, label]) => h("th", {}, label)),
+          h("th", {}, ""),
+        ),
       ),
       h(
         "tbody",
@@ -643,7 +737,15 @@ function couplingsCard() {
           h(
             "tr",
             {},
-            h("td", { dataset: { path: `couplings.overrides[${k}]` } }, field(`couplings.overrides[${k}].index`, "int", { label: `override ${k + 1} coupling number`, class: "w-int", min: 1 })),
+            h(
+              "td",
+              { dataset: { path: `couplings.overrides[${k}]` } },
+              field(`couplings.overrides[${k}].index`, "int", {
+                label: `override ${k + 1} coupling number`,
+                class: "w-int",
+                min: 1,
+              }),
+            ),
             overrideKeys.map(([key, label]) =>
               h(
                 "td",
@@ -658,20 +760,11 @@ function couplingsCard() {
             h(
               "td",
               {},
-              h(
-                "button",
-                {
-                  type: "button",
-                  class: "icon",
-                  "aria-label": `remove override ${k + 1}`,
-                  onclick: () => {
-                    overrides.splice(k, 1);
-                    state.errors = [];
-                    changed({ structural: true });
-                  },
-                },
-                "✕",
-              ),
+              removeButton(`remove override ${k + 1}`, () => {
+                overrides.splice(k, 1);
+                state.errors = [];
+                changed({ structural: true });
+              }),
             ),
           ),
         ),
@@ -691,17 +784,44 @@ function couplingsCard() {
     h(
       "table",
       { class: "grid compact", id: "coupling-default" },
-      h("thead", {}, h("tr", {}, h("th", {}, ""), DEVICE_FIELDS.map(([, label]) => h("th", {}, label)))),
+      h(
+        "thead",
+        {},
+        h(
+          "tr",
+          {},
+          h("th", {}, ""),
+          DEVICE_FIELDS.map(([, label]) => h("th", {}, label)),
+        ),
+      ),
       h("tbody", {}, deviceRows),
     ),
     h(
       "div",
       { class: "form-row" },
-      labelled("Friction scale u [s/m]", field("couplings.default.friction_scale_s_per_m", "num", { class: "w-big" })),
-      labelled("Slack [mm]", field("couplings.default.slack_mm", "num", { class: "w-num" }), "0 = tightened couplers (paper)"),
+      labelled(
+        "Friction scale u [s/m]",
+        field("couplings.default.friction_scale_s_per_m", "num", { class: "w-big" }),
+      ),
+      labelled(
+        "Slack [mm]",
+        field("couplings.default.slack_mm", "num", { class: "w-num" }),
+        "0 = tightened couplers (paper)",
+      ),
     ),
-    h("h3", {}, "Per-coupling overrides ", h("span", { class: "hint" }, `empty = as default; coupling numbers 1…${Math.max(n - 1, 1)}`)),
-    overrides.length ? overrideTable : h("p", { class: "hint", dataset: { path: "couplings.overrides" } }, "No overrides: every coupling uses the default device."),
+    h(
+      "h3",
+      {},
+      "Per-coupling overrides ",
+      h("span", { class: "hint" }, `empty = as default; coupling numbers 1…${Math.max(n - 1, 1)}`),
+    ),
+    overrides.length
+      ? overrideTable
+      : h(
+          "p",
+          { class: "hint", dataset: { path: "couplings.overrides" } },
+          "No overrides: every coupling uses the default device.",
+        ),
     h(
       "div",
       { class: "toolbar" },
@@ -733,10 +853,12 @@ function renameCurve(oldName, newName) {
     return;
   }
   const curves = {};
-  for (const [name, curve] of Object.entries(bs.fill_curves)) curves[name === oldName ? newName : name] = curve;
+  for (const [name, curve] of Object.entries(bs.fill_curves))
+    curves[name === oldName ? newName : name] = curve;
   bs.fill_curves = curves;
   if (bs.default_fill_curve === oldName) bs.default_fill_curve = newName;
-  for (const v of state.consist.vehicles) if (v.brake && v.brake.fill_curve === oldName) v.brake.fill_curve = newName;
+  for (const v of state.consist.vehicles)
+    if (v.brake && v.brake.fill_curve === oldName) v.brake.fill_curve = newName;
   state.csvNotes[newName] = state.csvNotes[oldName];
   changed({ structural: true });
 }
@@ -757,9 +879,21 @@ function curveCard(name) {
   const curve = state.consist.brake_system.fill_curves[name] || {};
   const points = Array.isArray(curve.points) ? curve.points : [];
   const note = state.csvNotes[name];
-  const nameInput = h("input", { type: "text", value: name, size: 10, "aria-label": `name of fill curve ${name}`, dataset: { path: base, curveName: name } });
+  const nameInput = h("input", {
+    type: "text",
+    value: name,
+    size: 10,
+    "aria-label": `name of fill curve ${name}`,
+    dataset: { path: base, curveName: name },
+  });
   nameInput.addEventListener("change", () => renameCurve(name, nameInput.value.trim()));
-  const paste = h("textarea", { rows: 3, cols: 22, placeholder: "paste CSV: seconds, p/p_max", "aria-label": `CSV for fill curve ${name}`, dataset: { csvPaste: name } });
+  const paste = h("textarea", {
+    rows: 3,
+    cols: 22,
+    placeholder: "paste CSV: seconds, p/p_max",
+    "aria-label": `CSV for fill curve ${name}`,
+    dataset: { csvPaste: name },
+  });
   const upload = h("input", {
     type: "file",
     accept: ".csv,.tsv,.txt,text/csv,text/plain",
@@ -780,22 +914,12 @@ function curveCard(name) {
       h("label", { class: "inline" }, "Curve ", nameInput),
       h("span", { class: "hint" }, `${points.length} points`),
       h("span", { class: "spacer" }),
-      h(
-        "button",
-        {
-          type: "button",
-          class: "icon",
-          "aria-label": `remove fill curve ${name}`,
-          title: "Remove curve",
-          onclick: () => {
-            delete state.consist.brake_system.fill_curves[name];
-            const bs = state.consist.brake_system;
-            if (bs.default_fill_curve === name) bs.default_fill_curve = curveNames()[0] ?? null;
-            changed({ structural: true });
-          },
-        },
-        "✕",
-      ),
+      removeButton(`remove fill curve ${name}`, () => {
+        delete state.consist.brake_system.fill_curves[name];
+        const bs = state.consist.brake_system;
+        if (bs.default_fill_curve === name) bs.default_fill_curve = curveNames()[0] ?? null;
+        changed({ structural: true });
+      }),
     ),
     h(
       "div",
@@ -814,24 +938,31 @@ function curveCard(name) {
               h(
                 "tr",
                 { dataset: { path: `${base}.points[${j}]` } },
-                h("td", {}, field(`${base}.points[${j}][0]`, "num", { label: `${name} point ${j + 1} time [s]`, class: "w-num", after: refreshFillPreview })),
-                h("td", {}, field(`${base}.points[${j}][1]`, "num", { label: `${name} point ${j + 1} fraction`, class: "w-num", after: refreshFillPreview })),
                 h(
                   "td",
                   {},
-                  h(
-                    "button",
-                    {
-                      type: "button",
-                      class: "icon",
-                      "aria-label": `remove point ${j + 1} of ${name}`,
-                      onclick: () => {
-                        points.splice(j, 1);
-                        changed({ structural: true });
-                      },
-                    },
-                    "✕",
-                  ),
+                  field(`${base}.points[${j}][0]`, "num", {
+                    label: `${name} point ${j + 1} time [s]`,
+                    class: "w-num",
+                    after: refreshFillPreview,
+                  }),
+                ),
+                h(
+                  "td",
+                  {},
+                  field(`${base}.points[${j}][1]`, "num", {
+                    label: `${name} point ${j + 1} fraction`,
+                    class: "w-num",
+                    after: refreshFillPreview,
+                  }),
+                ),
+                h(
+                  "td",
+                  {},
+                  removeButton(`remove point ${j + 1} of ${name}`, () => {
+                    points.splice(j, 1);
+                    changed({ structural: true });
+                  }),
                 ),
               ),
             ),
@@ -845,7 +976,11 @@ function curveCard(name) {
         h(
           "div",
           { class: "row-actions" },
-          h("button", { type: "button", onclick: () => applyCsv(name, paste.value, "pasted text") }, "Use pasted CSV"),
+          h(
+            "button",
+            { type: "button", onclick: () => applyCsv(name, paste.value, "pasted text") },
+            "Use pasted CSV",
+          ),
           h("label", { class: "button", for: upload.id, tabindex: "0", onkeydown: keyClick }, "Upload CSV…"),
           upload,
           h(
@@ -859,13 +994,25 @@ function curveCard(name) {
             },
             "Add point",
           ),
-          h("button", { type: "button", class: "ghost", onclick: () => { paste.value = fillCurveToCsv(points); } }, "Copy to box"),
+          h(
+            "button",
+            {
+              type: "button",
+              class: "ghost",
+              onclick: () => {
+                paste.value = fillCurveToCsv(points);
+              },
+            },
+            "Copy to box",
+          ),
         ),
         note
           ? h(
               "div",
               { class: note.errors.length ? "error-text" : "hint", dataset: { csvNote: name } },
-              note.errors.length ? note.errors.join("; ") : `${note.source}: ${note.notes.join("; ") || "read"}`,
+              note.errors.length
+                ? note.errors.join("; ")
+                : `${note.source}: ${note.notes.join("; ") || "read"}`,
             )
           : null,
       ),
@@ -888,13 +1035,24 @@ function brakeCard() {
       "div",
       { class: "card-head" },
       h("h2", { id: "brakes-title" }, "Brake system"),
-      h("span", { class: "hint" }, "vehicle i starts at t_i = brake start + d_i / wave speed; B_i = B_max · φ(t − t_i) (MODEL.md §3)"),
+      h(
+        "span",
+        { class: "hint" },
+        "vehicle i starts at t_i = brake start + d_i / wave speed; B_i = B_max · φ(t − t_i) (MODEL.md §3)",
+      ),
     ),
     h(
       "div",
       { class: "form-row" },
-      labelled("Wave speed [m/s]", field("brake_system.wave_speed_m_s", "num", { class: "w-num", id: "wave-speed" }), "paper: 250"),
-      labelled("Brake valve vehicle #", field("brake_system.valve_vehicle", "int", { class: "w-int", min: 1 })),
+      labelled(
+        "Wave speed [m/s]",
+        field("brake_system.wave_speed_m_s", "num", { class: "w-num", id: "wave-speed" }),
+        "paper: 250",
+      ),
+      labelled(
+        "Brake valve vehicle #",
+        field("brake_system.valve_vehicle", "int", { class: "w-int", min: 1 }),
+      ),
       labelled(
         "Default fill curve",
         field("brake_system.default_fill_curve", "select-null", {
@@ -909,7 +1067,12 @@ function brakeCard() {
       h(
         "div",
         { dataset: { path: "brake_system.fill_curves" } },
-        h("h3", {}, "Fill curves ", h("span", { class: "hint" }, "cylinder pressure p/p_max vs seconds since the distributor started")),
+        h(
+          "h3",
+          {},
+          "Fill curves ",
+          h("span", { class: "hint" }, "cylinder pressure p/p_max vs seconds since the distributor started"),
+        ),
         names.map((name) => curveCard(name)),
         h(
           "div",
@@ -922,7 +1085,12 @@ function brakeCard() {
               onclick: () => {
                 let k = names.length + 1;
                 while (state.consist.brake_system.fill_curves[`curve ${k}`]) k += 1;
-                state.consist.brake_system.fill_curves[`curve ${k}`] = { points: [[0, 0], [4, 1]] };
+                state.consist.brake_system.fill_curves[`curve ${k}`] = {
+                  points: [
+                    [0, 0],
+                    [4, 1],
+                  ],
+                };
                 if (!bs.default_fill_curve) bs.default_fill_curve = `curve ${k}`;
                 changed({ structural: true });
               },
@@ -931,7 +1099,12 @@ function brakeCard() {
           ),
         ),
       ),
-      h("div", { class: "plot small", id: "plot-fill-preview", role: "img", "aria-label": "fill curve preview" }),
+      h("div", {
+        class: "plot small",
+        id: "plot-fill-preview",
+        role: "img",
+        "aria-label": "fill curve preview",
+      }),
     ),
   );
 }
@@ -946,17 +1119,31 @@ function scenarioCard() {
     h(
       "div",
       { class: "form-row" },
-      labelled("Initial speed [km/h]", field("scenario.initial_speed_kmh", "num", { class: "w-num", id: "initial-speed" })),
+      labelled(
+        "Initial speed [km/h]",
+        field("scenario.initial_speed_kmh", "num", { class: "w-num", id: "initial-speed" }),
+      ),
       labelled("Brake start [s]", field("scenario.brake_start_s", "num", { class: "w-num" })),
       labelled(
         "End",
         field("scenario.end", "select", {
-          options: [["standstill", "at standstill"], ["duration", "after a duration"]],
+          options: [
+            ["standstill", "at standstill"],
+            ["duration", "after a duration"],
+          ],
           structural: true,
           id: "scenario-end",
         }),
       ),
-      labelled("Duration [s]", field("scenario.duration_s", "num?", { class: "w-num", id: "duration", disabled: s.end !== "duration", placeholder: s.end === "duration" ? "" : "n/a" })),
+      labelled(
+        "Duration [s]",
+        field("scenario.duration_s", "num?", {
+          class: "w-num",
+          id: "duration",
+          disabled: s.end !== "duration",
+          placeholder: s.end === "duration" ? "" : "n/a",
+        }),
+      ),
       labelled("Max duration [s]", field("scenario.max_duration_s", "num", { class: "w-num" })),
       labelled("Output every [s]", field("scenario.output_interval_s", "num", { class: "w-num" })),
       labelled("Solver", field("solver.method", "select", { options: SOLVER_METHODS.map((m) => [m, m]) })),
@@ -968,14 +1155,27 @@ function scenarioCard() {
       h(
         "div",
         {},
-        h("h3", {}, "Gradient profile ", h("span", { class: "hint" }, "‰, positive uphill; from_m is measured from the train's front at t = 0, ahead positive")),
+        h(
+          "h3",
+          {},
+          "Gradient profile ",
+          h(
+            "span",
+            { class: "hint" },
+            "‰, positive uphill; from_m is measured from the train's front at t = 0, ahead positive",
+          ),
+        ),
         h(
           "div",
           { class: "table-scroll", dataset: { path: "scenario.track.gradient" } },
           h(
             "table",
             { class: "grid compact", id: "gradient-table" },
-            h("thead", {}, h("tr", {}, h("th", {}, "from [m]"), h("th", {}, "gradient [‰]"), h("th", {}, ""))),
+            h(
+              "thead",
+              {},
+              h("tr", {}, h("th", {}, "from [m]"), h("th", {}, "gradient [‰]"), h("th", {}, "")),
+            ),
             h(
               "tbody",
               {},
@@ -983,24 +1183,34 @@ function scenarioCard() {
                 h(
                   "tr",
                   { dataset: { path: `scenario.track.gradient[${j}]` } },
-                  h("td", {}, field(`scenario.track.gradient[${j}].from_m`, "num", { label: `segment ${j + 1} from [m]`, class: "w-num", after: refreshGradientPreview })),
-                  h("td", {}, field(`scenario.track.gradient[${j}].permille`, "num", { label: `segment ${j + 1} gradient [‰]`, class: "w-num", after: refreshGradientPreview })),
                   h(
                     "td",
                     {},
-                    h(
-                      "button",
-                      {
-                        type: "button",
-                        class: "icon",
-                        "aria-label": `remove gradient segment ${j + 1}`,
-                        disabled: gradient.length <= 1,
-                        onclick: () => {
-                          gradient.splice(j, 1);
-                          changed({ structural: true });
-                        },
+                    field(`scenario.track.gradient[${j}].from_m`, "num", {
+                      label: `segment ${j + 1} from [m]`,
+                      class: "w-num",
+                      after: refreshGradientPreview,
+                    }),
+                  ),
+                  h(
+                    "td",
+                    {},
+                    field(`scenario.track.gradient[${j}].permille`, "num", {
+                      label: `segment ${j + 1} gradient [‰]`,
+                      class: "w-num",
+                      after: refreshGradientPreview,
+                    }),
+                  ),
+                  h(
+                    "td",
+                    {},
+                    removeButton(
+                      `remove gradient segment ${j + 1}`,
+                      () => {
+                        gradient.splice(j, 1);
+                        changed({ structural: true });
                       },
-                      "✕",
+                      gradient.length <= 1,
                     ),
                   ),
                 ),
@@ -1026,7 +1236,12 @@ function scenarioCard() {
           ),
         ),
       ),
-      h("div", { class: "plot small", id: "plot-gradient-preview", role: "img", "aria-label": "gradient profile preview" }),
+      h("div", {
+        class: "plot small",
+        id: "plot-gradient-preview",
+        role: "img",
+        "aria-label": "gradient profile preview",
+      }),
     ),
   );
 }
@@ -1063,7 +1278,10 @@ async function runConsist() {
       showErrors(err.detail);
       const box = state.root.querySelector("#editor-errors");
       box.scrollIntoView({ block: "nearest" });
-      toast(`The service rejected the train: ${err.detail.length} problem(s), shown next to the fields`, "error");
+      toast(
+        `The service rejected the train: ${err.detail.length} problem(s), shown next to the fields`,
+        "error",
+      );
     } else {
       toast(`Could not submit: ${err.message}`, "error");
     }
@@ -1128,6 +1346,8 @@ export function rerender() {
 function normalisePresetList(listed) {
   const items = Array.isArray(listed) ? listed : listed.items || listed.presets || Object.keys(listed);
   return items.map((p) =>
-    typeof p === "string" ? { name: p, title: "" } : { name: p.name, title: p.title || p.description || p.consist_name || "" },
+    typeof p === "string"
+      ? { name: p, title: "" }
+      : { name: p.name, title: p.title || p.description || p.consist_name || "" },
   );
 }

@@ -113,7 +113,15 @@ export function emptyConsist() {
       wave_speed_m_s: 250,
       valve_vehicle: 1,
       default_fill_curve: "P",
-      fill_curves: { P: { points: [[0, 0], [0.5, 0.2], [4.5, 1.0]] } },
+      fill_curves: {
+        P: {
+          points: [
+            [0, 0],
+            [0.5, 0.2],
+            [4.5, 1.0],
+          ],
+        },
+      },
     },
     scenario: {
       initial_speed_kmh: 160,

@@ -1,15 +1,36 @@
 // Plotly figures of a run, after the seed paper's figures (see docs/dashboard.md).
 // plotly.js is the copy the app serves at /vendor/plotly.min.js (window.Plotly).
 
-const FONT = { family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size: 12, color: "#1f2933" };
+const FONT = {
+  family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif",
+  size: 12,
+  color: "#1f2933",
+};
 const CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
 
 // viridis, sampled: front of the train dark blue, rear yellow, so the order reads at a glance
 const VIRIDIS = [
-  [68, 1, 84], [72, 40, 120], [62, 74, 137], [49, 104, 142], [38, 130, 142],
-  [31, 158, 137], [53, 183, 121], [109, 205, 89], [180, 222, 44], [253, 231, 37],
+  [68, 1, 84],
+  [72, 40, 120],
+  [62, 74, 137],
+  [49, 104, 142],
+  [38, 130, 142],
+  [31, 158, 137],
+  [53, 183, 121],
+  [109, 205, 89],
+  [180, 222, 44],
+  [253, 231, 37],
 ];
-export const RUN_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2"];
+export const RUN_COLORS = [
+  "#1f77b4",
+  "#d62728",
+  "#2ca02c",
+  "#9467bd",
+  "#ff7f0e",
+  "#17becf",
+  "#8c564b",
+  "#e377c2",
+];
 
 export function trainColor(k, n) {
   const x = n <= 1 ? 0 : (k / (n - 1)) * 0.9; // stop before the palest yellow
@@ -87,7 +108,10 @@ export function phaseMarks(phases) {
  * One line per coupling or vehicle over time.
  * names: legend names; unit: for the hover; kind: "device" or "vehicle".
  */
-export function plotLines(el, { t, rows, names, legendNames, legendTitle, title, ytitle, unit, digits = 1, phases, xrange, legendOnly }) {
+export function plotLines(
+  el,
+  { t, rows, names, legendNames, legendTitle, title, ytitle, unit, digits = 1, phases, xrange, legendOnly },
+) {
   const n = rows.length;
   const traces = rows.map((y, k) => ({
     type: "scatter",
@@ -123,10 +147,13 @@ export function plotMaxBars(el, couplings, which) {
     textposition: "outside",
     cliponaxis: false,
     customdata: couplings.map((c) => [(c.between || []).join(" – "), c[tkey]]),
-    hovertemplate: "<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
+    hovertemplate:
+      "<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
   };
   const layout = baseLayout(
-    compression ? "Max compression force per device (buffers) — paper fig. 6" : "Max tension force per device (draw gear) — paper fig. 7",
+    compression
+      ? "Max compression force per device (buffers) — paper fig. 6"
+      : "Max tension force per device (draw gear) — paper fig. 7",
     "device (coupling) number, from the front",
     compression ? "max compression [kN]" : "max tension [kN]",
   );
@@ -149,11 +176,21 @@ export function plotLoop(el, { t, stroke, force, name }) {
     y: force,
     name,
     line: { width: 1, color: "rgba(47,111,178,0.45)" },
-    marker: { size: 3, color: t, colorscale: "Viridis", showscale: true, colorbar: { title: { text: "t [s]" }, thickness: 10 } },
+    marker: {
+      size: 3,
+      color: t,
+      colorscale: "Viridis",
+      showscale: true,
+      colorbar: { title: { text: "t [s]" }, thickness: 10 },
+    },
     customdata: t,
     hovertemplate: `<b>${name}</b><br>stroke %{x:.2f} mm<br>force %{y:.2f} kN<br>t = %{customdata:.3f} s<extra></extra>`,
   };
-  const layout = baseLayout(`Force–stroke loop, ${name} — paper fig. 2`, "stroke [mm]  (< 0 compression, > 0 extension)", "force [kN]  (< 0 compression)");
+  const layout = baseLayout(
+    `Force–stroke loop, ${name} — paper fig. 2`,
+    "stroke [mm]  (< 0 compression, > 0 extension)",
+    "force [kN]  (< 0 compression)",
+  );
   layout.xaxis.zeroline = true;
   layout.xaxis.zerolinecolor = "#9aa5b1";
   return draw(el, [trace], layout);
@@ -188,7 +225,9 @@ export function plotFillCurves(el, curves) {
 }
 
 export function plotGradient(el, segments) {
-  const segs = segments.filter((s) => Number.isFinite(Number(s.from_m)) && Number.isFinite(Number(s.permille)));
+  const segs = segments.filter(
+    (s) => Number.isFinite(Number(s.from_m)) && Number.isFinite(Number(s.permille)),
+  );
   const x = [];
   const y = [];
   const end = segs.length ? Number(segs[segs.length - 1].from_m) + 1000 : 1000;
@@ -196,10 +235,27 @@ export function plotGradient(el, segments) {
     x.push(Number(s.from_m), k + 1 < segs.length ? Number(segs[k + 1].from_m) : end);
     y.push(Number(s.permille), Number(s.permille));
   });
-  const layout = baseLayout("Gradient profile", "track position from the train's front at t = 0 [m]", "gradient [‰]");
+  const layout = baseLayout(
+    "Gradient profile",
+    "track position from the train's front at t = 0 [m]",
+    "gradient [‰]",
+  );
   layout.margin = { l: 48, r: 10, t: 32, b: 44 };
   layout.showlegend = false;
-  return draw(el, [{ type: "scatter", mode: "lines", x, y, line: { color: "#52606d", width: 2 }, hovertemplate: "%{x:.0f} m: %{y:.1f} ‰<extra></extra>" }], layout);
+  return draw(
+    el,
+    [
+      {
+        type: "scatter",
+        mode: "lines",
+        x,
+        y,
+        line: { color: "#52606d", width: 2 },
+        hovertemplate: "%{x:.0f} m: %{y:.1f} ‰<extra></extra>",
+      },
+    ],
+    layout,
+  );
 }
 
 /** Grouped bars of several runs on the same axes (compare view). */
@@ -214,7 +270,12 @@ export function plotCompareBars(el, runs, which) {
     marker: { color: RUN_COLORS[k % RUN_COLORS.length] },
     hovertemplate: `<b>${run.label}</b><br>device %{x}: %{y:.2f} kN<extra></extra>`,
   }));
-  const layout = baseLayout(compression ? "Max compression per device" : "Max tension per device", "device number", compression ? "max compression [kN]" : "max tension [kN]", { barmode: "group" });
+  const layout = baseLayout(
+    compression ? "Max compression per device" : "Max tension per device",
+    "device number",
+    compression ? "max compression [kN]" : "max tension [kN]",
+    { barmode: "group" },
+  );
   layout.xaxis.type = "category";
   layout.legend = { orientation: "h", y: -0.3, font: { size: 11 } };
   layout.margin.b = 90;

@@ -41,7 +41,17 @@ export async function mountRunList(root, { openEditorWith, compare }) {
   clear(root);
   const tbody = h("tbody");
   const pager = h("div", { class: "toolbar" });
-  const compareBtn = h("button", { type: "button", id: "compare-selected", class: "primary", disabled: true, onclick: () => compare([...selected]) }, "Compare selected");
+  const compareBtn = h(
+    "button",
+    {
+      type: "button",
+      id: "compare-selected",
+      class: "primary",
+      disabled: true,
+      onclick: () => compare([...selected]),
+    },
+    "Compare selected",
+  );
   root.append(
     h(
       "section",
@@ -110,23 +120,48 @@ export async function mountRunList(root, { openEditorWith, compare }) {
           },
         }),
       ),
-      h("td", {}, h("a", { href: `#/runs/${encodeURIComponent(run.id)}` }, run.name || run.id), run.cached ? h("span", { class: "badge", title: "an identical train had been computed: its stored result is reused" }, "cached") : null),
+      h(
+        "td",
+        {},
+        h("a", { href: `#/runs/${encodeURIComponent(run.id)}` }, run.name || run.id),
+        run.cached
+          ? h(
+              "span",
+              { class: "badge", title: "an identical train had been computed: its stored result is reused" },
+              "cached",
+            )
+          : null,
+      ),
       h("td", {}, fmtDate(run.created_at)),
       h(
         "td",
         {},
         statusBadge(run.status),
-        run.status === "running" || run.status === "queued" ? h("progress", { max: 1, value: run.progress || 0, class: "mini" }) : null,
-        run.status === "failed" && run.error ? h("div", { class: "error-text small" }, String(run.error).slice(0, 140)) : null,
+        run.status === "running" || run.status === "queued"
+          ? h("progress", { max: 1, value: run.progress || 0, class: "mini" })
+          : null,
+        run.status === "failed" && run.error
+          ? h("div", { class: "error-text small" }, String(run.error).slice(0, 140))
+          : null,
       ),
       h("td", { class: "num" }, done ? fmt(s.stopping_distance_m, 1, "m") : ""),
       h("td", { class: "num" }, done ? fmt(s.stopping_time_s, 2, "s") : ""),
       h("td", { class: "num" }, done ? fmt(s.max_deceleration_m_s2, 2, "m/s²") : ""),
-      h("td", { class: "num" }, done && s.energy_balance_residual !== undefined ? Number(s.energy_balance_residual).toExponential(1) : ""),
+      h(
+        "td",
+        { class: "num" },
+        done && s.energy_balance_residual !== undefined
+          ? Number(s.energy_balance_residual).toExponential(1)
+          : "",
+      ),
       h(
         "td",
         { class: "actions" },
-        h("button", { type: "button", class: "ghost", onclick: async () => openEditorWith(await api.consist(run.id)) }, "Edit train"),
+        h(
+          "button",
+          { type: "button", class: "ghost", onclick: async () => openEditorWith(await api.consist(run.id)) },
+          "Edit train",
+        ),
         h(
           "button",
           {
@@ -134,7 +169,11 @@ export async function mountRunList(root, { openEditorWith, compare }) {
             class: "ghost",
             "aria-label": `${TERMINAL.has(run.status) ? "delete" : "cancel"} run ${run.name || run.id}`,
             onclick: async () => {
-              if (TERMINAL.has(run.status) && !window.confirm(`Delete run "${run.name || run.id}" and its results?`)) return;
+              if (
+                TERMINAL.has(run.status) &&
+                !window.confirm(`Delete run "${run.name || run.id}" and its results?`)
+              )
+                return;
               try {
                 await api.remove(run.id);
                 selected.delete(run.id);
@@ -158,20 +197,47 @@ export async function mountRunList(root, { openEditorWith, compare }) {
     try {
       page = await api.runs(limit, offset);
     } catch (err) {
-      clear(tbody).append(h("tr", {}, h("td", { colspan: 9, class: "error-text" }, `Could not list runs: ${err.message}`)));
+      clear(tbody).append(
+        h("tr", {}, h("td", { colspan: 9, class: "error-text" }, `Could not list runs: ${err.message}`)),
+      );
       return;
     }
     if (gen !== generation) return;
     const items = page.items || [];
     clear(tbody);
-    if (!items.length) tbody.append(h("tr", {}, h("td", { colspan: 9, class: "hint" }, "No runs yet: build a train and press Run.")));
+    if (!items.length)
+      tbody.append(
+        h("tr", {}, h("td", { colspan: 9, class: "hint" }, "No runs yet: build a train and press Run.")),
+      );
     for (const run of items) tbody.append(row(run));
     clear(pager);
     const total = page.total ?? items.length;
     pager.append(
       h("span", { class: "hint" }, total ? `${offset + 1}–${offset + items.length} of ${total}` : ""),
-      h("button", { type: "button", disabled: offset === 0, onclick: () => { offset = Math.max(0, offset - limit); load(); } }, "← Newer"),
-      h("button", { type: "button", disabled: offset + items.length >= total, onclick: () => { offset += limit; load(); } }, "Older →"),
+      h(
+        "button",
+        {
+          type: "button",
+          disabled: offset === 0,
+          onclick: () => {
+            offset = Math.max(0, offset - limit);
+            load();
+          },
+        },
+        "← Newer",
+      ),
+      h(
+        "button",
+        {
+          type: "button",
+          disabled: offset + items.length >= total,
+          onclick: () => {
+            offset += limit;
+            load();
+          },
+        },
+        "Older →",
+      ),
     );
     refreshCompare();
     if (items.some((r) => !TERMINAL.has(r.status))) timer = setTimeout(load, 1500);
@@ -191,23 +257,34 @@ export async function mountRun(root, id, { openEditorWith }) {
   const progress = h("progress", { id: "run-progress", max: 1, value: 0 });
   const progressText = h("span", { id: "run-progress-text", class: "hint" });
   const status = h("span", { id: "run-status" });
-  const cancel = h("button", {
-    type: "button",
-    id: "cancel-run",
-    onclick: async () => {
-      cancel.disabled = true;
-      try {
-        await api.remove(id);
-        toast("Run cancelled");
-      } catch (err) {
-        toast(`Could not cancel: ${err.message}`, "error");
-        cancel.disabled = false;
-      }
+  const cancel = h(
+    "button",
+    {
+      type: "button",
+      id: "cancel-run",
+      onclick: async () => {
+        cancel.disabled = true;
+        try {
+          await api.remove(id);
+          toast("Run cancelled");
+        } catch (err) {
+          toast(`Could not cancel: ${err.message}`, "error");
+          cancel.disabled = false;
+        }
+      },
     },
-  }, "Cancel run");
+    "Cancel run",
+  );
   const title = h("h2", { id: "run-title" }, "Run");
   head.append(
-    h("div", { class: "card-head" }, title, status, h("span", { class: "spacer" }), h("a", { href: "#/runs" }, "← all runs")),
+    h(
+      "div",
+      { class: "card-head" },
+      title,
+      status,
+      h("span", { class: "spacer" }),
+      h("a", { href: "#/runs" }, "← all runs"),
+    ),
     h("div", { class: "toolbar", id: "run-progress-row" }, progress, progressText, cancel),
   );
 
@@ -246,8 +323,18 @@ export async function mountRun(root, id, { openEditorWith }) {
       h(
         "div",
         { class: "card" },
-        run.status === "failed" ? h("p", { class: "error-text", id: "run-error" }, `The run failed: ${run.error || "no reason given"}`) : h("p", {}, "The run was cancelled."),
-        h("button", { type: "button", onclick: async () => openEditorWith(await api.consist(id)) }, "Open its train in the editor"),
+        run.status === "failed"
+          ? h(
+              "p",
+              { class: "error-text", id: "run-error" },
+              `The run failed: ${run.error || "no reason given"}`,
+            )
+          : h("p", {}, "The run was cancelled."),
+        h(
+          "button",
+          { type: "button", onclick: async () => openEditorWith(await api.consist(id)) },
+          "Open its train in the editor",
+        ),
       ),
     );
     return;
@@ -300,7 +387,13 @@ function summaryPanel({ id, run, result, consist }) {
   const warnings = s.warnings || [];
   const residual = Number(s.energy_balance_residual);
   const fig = (label, value, sub, idName) =>
-    h("div", { class: "figure-box", id: idName }, h("div", { class: "label" }, label), h("div", { class: "value" }, value), sub ? h("div", { class: "sub" }, sub) : null);
+    h(
+      "div",
+      { class: "figure-box", id: idName },
+      h("div", { class: "label" }, label),
+      h("div", { class: "value" }, value),
+      sub ? h("div", { class: "sub" }, sub) : null,
+    );
   const downloads = h(
     "div",
     { class: "downloads" },
@@ -321,7 +414,13 @@ function summaryPanel({ id, run, result, consist }) {
       "div",
       { class: "card-head" },
       h("h2", { id: "summary-title" }, "Summary"),
-      h("span", { class: "hint" }, consist ? `${consist.vehicles.length} vehicles, ${consist.scenario.initial_speed_kmh} km/h, wave ${consist.brake_system.wave_speed_m_s} m/s` : ""),
+      h(
+        "span",
+        { class: "hint" },
+        consist
+          ? `${consist.vehicles.length} vehicles, ${consist.scenario.initial_speed_kmh} km/h, wave ${consist.brake_system.wave_speed_m_s} m/s`
+          : "",
+      ),
       h("span", { class: "spacer" }),
       downloads,
     ),
@@ -329,19 +428,43 @@ function summaryPanel({ id, run, result, consist }) {
       "div",
       { class: "figures" },
       Number.isFinite(s.stopping_distance_m)
-        ? fig("Stopping distance", fmt(s.stopping_distance_m, 1, "m"), `lead vehicle, time ${fmt(s.stopping_time_s, 2, "s")}`, "fig-stopping")
-        : fig("Stopping distance", "not stopped", `the run ended at ${fmt(s.end_time_s, 2, "s")} (scenario: end after a duration)`, "fig-stopping"),
+        ? fig(
+            "Stopping distance",
+            fmt(s.stopping_distance_m, 1, "m"),
+            `lead vehicle, time ${fmt(s.stopping_time_s, 2, "s")}`,
+            "fig-stopping",
+          )
+        : fig(
+            "Stopping distance",
+            "not stopped",
+            `the run ended at ${fmt(s.end_time_s, 2, "s")} (scenario: end after a duration)`,
+            "fig-stopping",
+          ),
       fig("Max deceleration", fmt(s.max_deceleration_m_s2, 2, "m/s²")),
       comp
-        ? fig("Worst compression", fmt(comp.max_compression_kn, 1, "kN"), `device ${comp.index} (${(comp.between || []).join("–")}) at ${fmt(comp.max_compression_time_s, 2, "s")}`, "fig-worst-compression")
+        ? fig(
+            "Worst compression",
+            fmt(comp.max_compression_kn, 1, "kN"),
+            `device ${comp.index} (${(comp.between || []).join("–")}) at ${fmt(comp.max_compression_time_s, 2, "s")}`,
+            "fig-worst-compression",
+          )
         : null,
       tens
-        ? fig("Worst tension", fmt(tens.max_tension_kn, 1, "kN"), `device ${tens.index} (${(tens.between || []).join("–")}) at ${fmt(tens.max_tension_time_s, 2, "s")}`, "fig-worst-tension")
+        ? fig(
+            "Worst tension",
+            fmt(tens.max_tension_kn, 1, "kN"),
+            `device ${tens.index} (${(tens.between || []).join("–")}) at ${fmt(tens.max_tension_time_s, 2, "s")}`,
+            "fig-worst-tension",
+          )
         : null,
       fig(
         "Energy balance residual",
         Number.isFinite(residual) ? residual.toExponential(2) : "—",
-        Number.isFinite(residual) ? (Math.abs(residual) < 1e-3 ? "kinetic energy accounted for" : "large: check the solver tolerance") : "",
+        Number.isFinite(residual)
+          ? Math.abs(residual) < 1e-3
+            ? "kinetic energy accounted for"
+            : "large: check the solver tolerance"
+          : "",
         "fig-energy",
       ),
       fig(
@@ -349,12 +472,25 @@ function summaryPanel({ id, run, result, consist }) {
         `${fmt(phases.wave_at_last_vehicle_s, 2)} / ${fmt(phases.first_full_pressure_s, 2)} / ${fmt(phases.all_full_pressure_s, 2)} s`,
         "wave at last · first full · all full (paper: 0.9 / 4.5 / 5.4 s)",
       ),
-      fig("Solver", solver.method || "—", `${solver.steps ?? "?"} steps, rtol ${solver.rtol ?? "?"}, ${fmt(solver.wall_s, 3, "s")} wall`),
+      fig(
+        "Solver",
+        solver.method || "—",
+        `${solver.steps ?? "?"} steps, rtol ${solver.rtol ?? "?"}, ${fmt(solver.wall_s, 3, "s")} wall`,
+      ),
     ),
     h(
       "div",
       { id: "warnings", class: warnings.length ? "warnings" : "hint" },
-      warnings.length ? [h("strong", {}, `Warnings (${warnings.length}):`), h("ul", {}, warnings.map((w) => h("li", {}, w)))] : "No warnings.",
+      warnings.length
+        ? [
+            h("strong", {}, `Warnings (${warnings.length}):`),
+            h(
+              "ul",
+              {},
+              warnings.map((w) => h("li", {}, w)),
+            ),
+          ]
+        : "No warnings.",
     ),
   );
 }
@@ -373,7 +509,21 @@ function couplingTable(result) {
         h(
           "thead",
           {},
-          h("tr", {}, ["#", "between", "max compression [kN]", "at [s]", "max tension [kN]", "at [s]", "min stroke [mm]", "max stroke [mm]", "friction energy [kJ]"].map((t) => h("th", {}, t))),
+          h(
+            "tr",
+            {},
+            [
+              "#",
+              "between",
+              "max compression [kN]",
+              "at [s]",
+              "max tension [kN]",
+              "at [s]",
+              "min stroke [mm]",
+              "max stroke [mm]",
+              "friction energy [kJ]",
+            ].map((t) => h("th", {}, t)),
+          ),
         ),
         h(
           "tbody",
@@ -416,7 +566,13 @@ function renderResults(body, ctx) {
   const deviceSelect = h(
     "select",
     { id: "loop-device", "aria-label": "device for the force–stroke loop" },
-    couplings.map((c) => h("option", { value: c.index, selected: worst && c.index === worst.index }, `device ${c.index} (${(c.between || []).join("–")})`)),
+    couplings.map((c) =>
+      h(
+        "option",
+        { value: c.index, selected: worst && c.index === worst.index },
+        `device ${c.index} (${(c.between || []).join("–")})`,
+      ),
+    ),
   );
   const end = t.length ? t[t.length - 1] : 0;
   // the paper's figures show the braking phases and the rebound after them (0–10 s for
@@ -431,7 +587,9 @@ function renderResults(body, ctx) {
     ["whole run", null],
   ]
     .filter(([, r]) => !r || r[1] < end)
-    .map(([label, range]) => h("button", { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) }, label));
+    .map(([label, range]) =>
+      h("button", { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) }, label),
+    );
   const timePlots = [elStroke, elForce, elBrake];
 
   clear(body).append(
@@ -439,7 +597,11 @@ function renderResults(body, ctx) {
     h(
       "div",
       { class: "toolbar plot-toolbar" },
-      h("span", { class: "hint" }, "Time axis of strokes, forces and brake forces (zooming one zooms all three):"),
+      h(
+        "span",
+        { class: "hint" },
+        "Time axis of strokes, forces and brake forces (zooming one zooms all three):",
+      ),
       windowButtons,
       h("span", { class: "spacer" }),
       h("span", { class: "hint" }, "Click a legend entry to hide a line, double-click to show only it."),
@@ -454,16 +616,60 @@ function renderResults(body, ctx) {
       h("div", { class: "card plot-card" }, elSpeed),
       h("div", { class: "card plot-card" }, elComp),
       h("div", { class: "card plot-card" }, elTens),
-      h("div", { class: "card plot-card" }, h("div", { class: "toolbar" }, h("label", { class: "inline", for: "loop-device" }, "Device"), deviceSelect), elLoop),
+      h(
+        "div",
+        { class: "card plot-card" },
+        h(
+          "div",
+          { class: "toolbar" },
+          h("label", { class: "inline", for: "loop-device" }, "Device"),
+          deviceSelect,
+        ),
+        elLoop,
+      ),
       couplingTable(result),
     ),
   );
 
   const cNames = couplingNames(result, series);
   const vNames = vehicleNames(consist, series);
-  plotLines(elStroke, { t, rows: series.stroke_mm || [], names: cNames, legendNames: shortNames(cNames), legendTitle: "device", title: "Strokes vs time — paper fig. 4", ytitle: "stroke [mm]  (< 0 compression)", unit: "mm", digits: 2, phases, xrange });
-  plotLines(elForce, { t, rows: series.force_kn || [], names: cNames, legendNames: shortNames(cNames), legendTitle: "device", title: "Forces vs time — paper fig. 5", ytitle: "force [kN]  (< 0 compression)", unit: "kN", phases, xrange });
-  plotLines(elBrake, { t, rows: series.brake_force_kn || [], names: vNames, legendNames: shortNames(vNames), legendTitle: "vehicle", title: "Brake force of each vehicle — paper fig. 4 (brakes)", ytitle: "brake force [kN]", unit: "kN", phases, xrange });
+  plotLines(elStroke, {
+    t,
+    rows: series.stroke_mm || [],
+    names: cNames,
+    legendNames: shortNames(cNames),
+    legendTitle: "device",
+    title: "Strokes vs time — paper fig. 4",
+    ytitle: "stroke [mm]  (< 0 compression)",
+    unit: "mm",
+    digits: 2,
+    phases,
+    xrange,
+  });
+  plotLines(elForce, {
+    t,
+    rows: series.force_kn || [],
+    names: cNames,
+    legendNames: shortNames(cNames),
+    legendTitle: "device",
+    title: "Forces vs time — paper fig. 5",
+    ytitle: "force [kN]  (< 0 compression)",
+    unit: "kN",
+    phases,
+    xrange,
+  });
+  plotLines(elBrake, {
+    t,
+    rows: series.brake_force_kn || [],
+    names: vNames,
+    legendNames: shortNames(vNames),
+    legendTitle: "vehicle",
+    title: "Brake force of each vehicle — paper fig. 4 (brakes)",
+    ytitle: "brake force [kN]",
+    unit: "kN",
+    phases,
+    xrange,
+  });
   const nv = (series.speed_kmh || []).length;
   plotLines(elSpeed, {
     t,
@@ -486,7 +692,11 @@ function renderResults(body, ctx) {
     const index = Number(deviceSelect.value);
     const name = couplingNames(result, { couplings: [index] })[0];
     try {
-      const one = await api.series(id, { quantities: "stroke_mm,force_kn", couplings: String(index), max_points: LOOP_POINTS });
+      const one = await api.series(id, {
+        quantities: "stroke_mm,force_kn",
+        couplings: String(index),
+        max_points: LOOP_POINTS,
+      });
       plotLoop(elLoop, { t: one.t_s, stroke: one.stroke_mm[0], force: one.force_kn[0], name });
     } catch (err) {
       elLoop.textContent = `Could not load the loop: ${err.message}`;
