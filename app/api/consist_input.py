@@ -49,7 +49,7 @@ async def read_body(request: Request, limit_bytes: int) -> bytes:
 
 def _too_large(size: int, limit_bytes: int) -> HTTPException:
     return HTTPException(
-        status.HTTP_413_REQUEST_ENTITY_TOO_LARGE,
+        status.HTTP_413_CONTENT_TOO_LARGE,
         f"request body of {size} bytes or more exceeds the limit of {limit_bytes} bytes "
         "(LTDSIM_MAX_BODY_BYTES)",
     )
