@@ -239,13 +239,20 @@ class DockerDaemon:
         """Start a container on the host network; return its id."""
         env_args = [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
         proc = self.docker(
-            "run", "--detach", "--rm", "--network=host", f"--name={name}", *env_args,
-            image, *command,
-        )  # fmt: skip
+            "run",
+            "--detach",
+            "--rm",
+            "--network=host",
+            f"--name={name}",
+            *env_args,
+            image,
+            *command,
+        )
         return proc.stdout.strip()
 
-    def remove(self, container_id: str) -> None:
-        self.docker("rm", "--force", "--volumes", container_id, check=False, timeout_s=60)
+    def remove(self, *container_ids: str) -> None:
+        """Kill and remove containers (with their anonymous volumes) by id."""
+        self.docker("rm", "--force", "--volumes", *container_ids, check=False, timeout_s=120)
 
     def logs(self, container_id: str) -> str:
         proc = self.docker("logs", "--tail", "60", container_id, check=False, timeout_s=30)
