@@ -108,6 +108,7 @@ def app_settings(tmp_path_factory: pytest.TempPathFactory) -> Settings:
         max_vehicles=20,
         max_simulated_s=400,
         max_body_bytes=200_000,
+        cors_origins="http://dashboard.example",
         api_keys="",
     )
 

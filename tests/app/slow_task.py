@@ -3,7 +3,8 @@
 ``LTDSIM_WORKER_TASK=tests.app.slow_task:simulate``. The consist's ``name`` (which the
 physics ignores) says what to do: ``"slow 3"`` spreads the run over about 3 s of wall time
 (the engine's own progress callbacks wait), ``"crash"`` ends the worker process with
-``os._exit(3)`` halfway through; any other name runs at full speed.
+``os._exit(3)`` halfway through, ``"solver error"`` raises engine.SimulationError as a
+failing solver does; any other name runs at full speed.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import engine
 
 def simulate(consist: dict[str, Any], progress: Callable[[float], None] | None = None) -> Any:
     name = str(consist.get("name", ""))
+    if name == "solver error":
+        raise engine.SimulationError("step size fell below 1e-14 s at t = 0.5 s (test)")
     delay_s = float(name.split()[1]) if name.startswith("slow ") else 0.0
     start = time.monotonic()
 

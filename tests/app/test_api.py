@@ -221,6 +221,22 @@ def test_dashboard_plotly_and_openapi(client: httpx.Client) -> None:
     assert "[t]" in mass["description"]
 
 
+def test_cors_allows_the_configured_origin_only(client: httpx.Client) -> None:
+    preflight = {
+        "Access-Control-Request-Method": "POST",
+        "Access-Control-Request-Headers": "content-type",
+    }
+    allowed = client.options(
+        f"{API}/simulations", headers={"Origin": "http://dashboard.example", **preflight}
+    )
+    assert allowed.status_code == 200
+    assert allowed.headers["access-control-allow-origin"] == "http://dashboard.example"
+    other = client.options(
+        f"{API}/simulations", headers={"Origin": "http://elsewhere.example", **preflight}
+    )
+    assert "access-control-allow-origin" not in other.headers
+
+
 # --------------------------------------------------------------------------- invalid input
 
 

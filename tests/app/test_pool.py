@@ -84,6 +84,16 @@ def test_worker_that_exits_fails_its_run_only(client: httpx.Client) -> None:
     _pool_recovers(client, 106.0)
 
 
+def test_solver_failure_is_reported_with_its_message(client: httpx.Client) -> None:
+    failing = small_consist(3, speed_kmh=109.0, name="solver error")
+    run = wait_for(client, submit(client, failing)["id"])
+    assert run["status"] == "failed"
+    assert run["error"] == "simulation failed: step size fell below 1e-14 s at t = 0.5 s (test)"
+    assert client.get(f"{API}/simulations/{run['id']}/result").status_code == 409
+    now = client.post(f"{API}/simulate", json=failing)
+    assert now.status_code == 500 and "step size fell below" in now.json()["detail"]
+
+
 def test_sigkilled_worker_fails_the_run_and_pool_recovers(client: httpx.Client) -> None:
     run_id = submit(client, _slow(3.0, 107.0))["id"]
     wait_for(client, run_id, until=lambda r: r["status"] == "running")
