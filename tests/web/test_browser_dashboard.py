@@ -293,26 +293,40 @@ def test_api_key_is_asked_for_and_sent(browser, tmp_path, shot):
     """With LTDSIM_API_KEYS set the page asks for a key, keeps it and sends it."""
     from tests.support.server import ServerProcess
 
-    with ServerProcess(tmp_path, env={"LTDSIM_WORKERS": "1", "LTDSIM_API_KEYS": "s3cret"}) as srv:
-        context = browser.new_context(viewport={"width": 1280, "height": 800})
+    env = {"LTDSIM_WORKERS": "1", "LTDSIM_API_KEYS": "s3cret"}
+    with ServerProcess(tmp_path, env=env, api_key="s3cret") as srv:
+        consist = presets.load("paper")
+        consist["scenario"].update(end="duration", duration_s=2)
+        run = httpx.post(f"{srv.base_url}/api/v1/simulations", json=consist, headers=srv.headers)
+        assert run.status_code == 202
+        context = browser.new_context(
+            viewport={"width": 1280, "height": 800}, accept_downloads=True
+        )
         try:
             pg = context.new_page()
             errors: list[str] = []
             pg.on("pageerror", lambda exc: errors.append(str(exc)))
+            pg.on(
+                "console",
+                lambda msg: errors.append(msg.text) if msg.type == "error" else None,
+            )
             pg.goto(f"{srv.base_url}/#/runs")
-            dialog = pg.locator("#api-key-dialog")
-            dialog.wait_for(state="visible")
+            pg.locator("#api-key-dialog").wait_for(state="visible")
             shot(pg, "asks-key")
             pg.fill("#api-key-input", "s3cret")
             pg.click('#api-key-form button[value="save"]')
-            pg.wait_for_selector("#runs-table")
-            pg.wait_for_function("() => !document.querySelector('#runs-table .error-text')")
+            pg.wait_for_selector(f'tr[data-run-id="{run.json()["id"]}"]')
             assert pg.evaluate("localStorage.getItem('ltdsim.apiKey')") == "s3cret"
-            listed = httpx.get(
-                f"{srv.base_url}/api/v1/simulations", headers={"Authorization": "Bearer s3cret"}
-            )
-            assert listed.status_code == 200
-            assert not errors
+
+            # the results and a download (fetched with the header, then saved) work too
+            pg.goto(f"{srv.base_url}/#/runs/{run.json()['id']}")
+            wait_for_results(pg)
+            with pg.expect_download() as download:
+                pg.click("#download-csv")
+            header = Path(download.value.path()).read_text(encoding="utf-8").splitlines()[0]
+            assert header.startswith("t_s,")
+            # the unauthenticated first requests are the only errors the browser logged
+            assert all("status of 401" in e for e in errors), errors
         finally:
             context.close()
 

@@ -46,7 +46,7 @@ function plotly() {
 }
 
 function missingPlotly(el) {
-  el.textContent = "plotly.js did not load (/vendor/plotly.min.js): plots are unavailable.";
+  el.textContent = "plotly.js did not load (vendor/plotly.min.js): plots are unavailable.";
   el.classList.add("plot-missing");
 }
 
