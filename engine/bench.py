@@ -4,7 +4,7 @@ Each case runs several times after a warm-up run; the figure is the median wall 
 `engine.simulate` (the kernel's own `wall_s` plus building the train and the result).
 Accuracy is the largest deviation of any coupling's compression or tension peak from a run
 of the scipy Radau path at a 100x tighter tolerance, relative to that peak (peaks below 1 %
-of the run's largest peak are compared against that 1 % instead, so that a near-zero peak
+of the run's largest peak, compression or tension, are compared against that 1 % instead, so that a near-zero peak
 does not blow up the ratio). The ratio column is the plain scipy Radau path at the same
 tolerance, in the same process, divided by the compiled path.
 """
@@ -40,13 +40,11 @@ class Row:
 
 def peak_deviation(result: Result, reference: Result) -> float:
     """Largest relative deviation of the compression/tension peaks (see module doc)."""
-    worst = 0.0
-    for key in ("max_compression_kn", "max_tension_kn"):
-        got = np.array([c[key] for c in result.couplings])
-        ref = np.array([c[key] for c in reference.couplings])
-        floor = 0.01 * max(ref.max(initial=0.0), 1e-12)
-        worst = max(worst, float(np.max(np.abs(got - ref) / np.maximum(ref, floor), initial=0.0)))
-    return worst
+    keys = ("max_compression_kn", "max_tension_kn")
+    got = np.array([[c[key] for key in keys] for c in result.couplings])
+    ref = np.array([[c[key] for key in keys] for c in reference.couplings])
+    floor = 0.01 * max(ref.max(initial=0.0), 1e-12)
+    return float(np.max(np.abs(got - ref) / np.maximum(ref, floor), initial=0.0))
 
 
 def _with_solver(consist: dict[str, Any], method: str, rtol: float) -> dict[str, Any]:
