@@ -165,46 +165,39 @@ class _Worker:
 
     def _run(self, job: _Job) -> None:
         assert self.conn is not None and self.process is not None
+        timeout_s = self.pool.run_timeout_s
+        # Counted from the worker's "started"; until then from the hand-over, so that
+        # a worker that never answers cannot hold a run forever either.
+        deadline = time.monotonic() + timeout_s if timeout_s else None
         try:
             self.conn.send((job.run_id, job.consist))
         except (BrokenPipeError, OSError):
-            self._fail(job, WorkerCrashed(_describe_exit(self.process.exitcode)))
+            self._crashed(job)
             return
-        timeout_s = self.pool.run_timeout_s
-        deadline: float | None = None
         while True:
-            if job.cancel_requested:
+            if job.cancel_requested or self.pool.stopping.is_set():
                 self._kill()
-                self._fail(job, RunCancelled("cancelled"))
-                return
-            if self.pool.stopping.is_set():
-                self._kill()
-                self._fail(job, RunCancelled("the service is shutting down"))
+                reason = "cancelled" if job.cancel_requested else "the service is shutting down"
+                self._fail(job, RunCancelled(reason))
                 return
             if deadline is not None and time.monotonic() > deadline:
                 self._kill()
                 self._fail(
                     job,
                     RunTimeout(
-                        f"the run exceeded its time limit of {timeout_s:g} s (LTDSIM_RUN_TIMEOUT_S) and was stopped"
+                        f"the run exceeded its time limit of {timeout_s:g} s "
+                        "(LTDSIM_RUN_TIMEOUT_S) and was stopped"
                     ),
                 )
                 return
             try:
-                has_message = self.conn.poll(_POLL_S)
-                message = self.conn.recv() if has_message else None
-            except (EOFError, OSError):
-                message, has_message = None, False
-                self.process.join(timeout=1)
-                reason = _describe_exit(self.process.exitcode)
-                self._kill()
-                self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+                message = self.conn.recv() if self.conn.poll(_POLL_S) else None
+            except (EOFError, OSError):  # the worker's end of the pipe closed: it died
+                self._crashed(job)
                 return
             if message is None:
                 if not self.process.is_alive():
-                    reason = _describe_exit(self.process.exitcode)
-                    self._kill()
-                    self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+                    self._crashed(job)
                     return
                 continue
             kind = message[0]
@@ -220,6 +213,13 @@ class _Worker:
                 error_type = _ERRORS.get(message[2], RunFailed)
                 self._fail(job, error_type(message[3]))
                 return
+
+    def _crashed(self, job: _Job) -> None:
+        assert self.process is not None
+        self.process.join(timeout=1)  # let the exit code arrive
+        reason = _describe_exit(self.process.exitcode)
+        self._kill()
+        self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
 
     @staticmethod
     def _progress(job: _Job, fraction: float) -> None:
