@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 from contextlib import asynccontextmanager
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -39,13 +40,14 @@ _PLACEHOLDER = """<!doctype html><html><head><meta charset="utf-8"><title>ltdsim
 def _web_dir() -> Path | None:
     """The dashboard folder (package ``web``), or None when it is not installed."""
     try:
-        import web
-    except ImportError:
+        folder = resources.files("web")
+    except ModuleNotFoundError:
         return None
-    for entry in getattr(web, "__path__", []):
-        path = Path(entry)
-        if (path / "index.html").is_file():
-            return path
+    # A regular package gives a Path; a namespace package (no __init__.py) a MultiplexedPath.
+    candidates = [folder] if isinstance(folder, Path) else getattr(folder, "_paths", [])
+    for path in candidates:
+        if (Path(path) / "index.html").is_file():
+            return Path(path)
     return None
 
 

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 SERIES_FORMAT = "npz-v1"
-SERIES_NAMES = ("t_s", "stroke_mm", "force_kn", "speed_kmh", "brake_force_kn", "cylinder_fraction")
 COUPLING_QUANTITIES = ("stroke_mm", "force_kn")
 VEHICLE_QUANTITIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
 
@@ -40,9 +39,7 @@ def content_hash(consist: dict[str, Any]) -> str:
 
 def encode_series(series: dict[str, Any]) -> bytes:
     buffer = io.BytesIO()
-    arrays = {
-        name: np.asarray(series[name], dtype=np.float64) for name in SERIES_NAMES if name in series
-    }
+    arrays = {name: np.asarray(values, dtype=np.float64) for name, values in series.items()}
     np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
     return buffer.getvalue()
 
@@ -66,9 +63,6 @@ def split_output(output: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         raw_series = output.get("series") or {}
     else:
         raise TypeError(f"an executor returned {type(output).__name__}, not a Result")
-    series = {
-        name: np.asarray(raw_series[name], dtype=np.float64)
-        for name in SERIES_NAMES
-        if name in raw_series
-    }
+    # Every series is kept, also one a newer engine adds to those of MODEL.md §8.
+    series = {name: np.asarray(values, dtype=np.float64) for name, values in raw_series.items()}
     return result, series
