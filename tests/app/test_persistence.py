@@ -6,6 +6,7 @@ from __future__ import annotations
 import httpx
 import numpy as np
 import pytest
+from alembic import command
 from sqlalchemy import inspect, text
 
 import engine
@@ -49,6 +50,11 @@ def test_migrations_make_the_schema_and_are_idempotent(database_url: str) -> Non
             "series",
             "summary",
         } <= columns
+        # The models (app.models) and the migrations describe the same schema.
+        config = db.alembic_config()
+        with sql.connect() as connection:
+            config.attributes["connection"] = connection
+            command.check(config)  # raises when a migration is missing
         if sql.dialect.name == "sqlite":
             with sql.connect() as connection:
                 assert connection.execute(text("PRAGMA journal_mode")).scalar() == "wal"
