@@ -53,7 +53,7 @@ async function route() {
     } else if (parts[0] === "compare") {
       show("compare", "compare");
       const ids = (new URLSearchParams(query || "").get("ids") || "").split(",").filter(Boolean);
-      await mountCompare(views.compare, ids, {});
+      await mountCompare(views.compare, ids);
       if (ids.length < 2) {
         const holder = document.createElement("div");
         views.compare.append(holder);

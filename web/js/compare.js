@@ -42,7 +42,7 @@ function labels(runs, diffs) {
 
 let generation = 0;
 
-export async function mountCompare(root, ids, { pick }) {
+export async function mountCompare(root, ids) {
   const gen = ++generation;
   clear(root);
   if (ids.length < 2) {
@@ -54,13 +54,10 @@ export async function mountCompare(root, ids, { pick }) {
         h(
           "p",
           {},
-          "Pick two or more finished runs in the ",
-          h("a", { href: "#/runs" }, "list of runs"),
-          " and press “Compare selected”.",
+          "Tick two or more finished runs below and press “Compare selected”. They are shown on the same axes: the maxima per device, a device's force or stroke over time, and the speed.",
         ),
       ),
     );
-    if (pick) pick();
     return;
   }
   root.append(h("p", { class: "hint" }, "Loading runs…"));

@@ -55,20 +55,16 @@ function loadDraft() {
 }
 
 /** Replace the edited consist (preset, import, a past run's consist). */
-export function setConsist(consist, { keepErrors = false } = {}) {
+export function setConsist(consist) {
   state.consist = normalise(consist);
   state.selected.clear();
   state.csvNotes = {};
-  if (!keepErrors) state.errors = [];
+  state.errors = [];
   state.showResistance = state.consist.vehicles.some(
     (v) => v && v.resistance && Object.values(v.resistance).some((x) => Number(x) !== 0),
   );
   saveDraft();
   if (state.root) render();
-}
-
-export function currentConsist() {
-  return state.consist;
 }
 
 function changed({ structural = false } = {}) {
@@ -207,7 +203,7 @@ function targetFor(path) {
   return null;
 }
 
-export function showErrors(detail) {
+function showErrors(detail) {
   state.errors = detail.map((d) => ({ path: detailPath(d), msg: d.msg || String(d) }));
   if (state.root) {
     applyErrors();

@@ -181,18 +181,17 @@ export function nextName(name, taken) {
 export function copiesOf(vehicles, allVehicles, times) {
   const taken = new Set(allVehicles.map((v) => v.name));
   const out = [];
-  let lastByStem = new Map();
+  const lastName = new Map(); // original name -> its latest copy's name
   for (let r = 0; r < times; r += 1) {
     for (const v of vehicles) {
       const copy = clone(v);
-      const seed = lastByStem.get(v.name) || v.name;
+      const seed = lastName.get(v.name) || v.name;
       copy.name = nextName(seed, taken);
       taken.add(copy.name);
-      lastByStem.set(v.name, copy.name);
+      lastName.set(v.name, copy.name);
       out.push(copy);
     }
   }
-  lastByStem = null;
   return out;
 }
 

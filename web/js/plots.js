@@ -219,8 +219,16 @@ export function plotFillCurves(el, curves) {
   });
   const layout = baseLayout("Fill curves", "seconds since the distributor started", "p / p_max");
   layout.yaxis.range = [0, 1.08];
-  layout.legend = { orientation: "h", y: -0.25, font: { size: 10 } };
-  layout.margin = { l: 48, r: 10, t: 32, b: 70 };
+  // inside, bottom right: a fill curve rises to the top left, that corner stays free
+  layout.legend = {
+    x: 0.98,
+    xanchor: "right",
+    y: 0.04,
+    yanchor: "bottom",
+    bgcolor: "rgba(255,255,255,0.8)",
+    font: { size: 10 },
+  };
+  layout.margin = { l: 48, r: 10, t: 32, b: 44 };
   return draw(el, traces, layout);
 }
 
