@@ -204,14 +204,17 @@ def test_image_runs_as_a_non_root_user_with_a_healthcheck(daemon, image):
 def test_numba_cache_is_warm_in_the_image(daemon, image):
     """The kernel was compiled at build time: a fresh container only loads it."""
     probe = (
-        "import time, engine; t = time.perf_counter(); engine.warm_up(); "
-        "print(time.perf_counter() - t)"
+        "import os, pathlib, time, engine; t = time.perf_counter(); engine.warm_up(); "
+        "print(len(list(pathlib.Path(os.environ['NUMBA_CACHE_DIR']).rglob('*.nbi'))), "
+        "time.perf_counter() - t)"
     )
     out = daemon.docker(
         "run", "--rm", "--network=host", "--no-healthcheck", image, "python", "-c", probe
     ).stdout
-    # Compiling the kernels from scratch takes tens of seconds; loading them well under 5.
-    assert float(out.strip().splitlines()[-1]) < 5.0, out
+    indexes, seconds = out.strip().splitlines()[-1].split()
+    assert int(indexes) > 0, "numba wrote no cache index at build time"
+    # Compiling the kernels from scratch takes about 8 s here; loading them a fraction of 1.
+    assert float(seconds) < 3.0, out
 
 
 def test_app_container_serves_the_paper_preset(containers):
