@@ -6,6 +6,7 @@ import { plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 const POLL_MS = 600;
+const MAX_POLL_FAILURES = 60; // about two minutes of retries
 const MAX_POINTS = 2000;
 const LOOP_POINTS = 8000;
 
@@ -289,13 +290,25 @@ export async function mountRun(root, id, { openEditorWith }) {
   );
 
   let run;
+  let failures = 0;
   for (;;) {
     try {
       run = await api.run(id);
+      failures = 0;
     } catch (err) {
       if (gen !== generation) return;
-      clear(body).append(h("div", { class: "card error-text" }, `Could not load run ${id}: ${err.message}`));
-      return;
+      // a run survives a restart of the service: keep asking for a while (not for a 4xx)
+      failures += 1;
+      if (err.status && err.status < 500) failures = MAX_POLL_FAILURES;
+      if (!run || failures >= MAX_POLL_FAILURES) {
+        clear(body).append(
+          h("div", { class: "card error-text" }, `Could not load run ${id}: ${err.message}`),
+        );
+        return;
+      }
+      progressText.textContent = `service unreachable (${err.message}), retrying…`;
+      await sleep(POLL_MS * 3);
+      continue;
     }
     if (gen !== generation) return;
     title.textContent = run.name || `Run ${id}`;
