@@ -3,8 +3,8 @@
 #
 #   cp docker/env.example docker/.env       # then set POSTGRES_PASSWORD (and API keys)
 #   python docker/wheelhouse.py             # the wheels the image installs from
-#   docker compose -f docker/compose.yaml --env-file docker/.env up -d --build
-#   docker compose -f docker/compose.yaml --env-file docker/.env up -d --scale worker=8
+#   docker compose -f docker/compose.yaml up -d --build   # reads docker/.env
+#   docker compose -f docker/compose.yaml up -d --scale worker=8
 
 x-ltdsim-image: &ltdsim-image
   image: ${LTDSIM_IMAGE:-ltdsim:latest}
@@ -18,13 +18,19 @@ services:
       dockerfile: Dockerfile
       args:
         BASE_IMAGE: ${BASE_IMAGE:-python:3.11-slim-bookworm}
-    env_file: .env
     environment:
       LTDSIM_HOST: 0.0.0.0
       LTDSIM_PORT: "8000"
       LTDSIM_DATABASE_URL: postgresql+psycopg://${POSTGRES_USER:-ltdsim}:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD in docker/.env}@postgres:5432/${POSTGRES_DB:-ltdsim}
       LTDSIM_EXECUTOR: dask
       LTDSIM_DASK_SCHEDULER: tcp://scheduler:8786
+      # From docker/.env (docs/service.md has every setting):
+      LTDSIM_API_KEYS: ${LTDSIM_API_KEYS:-}
+      LTDSIM_RUN_TIMEOUT_S: ${LTDSIM_RUN_TIMEOUT_S:-600}
+      LTDSIM_MAX_VEHICLES: ${LTDSIM_MAX_VEHICLES:-500}
+      LTDSIM_MAX_CONCURRENT_PER_CLIENT: ${LTDSIM_MAX_CONCURRENT_PER_CLIENT:-200}
+      LTDSIM_CORS_ORIGINS: ${LTDSIM_CORS_ORIGINS:-}
+      LTDSIM_LOG_LEVEL: ${LTDSIM_LOG_LEVEL:-info}
     ports:
       # Loopback only: put the lab's reverse proxy (TLS) in front, or widen on purpose.
       - "${LTDSIM_PUBLISH:-127.0.0.1:8000}:8000"

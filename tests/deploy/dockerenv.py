@@ -235,16 +235,20 @@ class DockerDaemon:
         changes = [arg for change in BASE_CHANGES for arg in ("--change", change)]
         self.docker("import", *changes, str(tarball), BASE_IMAGE)
 
-    def run_detached(self, image: str, *command: str, env: dict[str, str], name: str) -> str:
+    def run_detached(
+        self, image: str, *command: str, env: dict[str, str], name: str, health_cmd: str = ""
+    ) -> str:
         """Start a container on the host network; return its id."""
-        env_args = [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
+        options = [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
+        if health_cmd:
+            options.append(f"--health-cmd={health_cmd}")
         proc = self.docker(
             "run",
             "--detach",
             "--rm",
             "--network=host",
             f"--name={name}",
-            *env_args,
+            *options,
             image,
             *command,
         )

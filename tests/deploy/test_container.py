@@ -41,6 +41,7 @@ IMAGE = "ltdsim:ci"
 DEPS_IMAGE = "ltdsim:ci-deps"
 BATCH = 50
 TERMINAL = {"succeeded", "failed", "cancelled"}
+HEALTH_PROBE = "python /opt/ltdsim/bin/ltdsim-healthcheck"
 
 
 # ---- fixtures: the daemon, the image, the containers ----------------------------------------
@@ -89,10 +90,14 @@ class Containers:
         self.image = image
         self.ids: list[str] = []
 
-    def start(self, name: str, *command: str, env: dict[str, str] | None = None) -> str:
+    def start(
+        self, name: str, *command: str, env: dict[str, str] | None = None, health_port: int = 0
+    ) -> str:
+        """Start a container; ``health_port``: its /health for the HEALTHCHECK (Dask)."""
         suffix = f"{name}-{dockerenv.free_port()}"
+        health = f"{HEALTH_PROBE} http://127.0.0.1:{health_port}/health" if health_port else ""
         container_id = self.daemon.run_detached(
-            self.image, *command, env=env or {}, name=f"ltdsim-ci-{suffix}"
+            self.image, *command, env=env or {}, name=f"ltdsim-ci-{suffix}", health_cmd=health
         )
         self.ids.append(container_id)
         return container_id
@@ -250,36 +255,29 @@ def test_app_container_serves_the_paper_preset(containers):
 
 
 def test_dask_cluster_of_containers_matches_the_process_pool(containers):
-    scheduler_port = dockerenv.free_port()
+    scheduler_port, scheduler_http = dockerenv.free_port(), dockerenv.free_port()
     scheduler = f"tcp://127.0.0.1:{scheduler_port}"
     cluster_env = {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "2"}
-    containers.start(
-        "scheduler",
-        "dask",
-        "scheduler",
-        "--host",
-        "127.0.0.1",
-        "--port",
-        str(scheduler_port),
-        "--no-dashboard",
-        env=cluster_env,
-    )
-    for number in (1, 2):
+    # As in docker/compose.yaml, on loopback ports; the HTTP port serves /health.
+    probes = {
         containers.start(
+            "scheduler",
+            *("dask", "scheduler", "--host", "127.0.0.1", "--port", str(scheduler_port)),
+            *("--dashboard-address", f"127.0.0.1:{scheduler_http}"),
+            env=cluster_env,
+            health_port=scheduler_http,
+        ): scheduler_http
+    }
+    for number in (1, 2):
+        worker_http = dockerenv.free_port()
+        worker = containers.start(
             f"worker{number}",
-            "dask",
-            "worker",
-            scheduler,
-            "--host",
-            "127.0.0.1",
-            "--name",
-            f"worker-{number}",
-            "--nthreads",
-            "1",
-            "--no-dashboard",
-            "--local-directory",
-            "/tmp",
+            *("dask", "worker", scheduler, "--host", "127.0.0.1", "--name", f"worker-{number}"),
+            *("--nthreads", "1", "--dashboard-address", f"127.0.0.1:{worker_http}"),
+            *("--local-directory", "/tmp"),
+            health_port=worker_http,
         )
+        probes[worker] = worker_http
     port = dockerenv.free_port()
     base_url = f"http://127.0.0.1:{port}"
     containers.start(
@@ -294,6 +292,13 @@ def test_dask_cluster_of_containers_matches_the_process_pool(containers):
     )
     health = wait_healthy(base_url, containers, workers=2)
     assert health["pool"]["executor"] == "dask" and health["pool"]["alive"] == 2
+    for container_id, http_port in probes.items():  # the compose file's health probes
+        probe = containers.daemon.docker(
+            *("exec", container_id, *HEALTH_PROBE.split()),
+            f"http://127.0.0.1:{http_port}/health",
+            check=False,
+        )
+        assert probe.returncode == 0, probe.stderr
 
     batch = wave_speed_batch(BATCH)
     with httpx.Client(base_url=base_url, timeout=30) as client:
