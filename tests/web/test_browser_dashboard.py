@@ -27,8 +27,16 @@ def open_editor(page: Any, base_url: str) -> None:
 
 
 def load_preset(page: Any, name: str) -> None:
+    """Load a preset and wait until the page has it (the fetch is asynchronous: an edit made
+    before it arrives would be overwritten, and a fresh page already shows the paper's
+    train, so the row count alone does not tell)."""
     page.select_option("#preset-select", name)
+    page.evaluate("document.getElementById('toast').textContent = ''")
     page.click("#load-preset")
+    page.wait_for_function(
+        "text => document.getElementById('toast').textContent === text",
+        arg=f"Loaded preset {name}",
+    )
     page.wait_for_function(
         "n => document.querySelectorAll('#vehicles-table tbody tr').length === n",
         arg=len(presets.load(name)["vehicles"]),
