@@ -9,6 +9,7 @@ field by its path (``vehicles[3].mass_t``; list positions are 0-based as in JSON
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -257,8 +258,13 @@ class _Reader:
                 return None
             return default
         value = parent[key]
-        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
-            self.fail(where, f"must be an integer, got {value!r}")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+            or value != int(value)
+        ):
+            self.fail(where, f"must be an integer, got {_shown(value)}")
             return None
         return int(value)
 
@@ -282,19 +288,29 @@ class _Reader:
         if value is None and nullable:
             return None
         if not isinstance(value, str) or not value.strip():
-            self.fail(where, f"must be a non-empty string, got {value!r}")
+            self.fail(where, f"must be a non-empty string, got {_shown(value)}")
             return None
         if choices is not None and value not in choices:
-            self.fail(where, f"must be one of {', '.join(choices)}; got {value!r}")
+            self.fail(where, f"must be one of {', '.join(choices)}; got {_shown(value)}")
             return None
         return value
 
     def boolean(self, parent: dict[str, Any], key: str, path: Path, *, default: bool) -> bool:
         value = parent.get(key, default)
         if not isinstance(value, bool):
-            self.fail((*path, key), f"must be true or false, got {value!r}")
+            self.fail((*path, key), f"must be true or false, got {_shown(value)}")
             return default
         return value
+
+
+def _shown(value: Any) -> str:
+    """A value as JSON spells it (null, true, "text", NaN); containers by their type."""
+    if isinstance(value, dict | list):
+        return _type_name(value)
+    try:
+        return json.dumps(value)
+    except TypeError:
+        return _type_name(value)
 
 
 def _type_name(value: Any) -> str:
@@ -441,17 +457,14 @@ def _read_vehicle(r: _Reader, raw: Any, path: Path, number: int) -> Vehicle | No
             braw, "max_force_kn", brake_path, default=None, minimum=0, nullable=True
         )
         curve = r.string(braw, "fill_curve", brake_path, default=None, nullable=True)
-        if enabled and (mu is None) == (force_kn is None):
-            has_both = (
-                braw.get("adhesion_coefficient") is not None
-                and braw.get("max_force_kn") is not None
-            )
-            if has_both:
-                r.fail(
-                    brake_path, "give exactly one of adhesion_coefficient or max_force_kn, not both"
-                )
-            elif "adhesion_coefficient" not in braw and "max_force_kn" not in braw:
-                r.fail(brake_path, "an enabled brake needs adhesion_coefficient or max_force_kn")
+        # Given = present and not null; a given value that failed its own check is reported
+        # there, and is not "missing" here.
+        given_mu = braw.get("adhesion_coefficient") is not None
+        given_force = braw.get("max_force_kn") is not None
+        if enabled and given_mu and given_force:
+            r.fail(brake_path, "give exactly one of adhesion_coefficient or max_force_kn, not both")
+        elif enabled and not given_mu and not given_force:
+            r.fail(brake_path, "an enabled brake needs adhesion_coefficient or max_force_kn")
         brake = Brake(enabled, mu, None if force_kn is None else force_kn * 1000.0, curve)
 
     res_path = (*path, "resistance")
@@ -518,6 +531,8 @@ def parse_consist(data: Any) -> Consist:
     )
     if "couplings" not in root and n > 1:
         r.fail(("couplings",), "field required for a train of more than one vehicle")
+    if craw is not None and n == 1 and craw.get("overrides"):
+        r.fail(("couplings", "overrides"), "a train of one vehicle has no couplings to override")
     if craw is not None and n > 1:
         default = craw.get("default")
         if not isinstance(default, dict):

@@ -7,6 +7,7 @@ import csv
 import io
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -272,6 +273,10 @@ def _neither_brake_force(c: dict) -> None:
     del c["vehicles"][1]["brake"]["adhesion_coefficient"]
 
 
+def _null_brake_force(c: dict) -> None:
+    c["vehicles"][1]["brake"]["adhesion_coefficient"] = None
+
+
 INVALID = [
     (_negative_mass, "vehicles[3].mass_t"),
     (_nan_string, "vehicles[2].length_m"),
@@ -280,6 +285,7 @@ INVALID = [
     (_override_out_of_range, "couplings.overrides[0].index"),
     (_both_brake_forces, "vehicles[1].brake"),
     (_neither_brake_force, "vehicles[1].brake"),
+    (_null_brake_force, "vehicles[1].brake"),
 ]
 
 
@@ -319,6 +325,25 @@ def test_nan_literal_is_read_and_rejected_by_path(client: httpx.Client) -> None:
         }
     ]
     assert not math.isnan(_paper()["vehicles"][1]["mass_t"])
+
+
+@pytest.mark.parametrize(
+    ("literal", "path"),
+    [
+        ('"valve_vehicle": NaN', "brake_system.valve_vehicle"),
+        ('"schema_version": Infinity', "schema_version"),
+    ],
+)
+def test_non_finite_integer_is_422_not_500(client: httpx.Client, literal: str, path: str) -> None:
+    key = literal.split(":")[0]
+    text = re.sub(rf"{key}: [0-9]+", literal, json.dumps(_paper()), count=1)
+    assert literal in text
+    for endpoint in ("/simulations", "/simulate"):
+        response = client.post(
+            f"{API}{endpoint}", content=text, headers={"content-type": "application/json"}
+        )
+        assert response.status_code == 422, response.text
+        assert [item["path"] for item in response.json()["detail"]] == [path]
 
 
 @pytest.mark.parametrize(

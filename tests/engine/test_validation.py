@@ -79,6 +79,22 @@ CASES = {
         lambda d: d["vehicles"][5]["brake"].pop("adhesion_coefficient"),
         "vehicles[5].brake",
     ),
+    "null adhesion, no max force": (
+        lambda d: d["vehicles"][5]["brake"].update(adhesion_coefficient=None),
+        "vehicles[5].brake",
+    ),
+    "NaN where an integer goes": (
+        lambda d: d["brake_system"].update(valve_vehicle=float("nan")),
+        "brake_system.valve_vehicle",
+    ),
+    "infinite schema version": (
+        lambda d: d.update(schema_version=float("inf")),
+        "schema_version",
+    ),
+    "fractional override index": (
+        lambda d: d["couplings"]["overrides"].append({"index": 2.5, "slack_mm": 5}),
+        "couplings.overrides[2].index",
+    ),
     "unknown field": (
         lambda d: d["vehicles"][2].update(colour="red"),
         "vehicles[2].colour",
@@ -130,6 +146,19 @@ def test_each_bad_field_is_rejected_with_its_path(case):
     item = exc.to_list()[0]
     assert item["loc"] == list(issue.path) and item["msg"] == issue.message
     assert path in str(exc)
+
+
+def test_overrides_on_a_single_vehicle_are_rejected():
+    data = mutate(lambda d: d.update(vehicles=d["vehicles"][:1]))
+    data["couplings"]["overrides"] = [{"index": 5, "slack_mm": 5}]
+    assert paths(rejected(data)) == ["couplings.overrides"]
+
+
+def test_messages_spell_values_as_json():
+    exc = rejected(mutate(lambda d: d["vehicles"][2].update(name=None, brake={"enabled": 1})))
+    messages = {item["path"]: item["msg"] for item in exc.to_list()}
+    assert messages["vehicles[2].name"] == "must be a non-empty string, got null"
+    assert messages["vehicles[2].brake.enabled"] == "must be true or false, got 1"
 
 
 def test_a_bad_default_is_reported_once_not_under_each_override():
