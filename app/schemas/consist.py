@@ -10,8 +10,14 @@ from __future__ import annotations
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+from pydantic.json_schema import SkipJsonSchema
 
 from engine import presets
+
+# An optional field the engine wants absent rather than null: the schema shows it without
+# null (``X | None`` would tell clients that null is valid, and the engine rejects it).
+# Where null means something (``stroke_limit_mm: null`` = unlimited), ``| None`` stays.
+Absent = SkipJsonSchema[None]
 
 
 def _paper_example() -> dict:
@@ -21,8 +27,16 @@ def _paper_example() -> dict:
         return {}
 
 
+def _absent_means_default(schema: dict, model: type) -> None:
+    """Drop ``"default": null`` where null is not allowed: absent is the way to omit it."""
+    for prop in schema.get("properties", {}).values():
+        allows_null = any(alt.get("type") == "null" for alt in prop.get("anyOf", []))
+        if "default" in prop and prop["default"] is None and not allows_null:
+            del prop["default"]
+
+
 class _Doc(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", json_schema_extra=_absent_means_default)
 
 
 class Resistance(_Doc):
@@ -49,12 +63,12 @@ class Brake(_Doc):
 class Vehicle(_Doc):
     """Vehicle i (1-based, from the front; vehicle 1 leads)."""
 
-    name: str | None = Field(None, description='label; default "vehicle <i>"')
+    name: str | Absent = Field(None, description='label; default "vehicle <i>"')
     kind: Literal["locomotive", "coach", "wagon", "other"] = "coach"
     mass_t: float = Field(gt=0, description="mass [t]")
     length_m: float = Field(gt=0, description="length over buffers [m]")
-    brake: Brake | None = Field(None, description="absent: no brake")
-    resistance: Resistance | None = None
+    brake: Brake | Absent = Field(None, description="absent: no brake")
+    resistance: Resistance | Absent = None
 
 
 class DeviceLaw(_Doc):
@@ -75,8 +89,8 @@ class DeviceLaw(_Doc):
 
 
 class DeviceLawOverride(_Doc):
-    elastic_n_per_m: float | None = Field(None, gt=0, description="[N/m]")
-    friction_n_per_m: float | None = Field(None, ge=0, description="[N/m]")
+    elastic_n_per_m: float | Absent = Field(None, gt=0, description="[N/m]")
+    friction_n_per_m: float | Absent = Field(None, ge=0, description="[N/m]")
     stroke_limit_mm: float | None = Field(None, gt=0, description="[mm]")
     solid_stiffness_n_per_m: float | None = Field(None, gt=0, description="[N/m]")
 
@@ -92,10 +106,10 @@ class CouplingOverride(_Doc):
     """Merged over the default for one coupling."""
 
     index: int = Field(ge=1, description="coupling number 1..n-1 (joins vehicle i and i+1)")
-    buffer: DeviceLawOverride | None = None
-    draw_gear: DeviceLawOverride | None = None
-    friction_scale_s_per_m: float | None = Field(None, gt=0, description="[s/m]")
-    slack_mm: float | None = Field(None, ge=0, description="[mm]")
+    buffer: DeviceLawOverride | Absent = None
+    draw_gear: DeviceLawOverride | Absent = None
+    friction_scale_s_per_m: float | Absent = Field(None, gt=0, description="[s/m]")
+    slack_mm: float | Absent = Field(None, ge=0, description="[mm]")
 
 
 class Couplings(_Doc):
@@ -141,7 +155,7 @@ class Scenario(_Doc):
     )
     max_duration_s: float = Field(300, gt=0, description="upper bound of the simulated time [s]")
     output_interval_s: float = Field(0.01, gt=0, description="sampling interval of the series [s]")
-    track: Track | None = None
+    track: Track | Absent = None
 
 
 class Solver(_Doc):
@@ -149,17 +163,24 @@ class Solver(_Doc):
     rtol: float = Field(1e-6, ge=1e-12, le=1e-2, description="relative tolerance [-]")
 
 
+def _consist_extra(schema: dict) -> None:
+    _absent_means_default(schema, ConsistModel)
+    schema["examples"] = [_paper_example()]
+
+
 class ConsistModel(_Doc):
     """A train and its braking scenario (MODEL.md §6). Validated by engine.parse_consist."""
 
     model_config = ConfigDict(
-        extra="forbid", title="Consist", json_schema_extra={"examples": [_paper_example()]}
+        extra="forbid",
+        title="Consist",
+        json_schema_extra=lambda schema, model: _consist_extra(schema),
     )
 
     schema_version: Literal[1] = 1
-    name: str | None = Field(None, description="label of the train/run")
+    name: str | Absent = Field(None, description="label of the train/run")
     vehicles: list[Vehicle] = Field(min_length=1, description="vehicles 1..n from the front")
-    couplings: Couplings | None = Field(None, description="required for more than one vehicle")
-    brake_system: BrakeSystem | None = None
+    couplings: Couplings | Absent = Field(None, description="required for more than one vehicle")
+    brake_system: BrakeSystem | Absent = None
     scenario: Scenario
-    solver: Solver | None = None
+    solver: Solver | Absent = None
