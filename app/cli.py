@@ -18,6 +18,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"ltdsim: cannot read {args.file}: {exc.strerror}", file=sys.stderr)
         return EXIT_INVALID
+    except UnicodeDecodeError as exc:
+        print(f"ltdsim: {args.file} is not UTF-8 text: {exc.reason}", file=sys.stderr)
+        return EXIT_INVALID
+    output = Path(args.output) if args.output else None
+    if output is not None and not output.resolve().parent.is_dir():
+        # Checked before the run, not after it.
+        print(f"ltdsim: cannot write {output}: no folder {output.parent}", file=sys.stderr)
+        return EXIT_INVALID
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -32,8 +40,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"ltdsim: simulation failed: {exc}", file=sys.stderr)
         return 1
     out = json.dumps(result.to_dict(series=args.series), indent=None if args.series else 2)
-    if args.output:
-        Path(args.output).write_text(out + "\n", encoding="utf-8")
+    if output is not None:
+        try:
+            output.write_text(out + "\n", encoding="utf-8")
+        except OSError as exc:
+            print(f"ltdsim: cannot write {output}: {exc.strerror}", file=sys.stderr)
+            return EXIT_INVALID
     else:
         print(out)
     return 0

@@ -73,6 +73,10 @@ def _parse_numbers(text: str | None, *, param: str, count: int, what: str) -> li
         try:
             if "-" in part:
                 first, last = (int(p) for p in part.split("-", 1))
+                if last < first:
+                    raise SelectionError(
+                        param, f"{param}: range {part!r} runs backwards (write {last}-{first})"
+                    )
                 numbers.extend(range(first, last + 1))
             else:
                 numbers.append(int(part))

@@ -6,10 +6,11 @@ arrays, so maxima read back from the series are bit-identical to what the engine
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
-from importlib import metadata
+from importlib import metadata, resources
 from typing import Any
 
 import numpy as np
@@ -19,15 +20,38 @@ COUPLING_QUANTITIES = ("stroke_mm", "force_kn")
 VEHICLE_QUANTITIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
 
 
+@functools.cache
 def _engine_version() -> str:
+    """The package version and a digest of the engine's source files.
+
+    The version alone stays the same through a change of the physics between releases
+    (or in a working tree); the digest makes such a change miss the cache.
+    """
     try:
-        return metadata.version("ltdsim")
+        version = metadata.version("ltdsim")
     except metadata.PackageNotFoundError:  # running from a source tree without install
-        return "source"
+        version = "source"
+    digest = hashlib.sha256()
+    root = resources.files("engine")
+    for name, resource in sorted(engine_sources(root), key=lambda item: item[0]):
+        digest.update(name.encode() + b"\0" + resource.read_bytes())
+    return f"{version}+{digest.hexdigest()[:16]}"
+
+
+def engine_sources(folder: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """(relative name, resource) of every .py file of the engine package below ``folder``."""
+    found = []
+    for item in folder.iterdir():
+        name = f"{prefix}{item.name}"
+        if item.is_dir() and item.name != "__pycache__":
+            found += engine_sources(item, f"{name}/")
+        elif item.name.endswith(".py"):
+            found.append((name, item))
+    return found
 
 
 def content_hash(consist: dict[str, Any]) -> str:
-    """SHA-256 of the canonical consist JSON and the engine version.
+    """SHA-256 of the canonical consist JSON and the engine version (with its source digest).
 
     The train's top-level ``name`` is left out: it labels the run but does not change
     the physics, so a renamed copy of a consist reuses the stored result.

@@ -186,6 +186,12 @@ def build_result(
             f"the train did not come to a standstill within max_duration_s = "
             f"{consist.scenario.max_duration_s:g} s"
         )
+    scenario = consist.scenario
+    if scenario.end == "duration" and scenario.duration_s > scenario.max_duration_s:
+        warnings.append(
+            f"duration_s = {scenario.duration_s:g} s is cut to max_duration_s = "
+            f"{scenario.max_duration_s:g} s"
+        )
     summary = {
         "end_time_s": float(t_end),
         "ended_by": ended_by,

@@ -5,6 +5,8 @@ The served JSON is the engine's ``Result.to_dict()`` unchanged; these models des
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 
@@ -26,16 +28,21 @@ class SolverInfo(_Doc):
     method: str = ""
     rtol: float = Field(0, description="relative tolerance used [-]")
     steps: int = Field(0, description="accepted steps")
+    rejected_steps: int = Field(0, description="steps rejected by the error control")
     wall_s: float = Field(0, description="computing time [s]")
 
 
 class Summary(_Doc):
     end_time_s: float = Field(description="simulated time at the end [s]")
+    ended_by: Literal["standstill", "end"] = Field(
+        description='"standstill": every vehicle stands; "end": duration or max_duration_s'
+    )
     stopping_time_s: float | None = Field(None, description="lead vehicle stands still [s]")
     stopping_distance_m: float | None = Field(
         None, description="lead vehicle's braking distance [m]"
     )
     max_deceleration_m_s2: float = Field(description="largest deceleration of any vehicle [m/s²]")
+    max_deceleration_time_s: float = Field(description="when [s]")
     energy_balance_residual: float = Field(
         description="relative residual of the energy balance [-]"
     )

@@ -134,6 +134,7 @@ def test_series_selection_downsampling_and_csv(client: httpx.Client) -> None:
         ({"couplings": "9"}, "couplings"),
         ({"vehicles": "0"}, "vehicles"),
         ({"couplings": "x"}, "couplings"),
+        ({"couplings": "2-1"}, "couplings"),
         ({"max_points": "-1"}, "max_points"),
         ({"format": "xml"}, "format"),
     ],

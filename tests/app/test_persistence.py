@@ -151,3 +151,20 @@ def test_service_resumes_runs_left_in_the_database(database_url: str, sessions) 
         listed = client.get(f"{API}/simulations").json()
         assert [item["id"] for item in listed["items"]] == [kept, *ids[::-1]]
         assert all(item["status"] == "succeeded" for item in listed["items"])
+
+
+def test_the_cache_key_changes_with_the_engine_source(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A stored result is reused only by the engine that computed it: a change to any
+    engine source file (a physics fix in a working tree keeps the package version) makes
+    the same consist miss the cache."""
+    from importlib import resources
+
+    from app import storage
+
+    names = {name for name, _ in storage.engine_sources(resources.files("engine"))}
+    assert {"motion.py", "devices.py", "brakes.py", "solve.py"} <= names
+    consist = small_consist(3)
+    before = storage.content_hash(consist)
+    assert storage.content_hash({**consist, "name": "renamed"}) == before
+    monkeypatch.setattr(storage, "_engine_version", lambda: "0.1.0+another-engine")
+    assert storage.content_hash(consist) != before

@@ -109,3 +109,16 @@ def test_optional_fields_without_null_are_rejected_as_null(model, key, change, p
     with pytest.raises(engine.ConsistError) as rejected:
         engine.parse_consist(consist)
     assert path in [item["path"] for item in rejected.value.to_list()]
+
+
+def test_the_result_models_describe_every_key_the_engine_returns():
+    """`/docs` documents the served result: the models' fields are exactly its keys."""
+    from app.schemas.result import CouplingMaxima, Phases, ResultModel, SolverInfo, Summary
+
+    result = engine.simulate(presets.load("paper"), series=False).to_dict()
+    assert set(ResultModel.model_fields) == set(result)
+    assert set(Summary.model_fields) == set(result["summary"])
+    assert set(SolverInfo.model_fields) == set(result["summary"]["solver"])
+    assert set(Phases.model_fields) == set(result["summary"]["phases"])
+    assert set(CouplingMaxima.model_fields) == set(result["couplings"][0])
+    ResultModel.model_validate(result)

@@ -151,6 +151,22 @@ def test_cli_simulate_rejects_malformed_input_without_traceback(tmp_path, text):
     assert "Traceback" not in done.stderr and done.stderr.strip()
 
 
+def test_cli_non_utf8_file_exits_2(tmp_path):
+    path = tmp_path / "latin1.json"
+    path.write_bytes('{"name": "Zugspitzbahn Güterzug"}'.encode("latin-1"))
+    done = ltdsim("simulate", str(path))
+    assert done.returncode == 2
+    assert "UTF-8" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_cli_unwritable_output_exits_2(tmp_path):
+    path = tmp_path / "paper.json"
+    path.write_text(json.dumps(engine.presets.load("paper")))
+    done = ltdsim("simulate", str(path), "-o", str(tmp_path / "no" / "such" / "out.json"))
+    assert done.returncode == 2
+    assert "cannot write" in done.stderr and "Traceback" not in done.stderr
+
+
 def test_cli_missing_file_exits_2():
     done = ltdsim("simulate", "/nonexistent/consist.json")
     assert done.returncode == 2

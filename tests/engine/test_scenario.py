@@ -83,6 +83,7 @@ def test_max_duration_bounds_a_standstill_run():
 def test_max_duration_bounds_a_duration_run():
     result = engine.simulate(braking_train(end="duration", duration_s=8.0, max_duration_s=3.0))
     assert result.summary["end_time_s"] == pytest.approx(3.0, abs=1e-9)
+    assert result.summary["warnings"] == ["duration_s = 8 s is cut to max_duration_s = 3 s"]
 
 
 @pytest.mark.parametrize("duration_s", [2.0, 7.37])

@@ -14,7 +14,13 @@ router = APIRouter(tags=["health"])
 
 @router.get("/health", response_model=HealthPublic)
 async def health(request: Request, response: Response) -> dict:
-    """Service, database and worker-pool status (no API key needed; 503 when degraded)."""
+    """Service, database and worker-pool status (no API key needed).
+
+    503 when the database is unreachable: nothing can be stored. With no live worker the
+    status is "degraded" but the answer stays 200: runs are still accepted and queued (a
+    process-pool worker is being restarted, or a Dask cluster has no workers yet), so a
+    container probe must not restart the service for it.
+    """
     state = request.app.state
     db_ok = await run_in_threadpool(database_ok, state.db_engine)
     pool = state.manager.executor.info()
