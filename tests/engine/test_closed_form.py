@@ -26,6 +26,10 @@ V0_KMH = 108.0  # 30 m/s; the step brake slows it by B/(m1+m2)*T = 1.1 m/s: neve
 def oscillator():
     """Vehicle 1 braked by a step B at t = 0 (fill curve [[0, 1]]), vehicle 2 free.
 
+    The consist JSON starts every vehicle at one speed (MODEL.md §6), so the oscillation is
+    excited by a step force rather than by an initial relative speed; the closed form is as
+    simple and checks the same spring law, masses and stroke sign.
+
     With F = k*stroke (k_f = 0, slack 0) and stroke = x1 - x2:
         m1*a1 = -F - B,  m2*a2 = +F
         stroke'' = a1 - a2 = -F*(m1+m2)/(m1*m2) - B/m1 = -omega^2*stroke - B/m1
