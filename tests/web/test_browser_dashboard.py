@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import re
 from pathlib import Path
 from typing import Any
@@ -152,11 +153,16 @@ def test_invalid_mass_shows_the_api_message_next_to_the_field(page, server, api,
     response = api.post("/simulations", json=bad)
     assert response.status_code == 422
     (item,) = [d for d in response.json()["detail"] if d["path"] == "vehicles[3].mass_t"]
-    assert message.inner_text() == item["msg"]
+    # numbered as the table is (row 4), named, with the field's label; the raw path on hover
+    assert message.inner_text() == f"Vehicle 4 (coach 3) · mass [t]: {item['msg']}"
+    assert message.get_attribute("title") == "vehicles[3].mass_t"
     # next to the field: right after the input, which is marked invalid
     assert mass.evaluate("el => el.nextElementSibling.dataset.errorFor") == "vehicles[3].mass_t"
     assert mass.get_attribute("aria-invalid") == "true"
-    assert "vehicles[3].mass_t" in page.locator("#editor-errors").inner_text()
+    summary = page.locator("#editor-errors")
+    assert f"Vehicle 4 (coach 3) · mass [t]: {item['msg']}" in summary.inner_text()
+    assert "vehicles[3]" not in summary.inner_text()
+    assert summary.locator("button").get_attribute("title") == "vehicles[3].mass_t"
     assert "#/editor" in page.url  # nothing was submitted
     shot(page, "error")
 
@@ -447,6 +453,7 @@ def test_editor_operations_export_and_import(page, server, api, console, shot, t
     saved = tmp_path / "train.json"
     saved.write_text(exported, encoding="utf-8")
 
+    page.once("dialog", lambda dialog: dialog.accept())  # the edited draft is replaced
     page.click("#new-train")
     assert len(vehicle_names(page)) == 1
     page.set_input_files("#import-json", str(saved))
@@ -461,4 +468,138 @@ def test_editor_operations_export_and_import(page, server, api, console, shot, t
         {"from_m": 500, "permille": 5},
     ]
     assert [v["name"] for v in consist["vehicles"]][-2:] == ["coach 13", "coach 12"]
+    console.assert_clean()
+
+
+def test_dotted_fill_curve_name_is_edited_and_used(page, server, api, console, shot, tmp_path):
+    """A curve named "UIC.P": its inputs are bound to fill_curves["UIC.P"], not to UIC → P."""
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    name = page.get_by_label("name of fill curve P")
+    name.fill("UIC.P")
+    name.press("Enter")  # change event: rename
+    fraction = page.get_by_label("UIC.P point 2 fraction")
+    assert fraction.get_attribute("data-path") == ('brake_system.fill_curves["UIC.P"].points[1][1]')
+    fraction.fill("0.6")
+    set_duration(page, 3)
+    with page.expect_download() as download:
+        page.click("#export-json")
+    exported = Path(download.value.path()).read_text(encoding="utf-8")
+    curves = json.loads(exported)["brake_system"]
+    assert list(curves["fill_curves"]) == ["UIC.P"]  # no "UIC": {"P": ...} beside it
+    assert curves["fill_curves"]["UIC.P"]["points"][1] == [0.5, 0.6]
+    assert curves["default_fill_curve"] == "UIC.P"
+
+    run_id = run_and_wait(page)
+    consist = api.get(f"/simulations/{run_id}/consist").json()
+    assert consist["brake_system"]["fill_curves"]["UIC.P"]["points"][1] == [0.5, 0.6]
+    # vehicle 1 starts braking at 0 s (valve vehicle): at 0.5 s its force is 0.6 B_max,
+    # B_max = μ m g = 0.11 · 120 t · 9.81 m/s² (the preset's P curve gives 0.22 B_max)
+    (brake, *_) = plot_data(page, "plot-brake")
+    k = min(range(len(brake["x"])), key=lambda j: abs(brake["x"][j] - 0.5))
+    assert brake["y"][k] == pytest.approx(0.6 * 0.11 * 120 * 9.81, rel=0.02)
+    console.assert_clean()
+
+
+def test_dotted_curve_error_lands_next_to_its_point(page, server, console):
+    console.allow(r"status of 422")
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    name = page.get_by_label("name of fill curve P")
+    name.fill("UIC.P")
+    name.press("Enter")
+    page.get_by_label("UIC.P point 2 fraction").fill("1.5")
+    page.click("#run-button")
+    message = page.locator(".field-error")
+    message.first.wait_for()
+    assert message.count() == 1
+    assert message.get_attribute("data-error-for") == (
+        'brake_system.fill_curves["UIC.P"].points[1][1]'
+    )
+    assert message.inner_text().startswith("Fill curve UIC.P · point 2 · p/p_max: ")
+    console.assert_clean()
+
+
+def test_bad_csv_paste_keeps_the_text(page, server, console):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    bad = "t,p\n0,0\n1,x\n2,1\n"
+    page.fill('[data-csv-paste="P"]', bad)
+    page.click('[data-use-paste="P"]')
+    note = page.locator('[data-csv-note="P"]')
+    assert "line 3: expected two numbers" in note.inner_text()
+    box = page.locator('[data-csv-paste="P"]')
+    assert box.input_value() == bad  # the editor re-rendered: the text is still there to fix
+    assert page.evaluate("document.activeElement.dataset.csvPaste") == "P"
+    # the curve is unchanged, and a corrected paste is read and empties the box
+    assert page.get_by_label("P point 2 fraction").input_value() == "0.22"
+    box.fill("t,p\n0,0\n1,0.5\n2,1\n")
+    page.click('[data-use-paste="P"]')
+    assert page.get_by_label("P point 2 fraction").input_value() == "0.5"
+    assert box.input_value() == ""
+    console.assert_clean()
+
+
+def active_path(page: Any) -> str | None:
+    return page.evaluate("document.activeElement.dataset.path ?? document.activeElement.tagName")
+
+
+def test_keyboard_focus_follows_row_operations(page, server, console):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    page.focus('[data-action="Duplicate"][data-index="2"]')
+    page.keyboard.press("Enter")
+    assert vehicle_names(page)[2:4] == ["coach 2", "coach 11"]  # the next free number
+    assert active_path(page) == "vehicles[3].name"  # the new row
+    page.focus('[data-action="Remove"][data-index="3"]')
+    page.keyboard.press("Enter")
+    assert active_path(page) == "vehicles[3].name"  # the row that took its place
+    last = len(vehicle_names(page)) - 1
+    page.focus(f'[data-action="Remove"][data-index="{last}"]')
+    page.keyboard.press("Enter")
+    assert active_path(page) == f"vehicles[{last - 1}].name"  # the new last row
+    page.check('[data-select="1"]')
+    page.fill("#repeat-times", "2")
+    assert page.get_by_role("button", name="Repeat the selected vehicles 2 times").count() == 1
+    page.focus("#repeat-selected")
+    page.keyboard.press("Enter")
+    assert active_path(page) == "vehicles[2].name"  # the first copy
+    page.locator('[data-add-point="P"]').focus()
+    page.keyboard.press("Enter")
+    assert active_path(page) == "brake_system.fill_curves.P.points[4][0]"
+    # the hidden file inputs are no Tab stops: their labels are
+    for selector in ("#import-json", '[data-csv-upload="P"]'):
+        assert page.locator(selector).get_attribute("tabindex") == "-1"
+    page.locator('label[for="import-json"]').focus()
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.id") == "export-json"
+    console.assert_clean()
+
+
+def test_replacing_an_edited_draft_asks_first(page, server, console):
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    asked: list[str] = []
+    answer = {"accept": False}
+
+    def handle(dialog: Any) -> None:
+        asked.append(dialog.message)
+        if answer["accept"]:
+            dialog.accept()
+        else:
+            dialog.dismiss()
+
+    page.on("dialog", handle)
+    page.click("#new-train")  # the preset as loaded: replaced without a question
+    assert len(vehicle_names(page)) == 1 and not asked
+    load_preset(page, "paper")
+    assert not asked
+    field(page, "vehicles[0].mass_t").fill("99")
+    page.click("#load-preset")  # edited: asks, and "Cancel" keeps the edit
+    assert len(asked) == 1 and "will be lost" in asked[0]
+    assert field(page, "vehicles[0].mass_t").input_value() == "99"
+    answer["accept"] = True
+    load_preset(page, "paper")
+    assert len(asked) == 2
+    assert field(page, "vehicles[0].mass_t").input_value() == "120"
     console.assert_clean()

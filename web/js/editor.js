@@ -10,6 +10,7 @@ import {
   SOLVER_METHODS,
   clone,
   copiesOf,
+  describePath,
   detailPath,
   emptyConsist,
   formatPath,
@@ -23,6 +24,7 @@ import {
 import { plotFillCurves, plotGradient } from "./plots.js";
 
 const DRAFT_KEY = "ltdsim.draft";
+const LOADED_KEY = "ltdsim.loaded"; // the draft's last loaded or saved state
 const G = 9.81;
 
 const state = {
@@ -31,6 +33,8 @@ const state = {
   selected: new Set(), // vehicle indices
   showResistance: false,
   csvNotes: {}, // curve name -> {notes, errors}
+  csvText: {}, // curve name -> text in its paste box (kept over re-renders and failed reads)
+  loaded: null, // JSON of the consist as last loaded, imported or submitted (confirm on overwrite)
   presets: [],
   root: null,
 };
@@ -54,11 +58,31 @@ function loadDraft() {
   }
 }
 
+function storedLoaded() {
+  try {
+    return localStorage.getItem(LOADED_KEY);
+  } catch {
+    return null;
+  }
+}
+
+/** Remember the draft as loaded or saved: replacing it from now on needs no confirmation. */
+function markLoaded() {
+  state.loaded = JSON.stringify(state.consist);
+  try {
+    localStorage.setItem(LOADED_KEY, state.loaded);
+  } catch {
+    /* as saveDraft */
+  }
+}
+
 /** Replace the edited consist (preset, import, a past run's consist). */
 export function setConsist(consist) {
   state.consist = normalise(consist);
+  markLoaded();
   state.selected.clear();
   state.csvNotes = {};
+  state.csvText = {};
   state.errors = [];
   state.showResistance = state.consist.vehicles.some(
     (v) => v && v.resistance && Object.values(v.resistance).some((x) => Number(x) !== 0),
@@ -67,10 +91,27 @@ export function setConsist(consist) {
   if (state.root) render();
 }
 
-function changed({ structural = false } = {}) {
+/** After an edit; `focus(root)` names the element to focus once a structural edit re-rendered. */
+function changed({ structural = false, focus = null } = {}) {
   saveDraft();
-  if (structural) render();
+  if (structural) render({ focus });
   else updateStats();
+}
+
+/** True when the draft holds edits that loading another train would lose. */
+function draftEdited() {
+  return state.consist !== null && state.loaded !== null && JSON.stringify(state.consist) !== state.loaded;
+}
+
+/** The input bound to `path`, if it is on the page. */
+function inputAt(root, path) {
+  return [...root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === path) || null;
+}
+
+/** The name input of vehicle row k (clamped to the train), for focus after a row change. */
+function vehicleNameInput(k) {
+  const n = state.consist.vehicles.length;
+  return (root) => inputAt(root, `vehicles[${Math.max(0, Math.min(k, n - 1))}].name`);
 }
 
 // ------------------------------------------------------------------ inputs bound to paths
@@ -204,7 +245,15 @@ function targetFor(path) {
 }
 
 function showErrors(detail) {
-  state.errors = detail.map((d) => ({ path: detailPath(d), msg: d.msg || String(d) }));
+  state.errors = detail.map((d) => {
+    const path = detailPath(d);
+    return {
+      path, // as data-path spells it
+      apiPath: typeof d.path === "string" ? d.path : path, // as the service spelled it
+      label: describePath(parsePath(path), state.consist),
+      msg: d.msg || String(d),
+    };
+  });
   if (state.root) {
     applyErrors();
     renderErrorSummary();
@@ -221,12 +270,17 @@ function applyErrors() {
   state.errors.forEach((err, k) => {
     const el = targetFor(err.path);
     if (!el) return;
-    const exact = el.dataset.path === err.path;
     const id = `field-error-${k}`;
     const msg = h(
       "div",
-      { class: "field-error", id, role: "alert", dataset: { errorFor: err.path } },
-      exact ? err.msg : `${err.path}: ${err.msg}`,
+      {
+        class: "field-error",
+        id,
+        role: "alert",
+        title: err.apiPath,
+        dataset: { errorFor: err.path, apiPath: err.apiPath },
+      },
+      `${err.label}: ${err.msg}`,
     );
     el.classList.add("invalid");
     if (/^(INPUT|SELECT|TEXTAREA)$/.test(el.tagName)) {
@@ -259,6 +313,8 @@ function renderErrorSummary() {
             {
               type: "button",
               class: "link",
+              title: err.apiPath,
+              dataset: { apiPath: err.apiPath },
               onclick: () => {
                 const el = targetFor(err.path);
                 if (el) {
@@ -267,7 +323,7 @@ function renderErrorSummary() {
                 }
               },
             },
-            err.path,
+            err.label,
           ),
           ": ",
           err.msg,
@@ -291,6 +347,7 @@ function toolbar() {
     id: "import-json",
     accept: ".json,application/json",
     class: "visually-hidden",
+    tabindex: "-1", // the label before it is the Tab stop (Enter/Space open the dialog)
     onchange: async (event) => {
       const file = event.target.files[0];
       if (!file) return;
@@ -313,12 +370,24 @@ function toolbar() {
       presetSelect,
       h(
         "button",
-        { type: "button", id: "load-preset", onclick: () => loadPreset(presetSelect.value) },
+        {
+          type: "button",
+          id: "load-preset",
+          onclick: () => {
+            if (confirmDiscard(`Load preset ${presetSelect.value}`)) loadPreset(presetSelect.value);
+          },
+        },
         "Load preset",
       ),
       h(
         "button",
-        { type: "button", id: "new-train", onclick: () => setConsist(emptyConsist()) },
+        {
+          type: "button",
+          id: "new-train",
+          onclick: () => {
+            if (confirmDiscard("Start an empty train")) setConsist(emptyConsist());
+          },
+        },
         "Empty train",
       ),
       h("span", { class: "sep" }),
@@ -329,7 +398,10 @@ function toolbar() {
         {
           type: "button",
           id: "export-json",
-          onclick: () => saveJson(state.consist, `${slug(state.consist.name)}.json`),
+          onclick: () => {
+            saveJson(state.consist, `${slug(state.consist.name)}.json`);
+            markLoaded();
+          },
         },
         "Export JSON",
       ),
@@ -348,6 +420,11 @@ function toolbar() {
     ),
     h("div", { id: "editor-errors", class: "error-summary", role: "alert", hidden: true }),
   );
+}
+
+/** Ask before an edited draft is replaced; unedited drafts are replaced silently. */
+function confirmDiscard(what) {
+  return !draftEdited() || window.confirm(`${what}? Your edits to "${state.consist.name}" will be lost.`);
 }
 
 function keyClick(event) {
@@ -494,11 +571,12 @@ function vehicleRow(v, k) {
   );
 }
 
-function insertVehicles(at, vehicles) {
+/** Insert vehicles at row `at`; the keyboard moves to the first new row unless `keepFocus`. */
+function insertVehicles(at, vehicles, { keepFocus = false } = {}) {
   state.consist.vehicles.splice(at, 0, ...vehicles);
   state.selected.clear();
   state.errors = [];
-  changed({ structural: true });
+  changed({ structural: true, focus: keepFocus ? null : vehicleNameInput(at) });
 }
 
 function moveVehicle(k, delta) {
@@ -525,7 +603,8 @@ function removeVehicles(indices) {
   state.consist.vehicles = state.consist.vehicles.filter((_, k) => !drop.has(k));
   state.selected.clear();
   state.errors = [];
-  changed({ structural: true });
+  // the keyboard goes to the row that took the first removed row's place
+  changed({ structural: true, focus: vehicleNameInput(Math.min(...drop)) });
 }
 
 function updateSelectionButtons() {
@@ -547,8 +626,28 @@ function vehiclesCard() {
     step: 1,
     value: 1,
     class: "w-int",
-    "aria-label": "repeat how many times",
+    "aria-label": "repeat the selected vehicles how many times",
+    oninput: () => {
+      const n = Math.max(1, Math.floor(Number(timesInput.value) || 1));
+      repeatButton.setAttribute("aria-label", `Repeat the selected vehicles ${n} times`);
+    },
   });
+  const repeatButton = h(
+    "button",
+    {
+      type: "button",
+      id: "repeat-selected",
+      "aria-label": "Repeat the selected vehicles 1 times",
+      onclick: () => {
+        const times = Math.max(1, Math.floor(Number(timesInput.value) || 1));
+        const picked = [...state.selected].sort((a, b) => a - b);
+        const block = picked.map((k) => vs[k]);
+        insertVehicles(picked[picked.length - 1] + 1, copiesOf(block, vs, times));
+        toast(`Added ${block.length * times} vehicle(s)`);
+      },
+    },
+    "Repeat",
+  );
   const selectAll = h("input", {
     type: "checkbox",
     "aria-label": "select all vehicles",
@@ -619,7 +718,7 @@ function vehiclesCard() {
             const last = vs[vs.length - 1];
             const add = last ? copiesOf([last], vs, 1) : [newVehicle(1, "locomotive")];
             if (last && last.kind === "locomotive") add[0] = newVehicle(vs.length, "coach");
-            insertVehicles(vs.length, add);
+            insertVehicles(vs.length, add, { keepFocus: true }); // Enter again adds another
           },
         },
         "Add vehicle",
@@ -628,21 +727,8 @@ function vehiclesCard() {
       h("span", { id: "selection-count", class: "hint" }),
       h("label", { class: "inline", for: "repeat-times" }, "Repeat selected"),
       timesInput,
-      h(
-        "button",
-        {
-          type: "button",
-          id: "repeat-selected",
-          onclick: () => {
-            const times = Math.max(1, Math.floor(Number(timesInput.value) || 1));
-            const picked = [...state.selected].sort((a, b) => a - b);
-            const block = picked.map((k) => vs[k]);
-            insertVehicles(picked[picked.length - 1] + 1, copiesOf(block, vs, times));
-            toast(`Added ${block.length * times} vehicle(s)`);
-          },
-        },
-        "times",
-      ),
+      h("span", { class: "inline" }, "times"),
+      repeatButton,
       h(
         "button",
         { type: "button", id: "remove-selected", onclick: () => removeVehicles([...state.selected]) },
@@ -759,7 +845,11 @@ function couplingsCard() {
               removeButton(`remove override ${k + 1}`, () => {
                 overrides.splice(k, 1);
                 state.errors = [];
-                changed({ structural: true });
+                const next = `couplings.overrides[${Math.min(k, overrides.length - 1)}].index`;
+                changed({
+                  structural: true,
+                  focus: (root) => inputAt(root, next) || root.querySelector("#add-override"),
+                });
               }),
             ),
           ),
@@ -856,22 +946,33 @@ function renameCurve(oldName, newName) {
   for (const v of state.consist.vehicles)
     if (v.brake && v.brake.fill_curve === oldName) v.brake.fill_curve = newName;
   state.csvNotes[newName] = state.csvNotes[oldName];
-  changed({ structural: true });
+  state.csvText[newName] = state.csvText[oldName];
+  changed({ structural: true, focus: (root) => inputAt(root, curvePath(newName)) });
 }
 
-function applyCsv(name, text, source) {
+/** The path of a fill curve; a name such as "UIC.P" is quoted: fill_curves["UIC.P"]. */
+function curvePath(name) {
+  return formatPath(["brake_system", "fill_curves", name]);
+}
+
+/** Read CSV into curve `name`; a failed read keeps the text in the box, to be corrected. */
+function applyCsv(name, text, source, focus = null) {
   const parsed = parseFillCurveCsv(text);
   state.csvNotes[name] = { notes: parsed.notes, errors: parsed.errors, source };
   if (!parsed.errors.length) {
+    const base = curvePath(name);
     state.consist.brake_system.fill_curves[name] = { points: parsed.points };
-    state.errors = state.errors.filter((e) => !e.path.startsWith(`brake_system.fill_curves.${name}`));
+    state.errors = state.errors.filter((e) => e.path !== base && !e.path.startsWith(`${base}.`));
+    delete state.csvText[name];
     toast(`Fill curve ${name}: ${parsed.points.length} points from ${source}`);
+  } else if (source === "pasted text") {
+    state.csvText[name] = text;
   }
-  changed({ structural: true });
+  changed({ structural: true, focus });
 }
 
-function curveCard(name) {
-  const base = `brake_system.fill_curves.${name}`;
+function curveCard(name, position) {
+  const base = curvePath(name);
   const curve = state.consist.brake_system.fill_curves[name] || {};
   const points = Array.isArray(curve.points) ? curve.points : [];
   const note = state.csvNotes[name];
@@ -889,16 +990,25 @@ function curveCard(name) {
     placeholder: "paste CSV: seconds, p/p_max",
     "aria-label": `CSV for fill curve ${name}`,
     dataset: { csvPaste: name },
+    oninput: () => {
+      state.csvText[name] = paste.value;
+    },
   });
+  paste.value = state.csvText[name] || "";
+  const inCard = (selector) => (root) =>
+    [...root.querySelectorAll("[data-curve]")].find((el) => el.dataset.curve === name)?.querySelector(selector);
+  const pointInput = (j) => (root) =>
+    inputAt(root, `${base}.points[${j}][0]`) || inCard("[data-add-point]")(root);
   const upload = h("input", {
     type: "file",
     accept: ".csv,.tsv,.txt,text/csv,text/plain",
-    id: `csv-upload-${slug(name)}`,
+    id: `csv-upload-${position}`,
     class: "visually-hidden",
+    tabindex: "-1", // the "Upload CSV…" label is the Tab stop
     dataset: { csvUpload: name },
     onchange: async (e) => {
       const file = e.target.files[0];
-      if (file) applyCsv(name, await file.text(), file.name);
+      if (file) applyCsv(name, await file.text(), file.name, inCard("label[for]"));
     },
   });
   return h(
@@ -914,7 +1024,7 @@ function curveCard(name) {
         delete state.consist.brake_system.fill_curves[name];
         const bs = state.consist.brake_system;
         if (bs.default_fill_curve === name) bs.default_fill_curve = curveNames()[0] ?? null;
-        changed({ structural: true });
+        changed({ structural: true, focus: (root) => root.querySelector("#add-curve") });
       }),
     ),
     h(
@@ -957,7 +1067,7 @@ function curveCard(name) {
                   {},
                   removeButton(`remove point ${j + 1} of ${name}`, () => {
                     points.splice(j, 1);
-                    changed({ structural: true });
+                    changed({ structural: true, focus: pointInput(Math.min(j, points.length - 1)) });
                   }),
                 ),
               ),
@@ -974,7 +1084,17 @@ function curveCard(name) {
           { class: "row-actions" },
           h(
             "button",
-            { type: "button", onclick: () => applyCsv(name, paste.value, "pasted text") },
+            {
+              type: "button",
+              dataset: { usePaste: name },
+              // a failed read leaves the keyboard in the box to correct it, else on the button
+              onclick: () =>
+                applyCsv(name, paste.value, "pasted text", (root) =>
+                  state.csvNotes[name].errors.length
+                    ? inCard("[data-csv-paste]")(root)
+                    : inCard("[data-use-paste]")(root),
+                ),
+            },
             "Use pasted CSV",
           ),
           h("label", { class: "button", for: upload.id, tabindex: "0", onkeydown: keyClick }, "Upload CSV…"),
@@ -983,9 +1103,10 @@ function curveCard(name) {
             "button",
             {
               type: "button",
+              dataset: { addPoint: name },
               onclick: () => {
                 points.push(points.length ? [Number(points[points.length - 1][0]) + 1, 1] : [0, 0]);
-                changed({ structural: true });
+                changed({ structural: true, focus: pointInput(points.length - 1) });
               },
             },
             "Add point",
@@ -997,6 +1118,7 @@ function curveCard(name) {
               class: "ghost",
               onclick: () => {
                 paste.value = fillCurveToCsv(points);
+                state.csvText[name] = paste.value;
               },
             },
             "Copy to box",
@@ -1069,7 +1191,7 @@ function brakeCard() {
           "Fill curves ",
           h("span", { class: "hint" }, "cylinder pressure p/p_max vs seconds since the distributor started"),
         ),
-        names.map((name) => curveCard(name)),
+        names.map((name, k) => curveCard(name, k)),
         h(
           "div",
           { class: "toolbar" },
@@ -1204,7 +1326,8 @@ function scenarioCard() {
                       `remove gradient segment ${j + 1}`,
                       () => {
                         gradient.splice(j, 1);
-                        changed({ structural: true });
+                        const next = `scenario.track.gradient[${Math.min(j, gradient.length - 1)}].from_m`;
+                        changed({ structural: true, focus: (root) => inputAt(root, next) });
                       },
                       gradient.length <= 1,
                     ),
@@ -1265,6 +1388,7 @@ async function runConsist() {
   button.disabled = true;
   try {
     const run = await api.submit(clone(state.consist));
+    markLoaded();
     state.errors = [];
     renderErrorSummary();
     toast(run.cached ? "Same train already computed: reusing the stored result" : "Run submitted");
@@ -1288,7 +1412,9 @@ async function runConsist() {
 
 // ------------------------------------------------------------------ rendering
 
-function render() {
+/** Draw the editor anew; the focus stays on the same field, or moves where `focus(root)` says
+ * (the row that replaced a removed one, say), so that the keyboard never falls to <body>. */
+function render({ focus = null } = {}) {
   const root = state.root;
   const focused = document.activeElement;
   const focusPath = focused && focused.dataset ? focused.dataset.path : null;
@@ -1303,7 +1429,8 @@ function render() {
   refreshFillPreview();
   refreshGradientPreview();
   const again =
-    (focusPath && [...root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === focusPath)) ||
+    (focus && focus(root)) ||
+    (focusPath && inputAt(root, focusPath)) ||
     (focusId && root.querySelector(`#${CSS.escape(focusId)}`));
   if (again && again.focus) again.focus({ preventScroll: true });
   window.scrollTo(0, scroll);
@@ -1322,7 +1449,15 @@ export async function mountEditor(root, { submitted }) {
   }
   if (!state.consist) {
     const draft = loadDraft();
-    if (draft) setConsist(draft);
+    if (draft) {
+      // a reload keeps the draft's edits: they still ask before they are replaced
+      const loaded = storedLoaded();
+      setConsist(draft);
+      if (loaded) {
+        state.loaded = loaded;
+        localStorage.setItem(LOADED_KEY, loaded);
+      }
+    }
     else if (state.presets.some((p) => p.name === "paper")) {
       try {
         setConsist(await api.preset("paper"));

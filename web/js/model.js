@@ -3,14 +3,21 @@
 export const VEHICLE_KINDS = ["locomotive", "coach", "wagon", "other"];
 export const SOLVER_METHODS = ["auto", "compiled", "scipy-radau", "scipy-bdf"];
 
-/** "vehicles[3].brake.mass_t" -> ["vehicles", 3, "brake", "mass_t"] (engine format_path inverse). */
+// Paths name a field of the consist JSON: `vehicles[3].brake.mass_t`. Keys that are plain
+// identifiers are written as the engine's format_path writes them (so a 422 "path" matches
+// data-path as is); any other key (a fill curve named "UIC.P" or "curve 2") is quoted in
+// brackets, `brake_system.fill_curves["UIC.P"].points[0][1]`, which format_path leaves
+// ambiguous: such paths are rebuilt from the 422 item's "loc" list (detailPath).
+const IDENTIFIER = /^[A-Za-z_][A-Za-z0-9_]*$/;
+const PATH_PART = /\[(\d+)\]|\[("(?:[^"\\]|\\.)*")\]|([^.[\]]+)/g;
+
+/** 'vehicles[3].brake.mass_t' -> ["vehicles", 3, "brake", "mass_t"]; ["UIC.P"] -> "UIC.P". */
 export function parsePath(path) {
   const parts = [];
-  const re = /([^.[\]]+)|\[(\d+)\]/g;
-  let m;
-  while ((m = re.exec(path)) !== null) {
-    if (m[2] !== undefined) parts.push(Number(m[2]));
-    else parts.push(m[1]);
+  for (const m of String(path).matchAll(PATH_PART)) {
+    if (m[1] !== undefined) parts.push(Number(m[1]));
+    else if (m[2] !== undefined) parts.push(JSON.parse(m[2]));
+    else parts.push(m[3]);
   }
   return parts;
 }
@@ -19,16 +26,114 @@ export function formatPath(parts) {
   let text = "";
   for (const part of parts) {
     if (typeof part === "number") text += `[${part}]`;
-    else text += text ? `.${part}` : String(part);
+    else if (!IDENTIFIER.test(part)) text += `[${JSON.stringify(String(part))}]`;
+    else text += text ? `.${part}` : part;
   }
   return text;
 }
 
-/** The path of a 422 detail item, without FastAPI's "body" prefix. */
+/** The path of a 422 detail item, without FastAPI's "body" prefix: from "loc" when given
+ * (it keeps a dotted key whole), else from the engine's "path" text. */
 export function detailPath(item) {
+  if (Array.isArray(item.loc) && item.loc.length) {
+    return formatPath(item.loc[0] === "body" ? item.loc.slice(1) : item.loc);
+  }
   if (typeof item.path === "string" && item.path) return item.path.replace(/^body\.?/, "");
-  const loc = Array.isArray(item.loc) ? item.loc : [];
-  return formatPath(loc[0] === "body" ? loc.slice(1) : loc);
+  return "";
+}
+
+const FIELD_LABELS = {
+  name: "name",
+  kind: "kind",
+  mass_t: "mass [t]",
+  length_m: "length [m]",
+  brake: "brake",
+  enabled: "brake on",
+  adhesion_coefficient: "adhesion μ",
+  max_force_kn: "max brake force [kN]",
+  fill_curve: "fill curve",
+  resistance: "running resistance",
+  a_n: "a [N]",
+  b_n_per_m_s: "b [N·s/m]",
+  c_n_per_m2_s2: "c [N·s²/m²]",
+  default: "default device",
+  buffer: "buffers",
+  draw_gear: "draw gear",
+  elastic_n_per_m: "elastic k [N/m]",
+  friction_n_per_m: "friction k_f [N/m]",
+  stroke_limit_mm: "stroke limit [mm]",
+  solid_stiffness_n_per_m: "solid stiffness [N/m]",
+  friction_scale_s_per_m: "friction scale u [s/m]",
+  slack_mm: "slack [mm]",
+  index: "coupling number",
+  brake_system: "Brake system",
+  wave_speed_m_s: "wave speed [m/s]",
+  valve_vehicle: "brake valve vehicle",
+  default_fill_curve: "default fill curve",
+  fill_curves: "fill curves",
+  points: "points",
+  scenario: "Scenario",
+  initial_speed_kmh: "initial speed [km/h]",
+  brake_start_s: "brake start [s]",
+  end: "end",
+  duration_s: "duration [s]",
+  max_duration_s: "max duration [s]",
+  output_interval_s: "output interval [s]",
+  track: "track",
+  gradient: "gradient",
+  from_m: "from [m]",
+  permille: "gradient [‰]",
+  solver: "Solver",
+  method: "method",
+  rtol: "rtol",
+  vehicles: "Vehicles",
+  couplings: "Couplings",
+};
+
+/**
+ * A path as a person reads it, numbered as the tables are (from 1):
+ * vehicles[3].mass_t -> "Vehicle 4 (coach 3) · mass [t]".
+ */
+export function describePath(parts, consist) {
+  const words = [];
+  let k = 0;
+  const at = (j) => parts[j];
+  while (k < parts.length) {
+    const part = at(k);
+    const next = at(k + 1);
+    if (part === "vehicles" && typeof next === "number") {
+      const v = consist && consist.vehicles && consist.vehicles[next];
+      words.push(`Vehicle ${next + 1}${v && v.name ? ` (${v.name})` : ""}`);
+      k += 2;
+    } else if (part === "couplings" && at(k + 1) === "overrides" && typeof at(k + 2) === "number") {
+      const ov = consist && consist.couplings && (consist.couplings.overrides || [])[at(k + 2)];
+      const index = ov && Number.isInteger(ov.index) ? ` (coupling ${ov.index})` : "";
+      words.push(`Coupling override ${at(k + 2) + 1}${index}`);
+      k += 3;
+    } else if (part === "couplings" && next === "default") {
+      words.push("Default coupling");
+      k += 2;
+    } else if (part === "brake_system" && next === "fill_curves" && at(k + 2) !== undefined) {
+      words.push(`Fill curve ${at(k + 2)}`);
+      k += 3;
+    } else if (part === "points" && typeof next === "number") {
+      const axis = at(k + 2);
+      words.push(`point ${next + 1}`);
+      if (axis === 0 || axis === 1) words.push(axis === 0 ? "time [s]" : "p/p_max");
+      k += axis === 0 || axis === 1 ? 3 : 2;
+    } else if (part === "scenario" && next === "track" && at(k + 2) === "gradient") {
+      const j = at(k + 3);
+      words.push(typeof j === "number" ? `Gradient segment ${j + 1}` : "Gradient profile");
+      k += typeof j === "number" ? 4 : 3;
+    } else if (typeof part === "number") {
+      words.push(`item ${part + 1}`);
+      k += 1;
+    } else {
+      words.push(FIELD_LABELS[part] || String(part));
+      k += 1;
+    }
+  }
+  return words.join(" · ") || "the train";
 }
 
 export function getPath(obj, parts) {
