@@ -117,6 +117,20 @@ def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def time_window_s(phases: dict[str, Any], end_s: float) -> float | None:
+    """The time window the figures open on [s], or None for the whole run.
+
+    The paper's figures show the braking phases and the rebound after them (0-10 s for its
+    train): at least 10 s, else 1.8 x the time all brakes are full, rounded up; the whole
+    run when it is not much longer than that. The same rule as the dashboard's
+    (web/js/runs.js, renderResults), so the report opens where the page does.
+    """
+    all_full = phases.get("all_full_pressure_s")
+    scaled = all_full * 1.8 if isinstance(all_full, int | float) and math.isfinite(all_full) else 10
+    window = max(10, math.ceil(scaled))
+    return float(window) if end_s > 1.3 * window else None
+
+
 def _lines(
     t: Sequence[float],
     rows: Sequence[Sequence[float]],
@@ -126,6 +140,7 @@ def _lines(
     ytitle: str,
     unit: str,
     phases: dict[str, Any] | None = None,
+    window_s: float | None = None,
 ) -> go.Figure:
     n = len(rows)
     traces = [
@@ -139,7 +154,10 @@ def _lines(
         )
         for k, row in enumerate(rows)
     ]
-    return go.Figure(traces, _layout(title, "time [s]", ytitle, **_phase_marks(phases or {})))
+    layout = _layout(title, "time [s]", ytitle, **_phase_marks(phases or {}))
+    if window_s is not None:
+        layout["xaxis"]["range"] = [0, window_s]  # zoom out in the figure for the whole run
+    return go.Figure(traces, layout)
 
 
 def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
@@ -172,8 +190,14 @@ def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
 
 
 def _loop(
-    t: Sequence[float], stroke: Sequence[float], force: Sequence[float], name: str
+    t: Sequence[float],
+    stroke: Sequence[float],
+    force: Sequence[float],
+    name: str,
+    window_s: float | None = None,
 ) -> go.Figure:
+    """The loop of one device; its colour runs with time over the figures' window (later
+    points share the last colour), so the braking phase is not squeezed into one hue."""
     trace = go.Scatter(
         x=list(stroke),
         y=list(force),
@@ -186,6 +210,7 @@ def _loop(
             "colorscale": "Viridis",
             "showscale": True,
             "colorbar": {"title": {"text": "t [s]"}},
+            **({"cmin": 0, "cmax": window_s} if window_s is not None else {}),
         },
         hovertemplate="stroke %{x:.2f} mm<br>force %{y:.2f} kN<extra></extra>",
     )
@@ -204,12 +229,16 @@ def _fill_curves(curves: dict[str, Any]) -> go.Figure:
         points = [
             p
             for p in (curve or {}).get("points", [])
-            if isinstance(p, list | tuple) and len(p) == 2
+            if isinstance(p, list | tuple)
+            and len(p) == 2
+            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in p)
         ]
+        # held at the last value after the last point (MODEL.md §3), as on the page
+        held = [[points[-1][0] + 1.5, points[-1][1]]] if points else []
         traces.append(
             go.Scatter(
-                x=[p[0] for p in points],
-                y=[p[1] for p in points],
+                x=[p[0] for p in points + held],
+                y=[p[1] for p in points + held],
                 mode="lines+markers" if len(points) <= 40 else "lines",
                 name=_plain(name),
             )
@@ -477,6 +506,7 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
         for n in vehicle_numbers
     ]
     out: list[str] = []
+    window_s = time_window_s(phases, t[-1]) if t else None
     time_figures = (
         (
             "stroke_mm",
@@ -506,9 +536,16 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
     )
     for key, names, title, ytitle, unit, div_id in time_figures:
         if t and series.get(key):
-            marks = phases if key != "speed_kmh" else None
+            braking = key != "speed_kmh"  # the speed keeps the whole run, as on the page
             figure = _lines(
-                t, series[key], names, title=title, ytitle=ytitle, unit=unit, phases=marks
+                t,
+                series[key],
+                names,
+                title=title,
+                ytitle=ytitle,
+                unit=unit,
+                phases=phases if braking else None,
+                window_s=window_s if braking else None,
             )
             out.append(_figure_html(figure, div_id))
     if couplings:
@@ -524,7 +561,13 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
             k = coupling_numbers.index(worst["index"])
             out.append(
                 _figure_html(
-                    _loop(t, series["stroke_mm"][k], series["force_kn"][k], device_names[k]),
+                    _loop(
+                        t,
+                        series["stroke_mm"][k],
+                        series["force_kn"][k],
+                        device_names[k],
+                        window_s,
+                    ),
                     "fig-loop",
                 )
             )

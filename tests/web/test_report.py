@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import math
 import re
 
 import pytest
 
 import engine
-from app.report import build_report_html
+from app.report import build_report_html, time_window_s
 
 
 @pytest.fixture(scope="module")
@@ -62,3 +64,63 @@ def test_report_takes_the_series_endpoint_shape(short_run):
     assert "device 2 (coach 1" in page  # the legend names the selected devices
     # the worst device (in the middle) is not among the selected rows: no loop figure
     assert 'id="fig-loop"' not in page
+
+
+def _figure(page: str, div_id: str) -> dict:
+    """The figure JSON that plotly's to_html wrote for one div (data, layout)."""
+    start = page.index(f'id="{div_id}"')
+    call = page.index("Plotly.newPlot(", start)
+    decoder = json.JSONDecoder()
+    rest = page[call + len("Plotly.newPlot(") :]
+    _, k = decoder.raw_decode(rest.lstrip())  # the div id
+    rest = rest.lstrip()[k:].lstrip().removeprefix(",").lstrip()
+    data, k = decoder.raw_decode(rest)
+    rest = rest[k:].lstrip().removeprefix(",").lstrip()
+    layout, _ = decoder.raw_decode(rest)
+    return {"data": data, "layout": layout}
+
+
+@pytest.fixture(scope="module")
+def full_stop() -> tuple[dict, dict, dict]:
+    """The paper's run to standstill: about 43 s, the brakes full after about 5.4 s."""
+    consist = engine.presets.load("paper")
+    result = engine.simulate(consist).to_dict(series=True)
+    series = result.pop("series")
+    return consist, result, series
+
+
+def test_report_opens_on_the_braking_window(full_stop):
+    consist, result, series = full_stop
+    page = build_report_html({"name": "paper"}, consist, result, series)
+    all_full = result["summary"]["phases"]["all_full_pressure_s"]
+    end = series["t_s"][-1]
+    window = time_window_s(result["summary"]["phases"], end)
+    # the dashboard's rule (web/js/runs.js): max(10, ceil(1.8 * all full)) when the run is
+    # longer than 1.3 windows; for the paper 1.8 * 5.4 s < 10 s
+    assert window == max(10, math.ceil(1.8 * all_full)) == 10
+    assert end > 30
+    for div_id in ("fig-strokes", "fig-forces", "fig-brake"):
+        assert _figure(page, div_id)["layout"]["xaxis"]["range"] == [0, window]
+    assert "range" not in _figure(page, "fig-speed")["layout"]["xaxis"]  # the whole stop
+    marker = _figure(page, "fig-loop")["data"][0]["marker"]
+    assert (marker["cmin"], marker["cmax"]) == (0, window)
+
+
+def test_report_short_run_shows_it_whole(short_run):
+    """A 6 s run is shorter than the window: no zoom, the loop's colours span the run."""
+    consist, result, series = short_run
+    page = build_report_html({"name": "short"}, consist, result, series)
+    assert time_window_s(result["summary"]["phases"], series["t_s"][-1]) is None
+    assert "range" not in _figure(page, "fig-strokes")["layout"]["xaxis"]
+    assert "cmax" not in _figure(page, "fig-loop")["data"][0]["marker"]
+
+
+def test_report_holds_the_fill_curve_after_its_last_point(short_run):
+    consist, result, series = short_run
+    page = build_report_html({"name": "curves"}, consist, result, series)
+    (curve,) = _figure(page, "fig-fill-curves")["data"]
+    points = consist["brake_system"]["fill_curves"]["P"]["points"]
+    assert curve["x"][:-1] == [p[0] for p in points]
+    # one more point 1.5 s later at the last value, as the editor's preview draws it
+    assert curve["x"][-1] == pytest.approx(points[-1][0] + 1.5)
+    assert curve["y"][-1] == points[-1][1]

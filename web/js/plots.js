@@ -167,8 +167,9 @@ export function plotMaxBars(el, couplings, which) {
   return draw(el, [trace], layout);
 }
 
-/** Force–stroke loop of one device (paper figure 2); colour runs with time. */
-export function plotLoop(el, { t, stroke, force, name }) {
+/** Force–stroke loop of one device (paper figure 2); colour runs with time over `trange`
+ * (the time plots' window; later points share the last colour), else over the whole run. */
+export function plotLoop(el, { t, stroke, force, name, trange }) {
   const trace = {
     type: "scatter",
     mode: "lines+markers",
@@ -182,6 +183,7 @@ export function plotLoop(el, { t, stroke, force, name }) {
       colorscale: "Viridis",
       showscale: true,
       colorbar: { title: { text: "t [s]" }, thickness: 10 },
+      ...(trange ? { cmin: trange[0], cmax: trange[1] } : {}),
     },
     customdata: t,
     hovertemplate: `<b>${name}</b><br>stroke %{x:.2f} mm<br>force %{y:.2f} kN<br>t = %{customdata:.3f} s<extra></extra>`,

@@ -589,7 +589,8 @@ function renderResults(body, ctx) {
   );
   const end = t.length ? t[t.length - 1] : 0;
   // the paper's figures show the braking phases and the rebound after them (0–10 s for
-  // its train): open on that window, scaled to when the last brake is full
+  // its train): open on that window, scaled to when the last brake is full (the HTML
+  // report uses the same rule: app/report.py, time_window_s)
   const phases = s.phases || {};
   const allFull = Number(phases.all_full_pressure_s);
   const window = Math.max(10, Math.ceil(Number.isFinite(allFull) ? allFull * 1.8 : 10));
@@ -710,7 +711,13 @@ function renderResults(body, ctx) {
         couplings: String(index),
         max_points: LOOP_POINTS,
       });
-      plotLoop(elLoop, { t: one.t_s, stroke: one.stroke_mm[0], force: one.force_kn[0], name });
+      plotLoop(elLoop, {
+        t: one.t_s,
+        stroke: one.stroke_mm[0],
+        force: one.force_kn[0],
+        name,
+        trange: xrange,
+      });
     } catch (err) {
       elLoop.textContent = `Could not load the loop: ${err.message}`;
     }
