@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import dask
+import httpx
 import numpy as np
 import pytest
 from distributed import LocalCluster
@@ -26,6 +27,7 @@ from app.jobs.process_pool import ProcessExecutor
 from app.settings import Settings
 from app.storage import split_output
 from tests.dask import worker_probe
+from tests.support.server import ServerProcess
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -299,3 +301,36 @@ def test_settings_select_the_dask_backend(cluster, monkeypatch):
 def test_dask_without_a_scheduler_address_is_a_clear_error():
     with pytest.raises(RuntimeError, match="LTDSIM_DASK_SCHEDULER"):
         make_executor(Settings(executor="dask", dask_scheduler=None))
+
+
+def test_the_service_on_dask_shows_progress_and_the_result(cluster, settled, tmp_path):
+    """`ltdsim serve` with LTDSIM_EXECUTOR=dask: GET /simulations/{id} shows the progress
+    moving while the cluster computes, then the same maxima as the engine here."""
+    env = {"LTDSIM_EXECUTOR": "dask", "LTDSIM_DASK_SCHEDULER": cluster.scheduler_address}
+    consist = long_consist()
+    with ServerProcess(tmp_path, env=env, wait_for_workers=False) as server:
+        api = f"{server.base_url}/api/v1"
+        with httpx.Client(base_url=api, timeout=30) as client:
+            deadline = time.monotonic() + 60
+            while client.get("/health").json()["pool"].get("alive", 0) < 2:
+                assert time.monotonic() < deadline, "the service did not see the workers"
+                time.sleep(0.2)
+            created = client.post("/simulations", json=consist, params={"reuse": "false"})
+            assert created.status_code == 202, created.text
+            run_id = created.json()["id"]
+            seen: list[float] = []
+            deadline = time.monotonic() + 120
+            while (run := client.get(f"/simulations/{run_id}").json())["status"] not in (
+                "succeeded",
+                "failed",
+            ):
+                assert time.monotonic() < deadline, run
+                if run["status"] == "running":
+                    seen.append(run["progress"])
+                time.sleep(0.1)
+            assert run["status"] == "succeeded", run
+            served = client.get(f"/simulations/{run_id}/result").json()
+    partial = [fraction for fraction in seen if 0.0 < fraction < 1.0]
+    assert len(set(partial)) >= 2, f"progress seen while running: {seen}"
+    assert partial == sorted(partial)
+    assert served["couplings"] == engine.simulate(consist).to_dict()["couplings"]
