@@ -17,7 +17,8 @@ ENV PIP_DISABLE_PIP_VERSION_CHECK=1 \
 COPY docker/wheelhouse/ /wheelhouse/
 RUN python3 -m venv /opt/ltdsim \
     && /opt/ltdsim/bin/python -m pip install --upgrade pip \
-    && /opt/ltdsim/bin/python -m pip install --requirement /wheelhouse/requirements.txt
+    && /opt/ltdsim/bin/python -m pip install --requirement /wheelhouse/requirements.txt \
+        --constraint /wheelhouse/constraints.txt
 
 # ---- build: the ltdsim wheel from this source tree (build backend from the wheelhouse) ------
 FROM deps AS build

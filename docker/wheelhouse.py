@@ -11,6 +11,11 @@ It reads the dependencies from pyproject.toml (one source of truth), adds the bu
 backend (setuptools, wheel) that pip needs to build ltdsim inside the image, and downloads
 binary wheels for the image's interpreter and glibc (Debian bookworm: CPython 3.11,
 glibc 2.36), whatever the Python that runs this script.
+
+Run by the project's virtualenv (``.venv/bin/python docker/wheelhouse.py``, as the
+container test does), it pins every dependency to the version installed there
+(``constraints.txt``, also used by the image build): the image then runs exactly the
+versions the tests ran with. Run by another Python, it takes the newest that match.
 """
 
 from __future__ import annotations
@@ -18,9 +23,11 @@ from __future__ import annotations
 import argparse
 import hashlib
 import platform
+import re
 import subprocess
 import sys
 import tomllib
+from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,6 +55,30 @@ def requirements() -> list[str]:
     return ["pip", *build_requirements(), *_pyproject()["project"]["dependencies"]]
 
 
+def _canonical(name: str) -> str:
+    return name.lower().replace("_", "-").replace(".", "-")
+
+
+def installed_pins() -> list[str]:
+    """``name==version`` of every package installed beside ltdsim in the running Python;
+    empty when ltdsim is not installed there (not the project's environment)."""
+    try:
+        metadata.version("ltdsim")
+    except metadata.PackageNotFoundError:
+        return []
+    # pip and the build backend follow pyproject's build-system, not the dev environment.
+    unpinned = {"ltdsim", "pip", "setuptools", "wheel"}
+    unpinned |= {
+        _canonical(re.split(r"[<>=!~\[ ;]", r, maxsplit=1)[0]) for r in build_requirements()
+    }
+    pins = {
+        _canonical(dist.metadata["Name"]): dist.version
+        for dist in metadata.distributions()
+        if dist.metadata["Name"] and _canonical(dist.metadata["Name"]) not in unpinned
+    }
+    return [f"{name}=={version}" for name, version in sorted(pins.items())]
+
+
 def manylinux_platforms(arch: str, glibc_minor: int = GLIBC_MINOR) -> list[str]:
     """Every manylinux tag a glibc-2.<glibc_minor> system accepts (pip does not expand these)."""
     tags = [f"manylinux_2_{minor}_{arch}" for minor in range(glibc_minor, 4, -1)]
@@ -57,7 +88,8 @@ def manylinux_platforms(arch: str, glibc_minor: int = GLIBC_MINOR) -> list[str]:
 def download(dest: Path, arch: str, *, force: bool = False) -> bool:
     """Download the wheels into ``dest``; return False when the stamp says they are current."""
     reqs = requirements()
-    digest = hashlib.sha256("\n".join([arch, PYTHON_VERSION, *reqs]).encode()).hexdigest()
+    pins = installed_pins()
+    digest = hashlib.sha256("\n".join([arch, PYTHON_VERSION, *reqs, *pins]).encode()).hexdigest()
     stamp = dest / STAMP
     if not force and stamp.is_file() and stamp.read_text().strip() == digest:
         return False
@@ -68,7 +100,9 @@ def download(dest: Path, arch: str, *, force: bool = False) -> bool:
     cmd += ["--abi", "abi3", "--abi", "none"]
     for tag in manylinux_platforms(arch):
         cmd += ["--platform", tag]
-    subprocess.run([*cmd, *reqs], check=True)
+    constraints = dest / "constraints.txt"
+    constraints.write_text("".join(f"{pin}\n" for pin in pins))
+    subprocess.run([*cmd, "--constraint", str(constraints), *reqs], check=True)
     # What the image installs before its own source arrives (a layer that stays cached).
     runtime = requirements()[1 + len(build_requirements()) :]
     (dest / "requirements.txt").write_text("\n".join(runtime) + "\n")
@@ -84,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     fetched = download(args.dest, args.arch, force=args.force)
     wheels = sorted(args.dest.glob("*.whl"))
-    print(f"{args.dest}: {len(wheels)} wheels" + ("" if fetched else " (already up to date)"))
+    pinned = "versions of this environment" if installed_pins() else "newest versions"
+    state = "" if fetched else ", already up to date"
+    print(f"{args.dest}: {len(wheels)} wheels ({pinned}{state})")
     return 0
 
 
