@@ -2,7 +2,7 @@
 # from one image. See docker/README.md (start, scale, upgrade, back up).
 #
 #   cp docker/env.example docker/.env       # then set POSTGRES_PASSWORD (and API keys)
-#   python docker/wheelhouse.py             # the wheels the image installs from
+#   .venv/bin/python docker/wheelhouse.py   # the wheels the image installs from (pinned)
 #   docker compose -f docker/compose.yaml up -d --build   # reads docker/.env
 #   docker compose -f docker/compose.yaml up -d --scale worker=8
 

@@ -238,6 +238,10 @@ def test_app_container_serves_the_paper_preset(containers):
     with httpx.Client(base_url=base_url, timeout=30) as client:
         page = client.get("/")
         assert page.status_code == 200 and "text/html" in page.headers["content-type"]
+        # The dashboard itself (not a placeholder), with its modules and plotly.js local.
+        assert 'id="view-editor"' in page.text
+        for asset in ("/js/app.js", "/vendor/plotly.min.js"):
+            assert client.get(asset).status_code == 200, asset
         paper = client.get("/api/v1/presets/paper").json()
         (run,) = run_to_completion(client, [paper], timeout_s=120)
         assert run["status"] == "succeeded", run
@@ -299,6 +303,9 @@ def test_dask_cluster_of_containers_matches_the_process_pool(containers):
             check=False,
         )
         assert probe.returncode == 0, probe.stderr
+    # The Dask dashboard (bokeh, from the diagnostics extra) answers on the scheduler.
+    status = httpx.get(f"http://127.0.0.1:{scheduler_http}/status", timeout=10)
+    assert status.status_code == 200 and "bokeh" in status.text.lower()
 
     batch = wave_speed_batch(BATCH)
     with httpx.Client(base_url=base_url, timeout=30) as client:
