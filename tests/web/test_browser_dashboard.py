@@ -126,10 +126,19 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     assert f"{distance:,.1f} m" in summary.inner_text()
     worst = max(couplings, key=lambda c: c["max_compression_kn"])
     assert f"device {worst['index']}" in page.locator("#fig-worst-compression").inner_text()
+    # the paper's phase times are quoted for the paper's train, with why they differ
+    hint = page.locator("#paper-phases")
+    assert hint.inner_text() == "(paper: 0.9 / 4.5 / 5.4 s)"
+    assert "docs/paper-reproduction.md" in hint.get_attribute("title")
 
-    # the run is listed and reopens by its URL in a fresh load
+    # the run is listed with its worst devices, and reopens by its URL in a fresh load
     page.goto(f"{server.base_url}/#/runs")
-    page.wait_for_selector(f'tr[data-run-id="{run_id}"]')
+    listed = page.locator(f'tr[data-run-id="{run_id}"]')
+    for which in ("compression", "tension"):
+        top = max(couplings, key=lambda c: c[f"max_{which}_kn"])
+        cell = listed.locator(f'[data-worst="{which}"]')
+        page.wait_for_function("el => !el.textContent.includes('…')", arg=cell.element_handle())
+        assert cell.inner_text() == f"{top[f'max_{which}_kn']:,.1f} kN · device {top['index']}"
     shot(page, "runs")
     page.goto("about:blank")
     page.goto(f"{server.base_url}/#/runs/{run_id}")
@@ -602,4 +611,70 @@ def test_replacing_an_edited_draft_asks_first(page, server, console):
     load_preset(page, "paper")
     assert len(asked) == 2
     assert field(page, "vehicles[0].mass_t").input_value() == "120"
+    console.assert_clean()
+
+
+def test_single_vehicle_run_says_no_couplings(page, server, api, console, shot):
+    """One vehicle: no device plots and no paper hint (it is not the paper's train)."""
+    consist = presets.load("paper")
+    consist["name"] = "lone engine"
+    consist["vehicles"] = consist["vehicles"][:1]
+    consist["scenario"].update(end="duration", duration_s=2)
+    run = api.post("/simulations", json=consist).json()
+    page.goto(f"{server.base_url}/#/runs/{run['id']}")
+    page.wait_for_function(
+        "() => { const el = document.getElementById('plot-brake'); return el && el.data; }",
+        timeout=RUN_TIMEOUT_MS,
+    )
+    for plot_id in ("plot-max-compression", "plot-max-tension", "plot-strokes", "plot-loop"):
+        assert "No couplings" in page.locator(f"#{plot_id}").inner_text()
+        assert page.evaluate(f"document.getElementById('{plot_id}').data") is None
+    assert page.locator("#paper-phases").count() == 0
+    assert "wave at last" in page.locator("#fig-phases").inner_text()
+    shot(page, "results")
+    page.goto(f"{server.base_url}/#/runs")
+    cell = page.locator(f'tr[data-run-id="{run["id"]}"] [data-worst="compression"]')
+    page.wait_for_function("el => el.textContent === 'no couplings'", arg=cell.element_handle())
+    console.assert_clean()
+
+
+def test_compare_dissimilar_trains_summarises_the_vehicles(page, server, api, console, shot):
+    """11 vs 101 vehicles: a count row and a few per-vehicle rows, not hundreds; 1280 px wide."""
+    ids = []
+    for name in ("paper", "freight-100"):
+        consist = presets.load(name)
+        consist["scenario"].update(end="duration", duration_s=2)
+        ids.append(api.post("/simulations", json=consist).json()["id"])
+    for run_id in ids:
+        for _ in range(300):
+            if api.get(f"/simulations/{run_id}").json()["status"] == "succeeded":
+                break
+            page.wait_for_timeout(200)
+    page.goto(f"{server.base_url}/#/compare?ids={','.join(ids)}")
+    page.wait_for_selector("#compare-table")
+    page.wait_for_timeout(300)
+    shot(page, "compare")
+
+    table = page.locator("#compare-table")
+    assert table.locator('tr[data-diff="count"] td').all_inner_texts() == ["11", "101"]
+    assert 0 < table.locator('tr[data-diff="vehicle"]').count() <= 10
+    fields = table.locator('tr[data-diff="field"] th').all_inner_texts()
+    assert 0 < len(fields) <= 12
+    # the scenario and brake system first: they explain the runs' differences best
+    sections = [f.split(".")[0].split("[")[0] for f in fields]
+    assert sections == sorted(
+        sections,
+        key=lambda s: (
+            ["scenario", "brake_system", "solver", "couplings"].index(s)
+            if s in ("scenario", "brake_system", "solver", "couplings")
+            else 4
+        ),
+    )
+    assert "scenario.initial_speed_kmh" in fields
+    assert "more per-vehicle differences" in page.locator("#compare-more").inner_text()
+    # short column labels: the count, not a vehicle's fields; nothing pushed off-screen
+    headers = table.locator("thead th").all_inner_texts()[1:]
+    assert all("name=" not in h and len(h) < 60 for h in headers), headers
+    assert "11 vehicles" in headers[0] and "101 vehicles" in headers[1]
+    assert page.evaluate("document.documentElement.scrollWidth") <= 1280
     console.assert_clean()

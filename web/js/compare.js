@@ -2,6 +2,7 @@
 
 import { api } from "./api.js";
 import { clear, fmt, h, toast } from "./dom.js";
+import { describePath, parsePath } from "./model.js";
 import { plotCompareBars, plotCompareLines } from "./plots.js";
 
 const MAX_POINTS = 1500;
@@ -9,7 +10,10 @@ const MAX_POINTS = 1500;
 /** Flatten JSON to {"brake_system.wave_speed_m_s": 250, ...} for the "what differs" list. */
 function flatten(value, prefix = "", out = {}) {
   if (Array.isArray(value)) {
-    if (value.every((v) => typeof v !== "object" || v === null)) out[prefix] = JSON.stringify(value);
+    // a list of numbers, or of number pairs (a fill curve's points), is one value
+    const scalar = (v) => typeof v !== "object" || v === null;
+    if (value.every((v) => scalar(v) || (Array.isArray(v) && v.every(scalar))))
+      out[prefix] = JSON.stringify(value);
     else value.forEach((v, k) => flatten(v, `${prefix}[${k}]`, out));
   } else if (value && typeof value === "object") {
     for (const [k, v] of Object.entries(value)) flatten(v, prefix ? `${prefix}.${k}` : k, out);
@@ -17,27 +21,81 @@ function flatten(value, prefix = "", out = {}) {
   return out;
 }
 
-export function differences(consists) {
-  const flat = consists.map((c) => flatten(c || {}));
-  const keys = new Set(flat.flatMap((f) => Object.keys(f)));
+const SECTION_ORDER = ["scenario", "brake_system", "solver", "couplings"];
+const MAX_FIELD_ROWS = 12;
+const MAX_VEHICLE_ROWS = 10;
+
+function sectionRank(key) {
+  const k = SECTION_ORDER.indexOf(key.split(/[.[]/)[0]);
+  return k >= 0 ? k : SECTION_ORDER.length;
+}
+
+function differing(flat, keys) {
   const diffs = [];
   for (const key of keys) {
-    if (key === "name") continue;
     const values = flat.map((f) => (key in f ? f[key] : undefined));
     if (new Set(values.map((v) => JSON.stringify(v))).size > 1) diffs.push({ key, values });
   }
   return diffs;
 }
 
+/**
+ * What differs between the trains, summarised: `fields` outside the vehicle list (scenario
+ * and brake system first), `vehicleCounts` when the trains differ in length, and
+ * `vehicles`: per-vehicle fields that differ among the vehicles all trains have.
+ */
+export function differences(consists) {
+  const flat = consists.map((c) => flatten(c || {}));
+  const keys = [...new Set(flat.flatMap((f) => Object.keys(f)))].filter((k) => k !== "name");
+  const fields = differing(flat, keys.filter((k) => !k.startsWith("vehicles")));
+  fields.sort((a, b) => sectionRank(a.key) - sectionRank(b.key));
+  const counts = consists.map((c) => ((c && c.vehicles) || []).length);
+  const common = Math.min(...counts);
+  const vehicles = differing(
+    flat,
+    keys.filter((k) => {
+      const m = /^vehicles\[(\d+)\]/.exec(k);
+      return m && Number(m[1]) < common;
+    }),
+  );
+  return { fields, vehicleCounts: new Set(counts).size > 1 ? counts : null, vehicles };
+}
+
+function short(value, max = 14) {
+  const text = value === undefined ? "—" : String(value);
+  return text.length > max ? `${text.slice(0, max - 1)}…` : text;
+}
+
+/** Legend and column labels: the name, shortened, and what sets the run apart (the train's
+ * length, then the first differing fields) while the label stays short. */
 function labels(runs, diffs) {
-  const names = runs.map((r) => r.run.name || r.run.id);
+  const names = runs.map((r) => short(r.run.name || r.run.id, 24));
   const unique = new Set(names).size === names.length;
   return runs.map((r, k) => {
-    const parts = diffs.slice(0, 2).map((d) => `${d.key.split(".").pop()}=${d.values[k] ?? "—"}`);
+    const parts = [];
+    const candidates = [
+      ...(diffs.vehicleCounts ? [`${diffs.vehicleCounts[k]} vehicles`] : []),
+      ...diffs.fields.map((d) => `${d.key.split(".").pop()}=${short(d.values[k], 10)}`),
+    ];
+    for (const part of candidates.slice(0, 2)) {
+      if (parts.length && [...parts, part].join(", ").length > 28) break;
+      parts.push(part);
+    }
     if (unique && !parts.length) return names[k];
     if (unique) return `${names[k]} (${parts.join(", ")})`;
     return parts.length ? parts.join(", ") : `${names[k]} #${String(r.run.id).slice(0, 6)}`;
   });
+}
+
+function moreNote(diffs) {
+  const fields = Math.max(0, diffs.fields.length - MAX_FIELD_ROWS);
+  const vehicles = Math.max(0, diffs.vehicles.length - MAX_VEHICLE_ROWS);
+  const parts = [
+    fields ? `${fields} more differing fields` : "",
+    vehicles ? `${vehicles} more per-vehicle differences` : "",
+    diffs.vehicleCounts ? "vehicles only one train has are not listed" : "",
+  ].filter(Boolean);
+  return parts.length ? h("p", { class: "hint", id: "compare-more" }, `… ${parts.join("; ")}`) : null;
 }
 
 let generation = 0;
@@ -107,11 +165,11 @@ export async function mountCompare(root, ids) {
   const elComp = h("div", { class: "plot", id: "plot-compare-compression" });
   const elTens = h("div", { class: "plot", id: "plot-compare-tension" });
 
-  const row = (label, f) =>
+  const row = (label, f, { diff, title } = {}) =>
     h(
       "tr",
-      {},
-      h("th", { scope: "row" }, label),
+      { dataset: diff ? { diff } : {} },
+      h("th", { scope: "row", title }, label),
       runs.map((r) => h("td", { class: "num" }, f(r))),
     );
   const worstC = (r) =>
@@ -137,7 +195,11 @@ export async function mountCompare(root, ids) {
               {},
               h("th", {}, ""),
               runs.map((r) =>
-                h("th", {}, h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label)),
+                h(
+                  "th",
+                  { title: r.run.name || r.run.id },
+                  h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label),
+                ),
               ),
             ),
           ),
@@ -160,12 +222,25 @@ export async function mountCompare(root, ids) {
               const c = worstT(r);
               return c ? `${fmt(c.max_tension_kn, 1, "kN")} (device ${c.index})` : "—";
             }),
-            diffs.slice(0, 12).map((d) => row(d.key, (r) => String(d.values[runs.indexOf(r)] ?? "—"))),
+            diffs.fields
+              .slice(0, MAX_FIELD_ROWS)
+              .map((d) => row(d.key, (r) => short(d.values[runs.indexOf(r)], 40), { diff: "field" })),
+            diffs.vehicleCounts
+              ? row("vehicles", (r) => `${diffs.vehicleCounts[runs.indexOf(r)]}`, { diff: "count" })
+              : null,
+            diffs.vehicles.slice(0, MAX_VEHICLE_ROWS).map((d) =>
+              row(describePath(parsePath(d.key), null), (r) => short(d.values[runs.indexOf(r)], 40), {
+                diff: "vehicle",
+                title: d.key,
+              }),
+            ),
           ),
         ),
       ),
-      diffs.length > 12 ? h("p", { class: "hint" }, `…and ${diffs.length - 12} more differing fields`) : null,
-      !diffs.length ? h("p", { class: "hint" }, "The trains are identical.") : null,
+      moreNote(diffs),
+      !diffs.fields.length && !diffs.vehicleCounts && !diffs.vehicles.length
+        ? h("p", { class: "hint" }, "The trains are identical.")
+        : null,
     ),
     h(
       "div",

@@ -34,6 +34,42 @@ function worstOf(couplings, key) {
 
 // ------------------------------------------------------------------ the list of runs
 
+// The list items carry the summary, which has no per-device maxima: the worst devices come
+// from each finished run's result, asked for once (a stored result never changes).
+const worstDevices = new Map(); // run id -> Promise<{compression, tension}>
+
+function worstDevicesOf(id) {
+  if (!worstDevices.has(id)) {
+    const pending = api.result(id).then((result) => ({
+      compression: worstOf(result.couplings, "max_compression_kn"),
+      tension: worstOf(result.couplings, "max_tension_kn"),
+    }));
+    pending.catch(() => worstDevices.delete(id)); // asked again on the next refresh
+    worstDevices.set(id, pending);
+  }
+  return worstDevices.get(id);
+}
+
+/** A "worst compression/tension" cell: "812.3 kN · device 5", filled in when known. */
+function worstCell(run, which) {
+  const cell = h("td", { class: "num", dataset: { worst: which } });
+  if (run.status !== "succeeded") return cell;
+  const key = which === "compression" ? "max_compression_kn" : "max_tension_kn";
+  cell.textContent = "…";
+  worstDevicesOf(run.id).then(
+    (worst) => {
+      const c = worst[which];
+      cell.textContent = c ? `${fmt(c[key], 1, "kN")} · device ${c.index}` : "no couplings";
+      if (c && c.between) cell.title = `device ${c.index}: ${c.between.join("–")}`;
+    },
+    () => {
+      cell.textContent = "?";
+      cell.title = "could not load the result";
+    },
+  );
+  return cell;
+}
+
 export async function mountRunList(root, { openEditorWith, compare }) {
   const gen = ++generation;
   const selected = new Set();
@@ -84,6 +120,8 @@ export async function mountRunList(root, { openEditorWith, compare }) {
               h("th", { class: "num" }, "Stopping distance"),
               h("th", { class: "num" }, "Stopping time"),
               h("th", { class: "num" }, "Max deceleration"),
+              h("th", { class: "num", title: "largest buffer force of any device" }, "Worst compression"),
+              h("th", { class: "num", title: "largest draw-gear force of any device" }, "Worst tension"),
               h("th", { class: "num" }, "Energy residual"),
               h("th", {}, ""),
             ),
@@ -148,6 +186,8 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       h("td", { class: "num" }, done ? fmt(s.stopping_distance_m, 1, "m") : ""),
       h("td", { class: "num" }, done ? fmt(s.stopping_time_s, 2, "s") : ""),
       h("td", { class: "num" }, done ? fmt(s.max_deceleration_m_s2, 2, "m/s²") : ""),
+      worstCell(run, "compression"),
+      worstCell(run, "tension"),
       h(
         "td",
         { class: "num" },
@@ -199,7 +239,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       page = await api.runs(limit, offset);
     } catch (err) {
       clear(tbody).append(
-        h("tr", {}, h("td", { colspan: 9, class: "error-text" }, `Could not list runs: ${err.message}`)),
+        h("tr", {}, h("td", { colspan: 11, class: "error-text" }, `Could not list runs: ${err.message}`)),
       );
       return;
     }
@@ -208,7 +248,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
     clear(tbody);
     if (!items.length)
       tbody.append(
-        h("tr", {}, h("td", { colspan: 9, class: "hint" }, "No runs yet: build a train and press Run.")),
+        h("tr", {}, h("td", { colspan: 11, class: "hint" }, "No runs yet: build a train and press Run.")),
       );
     for (const run of items) tbody.append(row(run));
     clear(pager);
@@ -355,9 +395,9 @@ export async function mountRun(root, id, { openEditorWith }) {
   head.querySelector("#run-progress-row").hidden = true;
 
   clear(body).append(h("p", { class: "hint" }, "Loading results…"));
-  let result, series, consist;
+  let result, series, consist, paper;
   try {
-    [result, consist] = await Promise.all([api.result(id), api.consist(id)]);
+    [result, consist, paper] = await Promise.all([api.result(id), api.consist(id), loadPaperPreset()]);
     series = await api.series(id, {
       quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
       max_points: plotPoints((consist.vehicles || []).length),
@@ -368,7 +408,7 @@ export async function mountRun(root, id, { openEditorWith }) {
     return;
   }
   if (gen !== generation) return;
-  renderResults(body, { id, run, result, series, consist, openEditorWith });
+  renderResults(body, { id, run, result, series, consist, paper, openEditorWith });
 }
 
 function vehicleNames(consist, series) {
@@ -391,7 +431,24 @@ function shortNames(names) {
   return names.map((n) => n.replace(/^(device|vehicle) (\d+) \((.*)\)$/, "$2 $3"));
 }
 
-function summaryPanel({ id, run, result, consist }) {
+/** The seed paper's train: the paper preset by name, or the same vehicle masses in order. */
+function isPaperTrain(consist, paper) {
+  if (!consist || !paper) return false;
+  if (consist.name === paper.name) return true;
+  const masses = (c) => (c.vehicles || []).map((v) => Number(v.mass_t));
+  const a = masses(consist);
+  const b = masses(paper);
+  return a.length === b.length && a.every((m, k) => m === b[k]);
+}
+
+let paperPreset = null; // Promise of the paper preset, or of null where there is none
+
+function loadPaperPreset() {
+  paperPreset ??= api.preset("paper").catch(() => null);
+  return paperPreset;
+}
+
+function summaryPanel({ id, run, result, consist, paper }) {
   const s = result.summary || {};
   const comp = worstOf(result.couplings, "max_compression_kn");
   const tens = worstOf(result.couplings, "max_tension_kn");
@@ -483,7 +540,27 @@ function summaryPanel({ id, run, result, consist }) {
       fig(
         "Braking phases",
         `${fmt(phases.wave_at_last_vehicle_s, 2)} / ${fmt(phases.first_full_pressure_s, 2)} / ${fmt(phases.all_full_pressure_s, 2)} s`,
-        "wave at last · first full · all full (paper: 0.9 / 4.5 / 5.4 s)",
+        [
+          "wave at last · first full · all full",
+          isPaperTrain(consist, paper)
+            ? [
+                " ",
+                h(
+                  "span",
+                  {
+                    id: "paper-phases",
+                    class: "explained",
+                    title:
+                      "The seed paper's figures: 0.9 / 4.5 / 5.4 s. The paper's coaches are shorter " +
+                      "than the preset's 26.4 m UIC-Z coaches, so its braking wave reaches the last " +
+                      "one 0.14 s sooner (docs/paper-reproduction.md).",
+                  },
+                  "(paper: 0.9 / 4.5 / 5.4 s)",
+                ),
+              ]
+            : null,
+        ],
+        "fig-phases",
       ),
       fig(
         "Solver",
@@ -604,7 +681,9 @@ function renderResults(body, ctx) {
     .map(([label, range]) =>
       h("button", { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) }, label),
     );
-  const timePlots = [elStroke, elForce, elBrake];
+  // a single vehicle has no couplings: its device plots say so instead of empty axes
+  const hasDevices = couplings.length > 0;
+  const timePlots = hasDevices ? [elStroke, elForce, elBrake] : [elBrake];
 
   clear(body).append(
     summaryPanel(ctx),
@@ -647,31 +726,41 @@ function renderResults(body, ctx) {
 
   const cNames = couplingNames(result, series);
   const vNames = vehicleNames(consist, series);
-  plotLines(elStroke, {
-    t,
-    rows: series.stroke_mm || [],
-    names: cNames,
-    legendNames: shortNames(cNames),
-    legendTitle: "device",
-    title: "Strokes vs time — paper fig. 4",
-    ytitle: "stroke [mm]  (< 0 compression)",
-    unit: "mm",
-    digits: 2,
-    phases,
-    xrange,
-  });
-  plotLines(elForce, {
-    t,
-    rows: series.force_kn || [],
-    names: cNames,
-    legendNames: shortNames(cNames),
-    legendTitle: "device",
-    title: "Forces vs time — paper fig. 5",
-    ytitle: "force [kN]  (< 0 compression)",
-    unit: "kN",
-    phases,
-    xrange,
-  });
+  if (hasDevices) {
+    plotLines(elStroke, {
+      t,
+      rows: series.stroke_mm || [],
+      names: cNames,
+      legendNames: shortNames(cNames),
+      legendTitle: "device",
+      title: "Strokes vs time — paper fig. 4",
+      ytitle: "stroke [mm]  (< 0 compression)",
+      unit: "mm",
+      digits: 2,
+      phases,
+      xrange,
+    });
+    plotLines(elForce, {
+      t,
+      rows: series.force_kn || [],
+      names: cNames,
+      legendNames: shortNames(cNames),
+      legendTitle: "device",
+      title: "Forces vs time — paper fig. 5",
+      ytitle: "force [kN]  (< 0 compression)",
+      unit: "kN",
+      phases,
+      xrange,
+    });
+    plotMaxBars(elComp, couplings, "compression");
+    plotMaxBars(elTens, couplings, "tension");
+  } else {
+    for (const el of [elStroke, elForce, elComp, elTens, elLoop]) {
+      el.classList.add("plot-empty");
+      el.textContent = "No couplings: a single vehicle has no buffers or draw gear to plot.";
+    }
+    deviceSelect.parentElement.hidden = true;
+  }
   plotLines(elBrake, {
     t,
     rows: series.brake_force_kn || [],
@@ -698,8 +787,6 @@ function renderResults(body, ctx) {
     // the vehicles' speeds differ by less than a line width: show the first and last
     legendOnly: (k) => k !== 0 && k !== nv - 1,
   });
-  plotMaxBars(elComp, couplings, "compression");
-  plotMaxBars(elTens, couplings, "tension");
   syncTimeAxes(timePlots);
 
   const drawLoop = async () => {
@@ -723,6 +810,5 @@ function renderResults(body, ctx) {
     }
   };
   deviceSelect.addEventListener("change", drawLoop);
-  if (couplings.length) drawLoop();
-  else elLoop.textContent = "A single vehicle has no couplings.";
+  if (hasDevices) drawLoop();
 }
