@@ -585,7 +585,7 @@ def test_keyboard_focus_follows_row_operations(page, server, console):
     console.assert_clean()
 
 
-def test_replacing_an_edited_draft_asks_first(page, server, console):
+def test_replacing_an_edited_draft_asks_first(page, server, console, tmp_path):
     open_editor(page, server.base_url)
     load_preset(page, "paper")
     asked: list[str] = []
@@ -611,6 +611,18 @@ def test_replacing_an_edited_draft_asks_first(page, server, console):
     load_preset(page, "paper")
     assert len(asked) == 2
     assert field(page, "vehicles[0].mass_t").input_value() == "120"
+    # an import asks too (once the file is picked)
+    other = tmp_path / "one.json"
+    other.write_text(json.dumps({**presets.load("paper"), "name": "imported"}), encoding="utf-8")
+    field(page, "vehicles[0].mass_t").fill("98")
+    answer["accept"] = False
+    page.set_input_files("#import-json", str(other))
+    assert len(asked) == 3
+    assert page.locator("#consist-name").input_value() != "imported"
+    answer["accept"] = True
+    page.set_input_files("#import-json", str(other))
+    page.wait_for_function("() => document.getElementById('consist-name').value === 'imported'")
+    assert len(asked) == 4
     console.assert_clean()
 
 

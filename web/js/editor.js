@@ -351,6 +351,10 @@ function toolbar() {
     onchange: async (event) => {
       const file = event.target.files[0];
       if (!file) return;
+      if (!confirmDiscard(`Import ${file.name}`)) {
+        event.target.value = "";
+        return;
+      }
       try {
         setConsist(JSON.parse(await file.text()));
         toast(`Imported ${file.name}`);
