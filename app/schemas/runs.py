@@ -12,6 +12,38 @@ from app.schemas.result import Summary
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
+class WorstForce(BaseModel):
+    """The largest force of one kind over every coupling of a run."""
+
+    kn: float = Field(description="magnitude [kN]")
+    index: int = Field(description="coupling number (joins vehicle i and i+1)")
+    time_s: float | None = Field(None, description="when [s]")
+
+
+class WorstForces(BaseModel):
+    compression: WorstForce | None = Field(None, description="worst buffer force")
+    tension: WorstForce | None = Field(None, description="worst draw-gear force")
+
+
+def worst_forces(couplings: list[dict[str, Any]] | None) -> dict[str, Any] | None:
+    """The worst compression and tension of a result's couplings (None without a result)."""
+    if couplings is None:
+        return None
+    worst: dict[str, Any] = {}
+    for kind in ("compression", "tension"):
+        top = max(couplings, key=lambda c: c[f"max_{kind}_kn"], default=None)
+        worst[kind] = (
+            None
+            if top is None
+            else {
+                "kn": top[f"max_{kind}_kn"],
+                "index": top["index"],
+                "time_s": top[f"max_{kind}_time_s"],
+            }
+        )
+    return worst
+
+
 class RunPublic(BaseModel):
     """A run's state; ``summary`` is present once it has succeeded."""
 
@@ -30,6 +62,9 @@ class RunPublic(BaseModel):
     )
     cached_from: str | None = None
     summary: Summary | dict[str, Any] | None = None
+    worst: WorstForces | None = Field(
+        None, description="worst compression and tension of the run, once it has succeeded"
+    )
 
 
 class RunCreated(RunPublic):

@@ -70,6 +70,17 @@ def test_paper_preset_served_maxima_equal_the_engine(client: httpx.Client) -> No
     # The seed's middle devices carry about 55 kN in compression (MODEL.md §7).
     assert 45 < served["couplings"][5]["max_compression_kn"] < 65
     assert client.get(f"{API}/simulations/{body['id']}/consist").json() == paper
+    # The run (and each list item) names its worst devices: the paper's coupling 7 both ways.
+    squeeze = max(expected["couplings"], key=lambda c: c["max_compression_kn"])
+    listed = client.get(f"{API}/simulations", params={"limit": 100}).json()["items"]
+    (item,) = [i for i in listed if i["id"] == body["id"]]
+    assert item["worst"] == run["worst"]
+    assert run["worst"]["compression"] == {
+        "kn": squeeze["max_compression_kn"],
+        "index": squeeze["index"],
+        "time_s": squeeze["max_compression_time_s"],
+    }
+    assert (run["worst"]["compression"]["index"], run["worst"]["tension"]["index"]) == (7, 7)
 
 
 def test_identical_consist_reuses_the_stored_result(client: httpx.Client) -> None:

@@ -34,39 +34,13 @@ function worstOf(couplings, key) {
 
 // ------------------------------------------------------------------ the list of runs
 
-// The list items carry the summary, which has no per-device maxima: the worst devices come
-// from each finished run's result, asked for once (a stored result never changes).
-const worstDevices = new Map(); // run id -> Promise<{compression, tension}>
-
-function worstDevicesOf(id) {
-  if (!worstDevices.has(id)) {
-    const pending = api.result(id).then((result) => ({
-      compression: worstOf(result.couplings, "max_compression_kn"),
-      tension: worstOf(result.couplings, "max_tension_kn"),
-    }));
-    pending.catch(() => worstDevices.delete(id)); // asked again on the next refresh
-    worstDevices.set(id, pending);
-  }
-  return worstDevices.get(id);
-}
-
-/** A "worst compression/tension" cell: "812.3 kN · device 5", filled in when known. */
+/** A "worst compression/tension" cell: "812.3 kN · device 5", from the list item's `worst`. */
 function worstCell(run, which) {
   const cell = h("td", { class: "num", dataset: { worst: which } });
   if (run.status !== "succeeded") return cell;
-  const key = which === "compression" ? "max_compression_kn" : "max_tension_kn";
-  cell.textContent = "…";
-  worstDevicesOf(run.id).then(
-    (worst) => {
-      const c = worst[which];
-      cell.textContent = c ? `${fmt(c[key], 1, "kN")} · device ${c.index}` : "no couplings";
-      if (c && c.between) cell.title = `device ${c.index}: ${c.between.join("–")}`;
-    },
-    () => {
-      cell.textContent = "?";
-      cell.title = "could not load the result";
-    },
-  );
+  const c = run.worst ? run.worst[which] : null;
+  cell.textContent = c ? `${fmt(c.kn, 1, "kN")} · device ${c.index}` : "no couplings";
+  if (c && c.time_s !== null) cell.title = `device ${c.index}, at ${fmt(c.time_s, 2, "s")}`;
   return cell;
 }
 
