@@ -225,14 +225,29 @@ _C[5, :5] = [
 _M = np.array([*_A[4, :4], 1.0, 1.0])
 
 STATUS_DONE, STATUS_STANDSTILL, STATUS_BUFFER, STATUS_STEP_SMALL, STATUS_NONFINITE = range(5)
+STATUS_BUDGET = 5  # t_report passed or max_attempts made: back to Python for progress
+
+# The kernel returns to Python, which reports progress (and may be cancelled), after
+# ATTEMPTS_PER_CALL step attempts or once an accepted step passes t_report, whichever comes
+# first: steps for the braking transient, where most of them are, simulated time for the
+# rest. Neither shortens a step, so the steps do not depend on how often it returns.
+ATTEMPTS_PER_CALL = 256
+# ctrl: the step controller's memory carried from one call to the next, so that returning
+# to Python does not change the sequence of steps: [last attempt rejected, h_acc, err_acc]
+CTRL_REJECTED, CTRL_H_ACC, CTRL_ERR_ACC = range(3)
 
 
-@njit(cache=True)
+# nogil: a run computing in a thread (a Dask worker's) must not starve the threads beside it
+# (the worker's event loop sends heartbeats and the run's progress events meanwhile).
+@njit(cache=True, nogil=True)
 def rodas_advance(
     t,
     h,
     Y,
     t_stop,
+    t_report,
+    max_attempts,
+    ctrl,
     rtol,
     atol,
     breaks,
@@ -256,7 +271,9 @@ def rodas_advance(
     c_c,
     m_c,
 ):
-    """Integrate from t to t_stop with Rodas4; returns (status, t, h). Y is updated."""
+    """Integrate from t towards t_stop with Rodas4, returning early after ``max_attempts``
+    step attempts or past ``t_report``; returns (status, t, h). Y and ctrl (the step
+    controller's memory) are updated."""
     n = vehicles.shape[0]
     N = Y.shape[0]
     f0 = np.empty(N)
@@ -278,17 +295,27 @@ def rodas_advance(
     mp, gf, gs = midpoint, gradient_from, gradient_sin
     evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work)
     counters[C_EVALS] += 1
-    rejected = False
-    h_acc = 0.0
-    err_acc = 1.0
+    rejected = ctrl[CTRL_REJECTED] > 0.5
+    h_acc = ctrl[CTRL_H_ACC]
+    err_acc = ctrl[CTRL_ERR_ACC]
     nb = breaks.shape[0]
     bidx = 0
+    attempts = 0
     while True:
         tiny = 1e-12 * max(1.0, abs(t))
+        status = -1
         if t >= t_stop - tiny:
-            return STATUS_DONE, t, h
-        if samples.shape[0] - counters[C_SAMPLES] < h / dt + 3:
-            return STATUS_BUFFER, t, h
+            status = STATUS_DONE
+        elif samples.shape[0] - counters[C_SAMPLES] < h / dt + 3:
+            status = STATUS_BUFFER
+        elif attempts >= max_attempts or (attempts > 0 and t >= t_report):
+            status = STATUS_BUDGET
+        if status >= 0:
+            ctrl[CTRL_REJECTED] = 1.0 if rejected else 0.0
+            ctrl[CTRL_H_ACC] = h_acc
+            ctrl[CTRL_ERR_ACC] = err_acc
+            return status, t, h
+        attempts += 1
         while bidx < nb and breaks[bidx] <= t + tiny:
             bidx += 1
         t_target = t_stop
@@ -483,15 +510,18 @@ def _report(progress: Progress | None, fraction: float) -> None:
 
 def _integrate_compiled(run: _Run, progress: Progress | None) -> str:
     args = run.train.args()
-    chunk = max(run.t_end / 50.0, 0.5)
     h = H_FIRST_S
+    ctrl = np.array([0.0, 0.0, 1.0])  # not rejected, no previous step (CTRL_*)
+    report_every_s = max(run.t_end / 50.0, 0.5)
     while True:
-        t_stop = min(run.t_end, run.t + chunk)
         status, t, h = rodas_advance(
             run.t,
             h,
             run.Y,
-            t_stop,
+            run.t_end,
+            run.t + report_every_s,
+            ATTEMPTS_PER_CALL,
+            ctrl,
             run.rtol,
             run.atol,
             run.breaks,
