@@ -10,14 +10,18 @@ import functools
 import hashlib
 import io
 import json
-from importlib import metadata, resources
+from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import engine
+
 SERIES_FORMAT = "npz-v1"
 COUPLING_QUANTITIES = ("stroke_mm", "force_kn")
 VEHICLE_QUANTITIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+_ENGINE_DIR = Path(engine.__file__).resolve().parent
 
 
 @functools.cache
@@ -32,22 +36,14 @@ def _engine_version() -> str:
     except metadata.PackageNotFoundError:  # running from a source tree without install
         version = "source"
     digest = hashlib.sha256()
-    root = resources.files("engine")
-    for name, resource in sorted(engine_sources(root), key=lambda item: item[0]):
-        digest.update(name.encode() + b"\0" + resource.read_bytes())
+    for name in engine_sources():
+        digest.update(name.encode() + b"\0" + (_ENGINE_DIR / name).read_bytes())
     return f"{version}+{digest.hexdigest()[:16]}"
 
 
-def engine_sources(folder: Any, prefix: str = "") -> list[tuple[str, Any]]:
-    """(relative name, resource) of every .py file of the engine package below ``folder``."""
-    found = []
-    for item in folder.iterdir():
-        name = f"{prefix}{item.name}"
-        if item.is_dir() and item.name != "__pycache__":
-            found += engine_sources(item, f"{name}/")
-        elif item.name.endswith(".py"):
-            found.append((name, item))
-    return found
+def engine_sources() -> list[str]:
+    """The engine package's .py files, relative to it, sorted (what the digest covers)."""
+    return sorted(path.relative_to(_ENGINE_DIR).as_posix() for path in _ENGINE_DIR.rglob("*.py"))
 
 
 def content_hash(consist: dict[str, Any]) -> str:

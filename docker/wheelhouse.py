@@ -85,10 +85,10 @@ def manylinux_platforms(arch: str, glibc_minor: int = GLIBC_MINOR) -> list[str]:
     return [*tags, f"manylinux2014_{arch}", f"manylinux2010_{arch}", f"manylinux1_{arch}"]
 
 
-def download(dest: Path, arch: str, *, force: bool = False) -> bool:
-    """Download the wheels into ``dest``; return False when the stamp says they are current."""
+def download(dest: Path, arch: str, pins: list[str], *, force: bool = False) -> bool:
+    """Download the wheels into ``dest`` within ``pins`` (constraints); return False when the
+    stamp says they are current."""
     reqs = requirements()
-    pins = installed_pins()
     digest = hashlib.sha256("\n".join([arch, PYTHON_VERSION, *reqs, *pins]).encode()).hexdigest()
     stamp = dest / STAMP
     if not force and stamp.is_file() and stamp.read_text().strip() == digest:
@@ -116,9 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--arch", default=platform.machine(), help="x86_64 or aarch64")
     parser.add_argument("--force", action="store_true", help="download even if up to date")
     args = parser.parse_args(argv)
-    fetched = download(args.dest, args.arch, force=args.force)
+    pins = installed_pins()
+    fetched = download(args.dest, args.arch, pins, force=args.force)
     wheels = sorted(args.dest.glob("*.whl"))
-    pinned = "versions of this environment" if installed_pins() else "newest versions"
+    pinned = "versions of this environment" if pins else "newest versions"
     state = "" if fetched else ", already up to date"
     print(f"{args.dest}: {len(wheels)} wheels ({pinned}{state})")
     return 0

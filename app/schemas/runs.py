@@ -25,23 +25,15 @@ class WorstForces(BaseModel):
     tension: WorstForce | None = Field(None, description="worst draw-gear force")
 
 
-def worst_forces(couplings: list[dict[str, Any]] | None) -> dict[str, Any] | None:
-    """The worst compression and tension of a result's couplings (None without a result)."""
-    if couplings is None:
-        return None
-    worst: dict[str, Any] = {}
+def worst_forces(couplings: list[dict[str, Any]]) -> WorstForces:
+    """The worst compression and tension among a result's couplings (a non-empty list)."""
+    worst = {}
     for kind in ("compression", "tension"):
-        top = max(couplings, key=lambda c: c[f"max_{kind}_kn"], default=None)
-        worst[kind] = (
-            None
-            if top is None
-            else {
-                "kn": top[f"max_{kind}_kn"],
-                "index": top["index"],
-                "time_s": top[f"max_{kind}_time_s"],
-            }
+        top = max(couplings, key=lambda c: c[f"max_{kind}_kn"])
+        worst[kind] = WorstForce(
+            kn=top[f"max_{kind}_kn"], index=top["index"], time_s=top[f"max_{kind}_time_s"]
         )
-    return worst
+    return WorstForces(**worst)
 
 
 class RunPublic(BaseModel):

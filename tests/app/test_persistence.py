@@ -157,11 +157,9 @@ def test_the_cache_key_changes_with_the_engine_source(monkeypatch) -> None:  # t
     """A stored result is reused only by the engine that computed it: a change to any
     engine source file (a physics fix in a working tree keeps the package version) makes
     the same consist miss the cache."""
-    from importlib import resources
-
     from app import storage
 
-    names = {name for name, _ in storage.engine_sources(resources.files("engine"))}
+    names = set(storage.engine_sources())
     assert {"motion.py", "devices.py", "brakes.py", "solve.py"} <= names
     consist = small_consist(3)
     before = storage.content_hash(consist)

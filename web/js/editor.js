@@ -632,10 +632,10 @@ function vehiclesCard() {
     class: "w-int",
     "aria-label": "repeat the selected vehicles how many times",
     oninput: () => {
-      const n = Math.max(1, Math.floor(Number(timesInput.value) || 1));
-      repeatButton.setAttribute("aria-label", `Repeat the selected vehicles ${n} times`);
+      repeatButton.setAttribute("aria-label", `Repeat the selected vehicles ${repeatTimes()} times`);
     },
   });
+  const repeatTimes = () => Math.max(1, Math.floor(Number(timesInput.value) || 1));
   const repeatButton = h(
     "button",
     {
@@ -643,7 +643,7 @@ function vehiclesCard() {
       id: "repeat-selected",
       "aria-label": "Repeat the selected vehicles 1 times",
       onclick: () => {
-        const times = Math.max(1, Math.floor(Number(timesInput.value) || 1));
+        const times = repeatTimes();
         const picked = [...state.selected].sort((a, b) => a - b);
         const block = picked.map((k) => vs[k]);
         insertVehicles(picked[picked.length - 1] + 1, copiesOf(block, vs, times));

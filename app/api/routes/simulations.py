@@ -21,7 +21,7 @@ from app.jobs.executor import (
 )
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
-from app.schemas.runs import ValidationProblem, WorstForces, worst_forces
+from app.schemas.runs import ValidationProblem, worst_forces
 from app.storage import split_output
 
 router = APIRouter(tags=["simulations"])
@@ -45,9 +45,7 @@ _NOT_FOUND = {404: {"description": "no such run"}}
 
 def _public(run: Run) -> dict[str, Any]:
     public = RunPublic.model_validate(run)
-    public.worst = (
-        WorstForces.model_validate(worst_forces(run.couplings)) if run.couplings else None
-    )
+    public.worst = worst_forces(run.couplings) if run.couplings else None
     return public.model_dump(mode="json")
 
 
