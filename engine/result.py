@@ -49,6 +49,20 @@ class Result:
         return out
 
 
+def worst_couplings(couplings: list[dict[str, Any]]) -> dict[str, dict[str, Any] | None]:
+    """The coupling of the largest compression and the one of the largest tension, from a
+    result's ``couplings`` (the first of equals; None for a train without couplings).
+
+    The one home of the "worst coupling" rule: the API serves its answer (``worst``) and the
+    report and the dashboard show that, rather than each choosing again.
+    """
+    worst: dict[str, dict[str, Any] | None] = {}
+    for kind in ("compression", "tension"):
+        key = f"max_{kind}_kn"
+        worst[kind] = max(couplings, key=lambda c: float(c.get(key) or 0.0), default=None)
+    return worst
+
+
 def _elevation(s: np.ndarray, train: Train) -> np.ndarray:
     """Height of track position(s) s [m] over the start of the profile [m]."""
     start = train.gradient_from_m

@@ -1,6 +1,6 @@
 """Pydantic models of the API's JSON: the consist (MODEL.md §6), the result (§8), runs."""
 
-from app.schemas.consist import ConsistModel
+from engine.schema import ConsistModel
 from app.schemas.result import ResultModel
 from app.schemas.runs import (
     HealthPublic,

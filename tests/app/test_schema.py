@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 import engine
-from app.schemas.consist import ConsistModel
+from engine.schema import ConsistModel
 from engine import presets
 
 

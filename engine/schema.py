@@ -163,6 +163,11 @@ class Solver(_Doc):
     rtol: float = Field(1e-6, ge=1e-12, le=1e-2, description="relative tolerance [-]")
 
 
+def consist_json_schema() -> dict:
+    """The JSON Schema of the consist (served at GET /api/v1/schemas/consist)."""
+    return ConsistModel.model_json_schema()
+
+
 def _consist_extra(schema: dict) -> None:
     _absent_means_default(schema)
     schema["examples"] = [_paper_example()]
