@@ -17,6 +17,7 @@ rates, which is what the friction term tanh(u*w) needs (MODEL.md §9).
 coefficients of the exact Jacobian, which is banded once written in absolute speeds: each
 coupling touches two vehicles. `solve_linear` uses that to solve (alpha*I - J) x = r in
 O(n) (Schur complement onto the speeds: a symmetric positive definite tridiagonal system).
+`jacobian_matrix` assembles the same Jacobian as a dense matrix, for the scipy backends.
 """
 
 from __future__ import annotations
@@ -262,6 +263,53 @@ def evaluate(
     dYdt[2 * nc + 1] = 0.0
     dYdt[3 * nc + 2] = brake_power_dt
     dYdt[3 * nc + 3] = 0.0
+
+
+def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
+    """The Jacobian of `evaluate` in the state coordinates, from its coefficients.
+
+    Dense (N, N), for the scipy backends and the tests; the compiled kernel never forms it
+    and solves with the coefficients directly (`solve_linear`).
+
+    Parameters
+    ----------
+    train : Train
+    jac : (8, n) the coefficients `evaluate` filled in at the state
+
+    Returns
+    -------
+    J : (N, N) array, J[r, c] = d(dY_r/dt)/dY_c (in the units of row r's rate over column
+        c's state)
+    """
+    n = train.n
+    nc = n - 1
+    N = train.n_state
+    m = train.mass_kg
+    K, C, D = jac[0, :nc], jac[1, :nc], jac[2]
+    # accelerations of the vehicles: rows a_i over the state
+    A = np.zeros((n, N))
+    for i in range(n):
+        if i > 0:
+            A[i, i - 1] += K[i - 1] / m[i]
+            A[i, nc + i - 1] += C[i - 1] / m[i]
+        if i < nc:
+            A[i, i] -= K[i] / m[i]
+            A[i, nc + i] -= C[i] / m[i]
+        # v_i = v1 - sum_{j<i} w_j
+        A[i, 2 * nc] -= D[i] / m[i]
+        A[i, nc : nc + i] += D[i] / m[i]
+    J = np.zeros((N, N))
+    J[np.arange(nc), nc + np.arange(nc)] = 1.0
+    J[nc : 2 * nc] = A[:-1] - A[1:]
+    J[2 * nc] = A[0]
+    J[2 * nc + 1, 2 * nc] = 1.0
+    J[2 * nc + 2 + np.arange(nc), np.arange(nc)] = jac[3, :nc]
+    J[2 * nc + 2 + np.arange(nc), nc + np.arange(nc)] = jac[4, :nc]
+    for row, coeff in ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6])):
+        J[row, 2 * nc] = coeff.sum()
+        # d/dw_j of sum_i coeff_i v_i = -sum_{i>j} coeff_i
+        J[row, nc : 2 * nc] = -np.cumsum(coeff[::-1])[::-1][1:]
+    return J
 
 
 @njit(cache=True)

@@ -50,6 +50,7 @@ from engine.motion import (
     build_train,
     evaluate,
     initial_state,
+    jacobian_matrix,
     solve_linear,
     speeds,
 )
@@ -551,39 +552,6 @@ def _integrate_compiled(run: _Run, progress: Progress | None) -> str:
         if status == STATUS_STANDSTILL or t >= run.t_end - 1e-12 * max(1.0, run.t_end):
             return "standstill" if status == STATUS_STANDSTILL else "end"
         _report(progress, run.progress_fraction())
-
-
-def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
-    """The Jacobian of `evaluate` in the state coordinates, from its coefficients."""
-    n = train.n
-    nc = n - 1
-    N = train.n_state
-    m = train.mass_kg
-    K, C, D = jac[0, :nc], jac[1, :nc], jac[2]
-    # accelerations of the vehicles: rows a_i over the state
-    A = np.zeros((n, N))
-    for i in range(n):
-        if i > 0:
-            A[i, i - 1] += K[i - 1] / m[i]
-            A[i, nc + i - 1] += C[i - 1] / m[i]
-        if i < nc:
-            A[i, i] -= K[i] / m[i]
-            A[i, nc + i] -= C[i] / m[i]
-        # v_i = v1 - sum_{j<i} w_j
-        A[i, 2 * nc] -= D[i] / m[i]
-        A[i, nc : nc + i] += D[i] / m[i]
-    J = np.zeros((N, N))
-    J[np.arange(nc), nc + np.arange(nc)] = 1.0
-    J[nc : 2 * nc] = A[:-1] - A[1:]
-    J[2 * nc] = A[0]
-    J[2 * nc + 1, 2 * nc] = 1.0
-    J[2 * nc + 2 + np.arange(nc), np.arange(nc)] = jac[3, :nc]
-    J[2 * nc + 2 + np.arange(nc), nc + np.arange(nc)] = jac[4, :nc]
-    for row, coeff in ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6])):
-        J[row, 2 * nc] = coeff.sum()
-        # d/dw_j of sum_i coeff_i v_i = -sum_{i>j} coeff_i
-        J[row, nc : 2 * nc] = -np.cumsum(coeff[::-1])[::-1][1:]
-    return J
 
 
 def _integrate_scipy(run: _Run, method: str, progress: Progress | None) -> str:

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 import engine
-from engine.motion import build_train
-from engine.solve import jacobian_matrix
+from engine.motion import build_train, jacobian_matrix
 from tests.engine.conftest import evaluate_at, load_mixed, solve_linear_with
 
 
