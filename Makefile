@@ -2,6 +2,7 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
+NODE_BIN := node_modules/.bin
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
@@ -13,28 +14,35 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
+# The JavaScript tools (eslint, prettier) at the exact versions of package-lock.json.
+node_modules/.installed: package.json package-lock.json
+	npm ci --no-audit --no-fund
+	touch $@
+
 ## Start the service with its embedded defaults (SQLite in ./data, process pool).
 run: $(BIN)/.installed
 	$(BIN)/ltdsim serve --host $(HOST) --port $(PORT)
 
 ## Lint, then every test (browser, PostgreSQL and container tests skip on a laptop
 ## without those parts; under CI=true a missing part fails instead).
-test: $(BIN)/.installed
-	$(BIN)/ruff check .
-	$(BIN)/ruff format --check .
+test: lint
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
-lint: $(BIN)/.installed
+## Every language in the tree: ruff for Python, eslint and prettier for web/.
+lint: $(BIN)/.installed node_modules/.installed
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(NODE_BIN)/eslint web
+	$(NODE_BIN)/prettier --check web
 
-format: $(BIN)/.installed
+format: $(BIN)/.installed node_modules/.installed
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
+	$(NODE_BIN)/prettier --write web
 
 ## The benchmark of docs/performance.md (QUICK=1 only checks that it works).
 bench: $(BIN)/.installed
 	$(BIN)/ltdsim bench $(if $(QUICK),--quick,)
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache node_modules
