@@ -90,7 +90,8 @@ export const api = {
   remove: (id) => request("DELETE", `/simulations/${encodeURIComponent(id)}`),
   consist: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/consist`),
   result: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/result`),
-  series: (id, params) => request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
+  series: (id, params) =>
+    request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
 };
 
 export const links = {
@@ -109,10 +110,14 @@ export function wireDownload(anchor, filename) {
   anchor.addEventListener("click", async (event) => {
     if (!apiKey()) return; // the plain link works
     event.preventDefault();
-    const response = await fetch(anchor.getAttribute("href"), { headers: headers({ Accept: "*/*" }) });
+    const response = await fetch(anchor.getAttribute("href"), {
+      headers: headers({ Accept: "*/*" }),
+    });
     if (!response.ok) {
       const err = await errorFrom(response);
-      anchor.dispatchEvent(new CustomEvent("download-error", { bubbles: true, detail: err.message }));
+      anchor.dispatchEvent(
+        new CustomEvent("download-error", { bubbles: true, detail: err.message }),
+      );
       return;
     }
     const blob = await response.blob();

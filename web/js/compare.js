@@ -47,7 +47,10 @@ function differing(flat, keys) {
 export function differences(consists) {
   const flat = consists.map((c) => flatten(c || {}));
   const keys = [...new Set(flat.flatMap((f) => Object.keys(f)))].filter((k) => k !== "name");
-  const fields = differing(flat, keys.filter((k) => !k.startsWith("vehicles")));
+  const fields = differing(
+    flat,
+    keys.filter((k) => !k.startsWith("vehicles")),
+  );
   fields.sort((a, b) => sectionRank(a.key) - sectionRank(b.key));
   const counts = consists.map((c) => ((c && c.vehicles) || []).length);
   const common = Math.min(...counts);
@@ -95,7 +98,9 @@ function moreNote(diffs) {
     vehicles ? `${vehicles} more per-vehicle differences` : "",
     diffs.vehicleCounts ? "vehicles only one train has are not listed" : "",
   ].filter(Boolean);
-  return parts.length ? h("p", { class: "hint", id: "compare-more" }, `… ${parts.join("; ")}`) : null;
+  return parts.length
+    ? h("p", { class: "hint", id: "compare-more" }, `… ${parts.join("; ")}`)
+    : null;
 }
 
 let generation = 0;
@@ -134,7 +139,9 @@ export async function mountCompare(root, ids) {
     );
   } catch (err) {
     if (gen !== generation) return;
-    clear(root).append(h("div", { class: "card error-text" }, `Could not load the runs: ${err.message}`));
+    clear(root).append(
+      h("div", { class: "card error-text" }, `Could not load the runs: ${err.message}`),
+    );
     return;
   }
   if (gen !== generation) return;
@@ -173,7 +180,10 @@ export async function mountCompare(root, ids) {
       runs.map((r) => h("td", { class: "num" }, f(r))),
     );
   const worstC = (r) =>
-    r.result.couplings.reduce((a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a), null);
+    r.result.couplings.reduce(
+      (a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a),
+      null,
+    );
   const worstT = (r) =>
     r.result.couplings.reduce((a, c) => (!a || c.max_tension_kn > a.max_tension_kn ? c : a), null);
   clear(root).append(
@@ -224,15 +234,21 @@ export async function mountCompare(root, ids) {
             }),
             diffs.fields
               .slice(0, MAX_FIELD_ROWS)
-              .map((d) => row(d.key, (r) => short(d.values[runs.indexOf(r)], 40), { diff: "field" })),
+              .map((d) =>
+                row(d.key, (r) => short(d.values[runs.indexOf(r)], 40), { diff: "field" }),
+              ),
             diffs.vehicleCounts
               ? row("vehicles", (r) => `${diffs.vehicleCounts[runs.indexOf(r)]}`, { diff: "count" })
               : null,
             diffs.vehicles.slice(0, MAX_VEHICLE_ROWS).map((d) =>
-              row(describePath(parsePath(d.key), null), (r) => short(d.values[runs.indexOf(r)], 40), {
-                diff: "vehicle",
-                title: d.key,
-              }),
+              row(
+                describePath(parsePath(d.key), null),
+                (r) => short(d.values[runs.indexOf(r)], 40),
+                {
+                  diff: "vehicle",
+                  title: d.key,
+                },
+              ),
             ),
           ),
         ),
@@ -287,5 +303,6 @@ export async function mountCompare(root, ids) {
     unit: "km/h",
     pick: (r) => (r.series.speed_kmh || [[]])[0],
   });
-  if (runs.some((r) => r.run.status !== "succeeded")) toast("Some runs have not succeeded", "error");
+  if (runs.some((r) => r.run.status !== "succeeded"))
+    toast("Some runs have not succeeded", "error");
 }

@@ -151,13 +151,21 @@ function renderWarnings() {
   if (!box) return;
   box.append(
     h("strong", {}, `A run of this train will warn: ${state.warnings.length}`),
-    h("ul", {}, state.warnings.map((text) => h("li", {}, text))),
+    h(
+      "ul",
+      {},
+      state.warnings.map((text) => h("li", {}, text)),
+    ),
   );
 }
 
 /** True when the draft holds edits that loading another train would lose. */
 function draftEdited() {
-  return state.consist !== null && state.loaded !== null && JSON.stringify(state.consist) !== state.loaded;
+  return (
+    state.consist !== null &&
+    state.loaded !== null &&
+    JSON.stringify(state.consist) !== state.loaded
+  );
 }
 
 /** The input bound to `path`, if it is on the page. */
@@ -255,7 +263,14 @@ function field(path, kind, opts = {}) {
 function removeButton(label, onRemove, disabled = false) {
   return h(
     "button",
-    { type: "button", class: "icon", title: "Remove", "aria-label": label, disabled, onclick: onRemove },
+    {
+      type: "button",
+      class: "icon",
+      title: "Remove",
+      "aria-label": label,
+      disabled,
+      onclick: onRemove,
+    },
     "✕",
   );
 }
@@ -393,7 +408,9 @@ function toolbar() {
   const presetSelect = h(
     "select",
     { id: "preset-select", "aria-label": "Preset" },
-    state.presets.map((p) => h("option", { value: p.name }, p.title ? `${p.name} — ${p.title}` : p.name)),
+    state.presets.map((p) =>
+      h("option", { value: p.name }, p.title ? `${p.name} — ${p.title}` : p.name),
+    ),
   );
   if (state.presets.some((p) => p.name === "paper")) presetSelect.value = "paper";
   const importInput = h("input", {
@@ -449,7 +466,11 @@ function toolbar() {
         "Empty train",
       ),
       h("span", { class: "sep" }),
-      h("label", { class: "button", for: "import-json", tabindex: "0", onkeydown: keyClick }, "Import JSON…"),
+      h(
+        "label",
+        { class: "button", for: "import-json", tabindex: "0", onkeydown: keyClick },
+        "Import JSON…",
+      ),
       importInput,
       h(
         "button",
@@ -483,7 +504,9 @@ function toolbar() {
 
 /** Ask before an edited draft is replaced; unedited drafts are replaced silently. */
 function confirmDiscard(what) {
-  return !draftEdited() || window.confirm(`${what}? Your edits to "${state.consist.name}" will be lost.`);
+  return (
+    !draftEdited() || window.confirm(`${what}? Your edits to "${state.consist.name}" will be lost.`)
+  );
 }
 
 function keyClick(event) {
@@ -569,11 +592,18 @@ function vehicleRow(v, k) {
         options: VEHICLE_KINDS.map((x) => [x, x]),
       }),
     ),
-    h("td", {}, field(`${p}.mass_t`, "num", { label: `vehicle ${k + 1} mass [t]`, class: "w-num" })),
     h(
       "td",
       {},
-      field(`${p}.length_m`, "num", { label: `vehicle ${k + 1} length over buffers [m]`, class: "w-num" }),
+      field(`${p}.mass_t`, "num", { label: `vehicle ${k + 1} mass [t]`, class: "w-num" }),
+    ),
+    h(
+      "td",
+      {},
+      field(`${p}.length_m`, "num", {
+        label: `vehicle ${k + 1} length over buffers [m]`,
+        class: "w-num",
+      }),
     ),
     h(
       "td",
@@ -624,7 +654,9 @@ function vehicleRow(v, k) {
       { class: "actions" },
       act("Move up", "↑", () => moveVehicle(k, -1), k === 0),
       act("Move down", "↓", () => moveVehicle(k, 1), k === state.consist.vehicles.length - 1),
-      act("Duplicate", "copy", () => insertVehicles(k + 1, copiesOf([v], state.consist.vehicles, 1))),
+      act("Duplicate", "copy", () =>
+        insertVehicles(k + 1, copiesOf([v], state.consist.vehicles, 1)),
+      ),
       act("Remove", "✕", () => removeVehicles([k]), state.consist.vehicles.length <= 1),
     ),
   );
@@ -687,7 +719,10 @@ function vehiclesCard() {
     class: "w-int",
     "aria-label": "repeat the selected vehicles how many times",
     oninput: () => {
-      repeatButton.setAttribute("aria-label", `Repeat the selected vehicles ${repeatTimes()} times`);
+      repeatButton.setAttribute(
+        "aria-label",
+        `Repeat the selected vehicles ${repeatTimes()} times`,
+      );
     },
   });
   const repeatTimes = () => Math.max(1, Math.floor(Number(timesInput.value) || 1));
@@ -713,7 +748,8 @@ function vehiclesCard() {
     checked: vs.length > 0 && state.selected.size === vs.length,
     onchange: (e) => {
       state.selected = new Set(e.target.checked ? vs.map((_, k) => k) : []);
-      for (const box of state.root.querySelectorAll("[data-select]")) box.checked = e.target.checked;
+      for (const box of state.root.querySelectorAll("[data-select]"))
+        box.checked = e.target.checked;
       updateSelectionButtons();
     },
   });
@@ -790,7 +826,11 @@ function vehiclesCard() {
       repeatButton,
       h(
         "button",
-        { type: "button", id: "remove-selected", onclick: () => removeVehicles([...state.selected]) },
+        {
+          type: "button",
+          id: "remove-selected",
+          onclick: () => removeVehicles([...state.selected]),
+        },
         "Remove selected",
       ),
       h("span", { class: "spacer" }),
@@ -847,7 +887,10 @@ function couplingsCard() {
   );
   const overrideKeys = [
     ...["buffer", "draw_gear"].flatMap((dev) =>
-      DEVICE_FIELDS.map(([key, label]) => [`${dev}.${key}`, `${dev === "buffer" ? "buf" : "draw"} ${label}`]),
+      DEVICE_FIELDS.map(([key, label]) => [
+        `${dev}.${key}`,
+        `${dev === "buffer" ? "buf" : "draw"} ${label}`,
+      ]),
     ),
     ["friction_scale_s_per_m", "u [s/m]"],
     ["slack_mm", "slack [mm]"],
@@ -923,7 +966,11 @@ function couplingsCard() {
       "div",
       { class: "card-head" },
       h("h2", { id: "couplings-title" }, "Couplings"),
-      h("span", { class: "hint" }, "F = k·Δ + k_f·|Δ|·tanh(u·Δ̇) on each side (paper eq. 3, MODEL.md §2)"),
+      h(
+        "span",
+        { class: "hint" },
+        "F = k·Δ + k_f·|Δ|·tanh(u·Δ̇) on each side (paper eq. 3, MODEL.md §2)",
+      ),
     ),
     h("h3", { dataset: { path: "couplings.default" } }, "Default device (every coupling)"),
     h(
@@ -1055,7 +1102,9 @@ function curveCard(name, position) {
   });
   paste.value = state.csvText[name] || "";
   const inCard = (selector) => (root) =>
-    [...root.querySelectorAll("[data-curve]")].find((el) => el.dataset.curve === name)?.querySelector(selector);
+    [...root.querySelectorAll("[data-curve]")]
+      .find((el) => el.dataset.curve === name)
+      ?.querySelector(selector);
   const pointInput = (j) => (root) =>
     inputAt(root, `${base}.points[${j}][0]`) || inCard("[data-add-point]")(root);
   const upload = h("input", {
@@ -1095,7 +1144,11 @@ function curveCard(name, position) {
         h(
           "table",
           { class: "grid compact" },
-          h("thead", {}, h("tr", {}, h("th", {}, "t [s]"), h("th", {}, "p/p_max"), h("th", {}, ""))),
+          h(
+            "thead",
+            {},
+            h("tr", {}, h("th", {}, "t [s]"), h("th", {}, "p/p_max"), h("th", {}, "")),
+          ),
           h(
             "tbody",
             {},
@@ -1126,7 +1179,10 @@ function curveCard(name, position) {
                   {},
                   removeButton(`remove point ${j + 1} of ${name}`, () => {
                     points.splice(j, 1);
-                    changed({ structural: true, focus: pointInput(Math.min(j, points.length - 1)) });
+                    changed({
+                      structural: true,
+                      focus: pointInput(Math.min(j, points.length - 1)),
+                    });
                   }),
                 ),
               ),
@@ -1156,7 +1212,11 @@ function curveCard(name, position) {
             },
             "Use pasted CSV",
           ),
-          h("label", { class: "button", for: upload.id, tabindex: "0", onkeydown: keyClick }, "Upload CSV…"),
+          h(
+            "label",
+            { class: "button", for: upload.id, tabindex: "0", onkeydown: keyClick },
+            "Upload CSV…",
+          ),
           upload,
           h(
             "button",
@@ -1248,7 +1308,11 @@ function brakeCard() {
           "h3",
           {},
           "Fill curves ",
-          h("span", { class: "hint" }, "cylinder pressure p/p_max vs seconds since the distributor started"),
+          h(
+            "span",
+            { class: "hint" },
+            "cylinder pressure p/p_max vs seconds since the distributor started",
+          ),
         ),
         names.map((name, k) => curveCard(name, k)),
         h(
@@ -1323,7 +1387,10 @@ function scenarioCard() {
       ),
       labelled("Max duration [s]", field("scenario.max_duration_s", "num", { class: "w-num" })),
       labelled("Output every [s]", field("scenario.output_interval_s", "num", { class: "w-num" })),
-      labelled("Solver", field("solver.method", "select", { options: SOLVER_METHODS.map((m) => [m, m]) })),
+      labelled(
+        "Solver",
+        field("solver.method", "select", { options: SOLVER_METHODS.map((m) => [m, m]) }),
+      ),
       labelled("rtol", field("solver.rtol", "num", { class: "w-num" })),
     ),
     h(
@@ -1530,8 +1597,7 @@ export async function mountEditor(root, { submitted }) {
         state.loaded = loaded;
         localStorage.setItem(LOADED_KEY, loaded);
       }
-    }
-    else if (state.presets.some((p) => p.name === "paper")) {
+    } else if (state.presets.some((p) => p.name === "paper")) {
       try {
         setConsist(await api.preset("paper"));
       } catch {
@@ -1549,7 +1615,9 @@ export function rerender() {
 
 /** GET /presets may list names, or objects with a name (and a title/description). */
 function normalisePresetList(listed) {
-  const items = Array.isArray(listed) ? listed : listed.items || listed.presets || Object.keys(listed);
+  const items = Array.isArray(listed)
+    ? listed
+    : listed.items || listed.presets || Object.keys(listed);
   return items.map((p) =>
     typeof p === "string"
       ? { name: p, title: "" }

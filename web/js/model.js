@@ -304,5 +304,10 @@ export function trainStats(consist) {
   const vs = consist.vehicles || [];
   const mass = vs.reduce((s, v) => s + (Number(v.mass_t) || 0), 0);
   const length = vs.reduce((s, v) => s + (Number(v.length_m) || 0), 0);
-  return { vehicles: vs.length, couplings: Math.max(vs.length - 1, 0), mass_t: mass, length_m: length };
+  return {
+    vehicles: vs.length,
+    couplings: Math.max(vs.length - 1, 0),
+    mass_t: mass,
+    length_m: length,
+  };
 }

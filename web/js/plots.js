@@ -6,7 +6,11 @@ const FONT = {
   size: 12,
   color: "#1f2933",
 };
-const CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d", "select2d"] };
+const CONFIG = {
+  responsive: true,
+  displaylogo: false,
+  modeBarButtonsToRemove: ["lasso2d", "select2d"],
+};
 
 // viridis, sampled: front of the train dark blue, rear yellow, so the order reads at a glance
 const VIRIDIS = [
@@ -56,7 +60,12 @@ function baseLayout(title, xtitle, ytitle, extra = {}) {
     font: FONT,
     margin: { l: 62, r: 12, t: 36, b: 44 },
     xaxis: { title: { text: xtitle }, zeroline: false, gridcolor: "#e4e7eb" },
-    yaxis: { title: { text: ytitle }, zeroline: true, zerolinecolor: "#9aa5b1", gridcolor: "#e4e7eb" },
+    yaxis: {
+      title: { text: ytitle },
+      zeroline: true,
+      zerolinecolor: "#9aa5b1",
+      gridcolor: "#e4e7eb",
+    },
     hovermode: "closest",
     legend: { font: { size: 10 }, tracegroupgap: 0 },
     paper_bgcolor: "#fff",
@@ -110,7 +119,20 @@ export function phaseMarks(phases) {
  */
 export function plotLines(
   el,
-  { t, rows, names, legendNames, legendTitle, title, ytitle, unit, digits = 1, phases, xrange, legendOnly },
+  {
+    t,
+    rows,
+    names,
+    legendNames,
+    legendTitle,
+    title,
+    ytitle,
+    unit,
+    digits = 1,
+    phases,
+    xrange,
+    legendOnly,
+  },
 ) {
   const n = rows.length;
   const traces = rows.map((y, k) => ({
@@ -201,7 +223,9 @@ export function plotLoop(el, { t, stroke, force, name, trange }) {
 export function plotFillCurves(el, curves) {
   const names = Object.keys(curves);
   const traces = names.map((name, k) => {
-    const pts = (curves[name] && Array.isArray(curves[name].points) ? curves[name].points : []).filter(
+    const pts = (
+      curves[name] && Array.isArray(curves[name].points) ? curves[name].points : []
+    ).filter(
       (p) => Array.isArray(p) && Number.isFinite(Number(p[0])) && Number.isFinite(Number(p[1])),
     );
     const last = pts.length ? Number(pts[pts.length - 1][0]) : 0;
@@ -326,9 +350,11 @@ export function syncTimeAxes(elements) {
         update["xaxis.autorange"] = true;
       } else return;
       busy = true;
-      Promise.all(elements.filter((o) => o !== el).map((o) => P.relayout(o, update))).finally(() => {
-        busy = false;
-      });
+      Promise.all(elements.filter((o) => o !== el).map((o) => P.relayout(o, update))).finally(
+        () => {
+          busy = false;
+        },
+      );
     });
   }
 }

@@ -71,7 +71,11 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         "div",
         { class: "card-head" },
         h("h2", {}, "Runs"),
-        h("span", { class: "hint" }, "newest first; tick two or more finished runs to compare them"),
+        h(
+          "span",
+          { class: "hint" },
+          "newest first; tick two or more finished runs to compare them",
+        ),
         h("span", { class: "spacer" }),
         compareBtn,
       ),
@@ -94,8 +98,16 @@ export async function mountRunList(root, { openEditorWith, compare }) {
               h("th", { class: "num" }, "Stopping distance"),
               h("th", { class: "num" }, "Stopping time"),
               h("th", { class: "num" }, "Max deceleration"),
-              h("th", { class: "num", title: "largest buffer force of any device" }, "Worst compression"),
-              h("th", { class: "num", title: "largest draw-gear force of any device" }, "Worst tension"),
+              h(
+                "th",
+                { class: "num", title: "largest buffer force of any device" },
+                "Worst compression",
+              ),
+              h(
+                "th",
+                { class: "num", title: "largest draw-gear force of any device" },
+                "Worst tension",
+              ),
               h("th", { class: "num" }, "Energy residual"),
               h("th", {}, ""),
             ),
@@ -109,7 +121,9 @@ export async function mountRunList(root, { openEditorWith, compare }) {
 
   const refreshCompare = () => {
     compareBtn.disabled = selected.size < 2;
-    compareBtn.textContent = selected.size ? `Compare selected (${selected.size})` : "Compare selected";
+    compareBtn.textContent = selected.size
+      ? `Compare selected (${selected.size})`
+      : "Compare selected";
   };
 
   const row = (run) => {
@@ -140,7 +154,10 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         run.cached
           ? h(
               "span",
-              { class: "badge", title: "an identical train had been computed: its stored result is reused" },
+              {
+                class: "badge",
+                title: "an identical train had been computed: its stored result is reused",
+              },
               "cached",
             )
           : null,
@@ -174,7 +191,11 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         { class: "actions" },
         h(
           "button",
-          { type: "button", class: "ghost", onclick: async () => openEditorWith(await api.consist(run.id)) },
+          {
+            type: "button",
+            class: "ghost",
+            onclick: async () => openEditorWith(await api.consist(run.id)),
+          },
           "Edit train",
         ),
         h(
@@ -213,7 +234,11 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       page = await api.runs(limit, offset);
     } catch (err) {
       clear(tbody).append(
-        h("tr", {}, h("td", { colspan: 11, class: "error-text" }, `Could not list runs: ${err.message}`)),
+        h(
+          "tr",
+          {},
+          h("td", { colspan: 11, class: "error-text" }, `Could not list runs: ${err.message}`),
+        ),
       );
       return;
     }
@@ -222,13 +247,21 @@ export async function mountRunList(root, { openEditorWith, compare }) {
     clear(tbody);
     if (!items.length)
       tbody.append(
-        h("tr", {}, h("td", { colspan: 11, class: "hint" }, "No runs yet: build a train and press Run.")),
+        h(
+          "tr",
+          {},
+          h("td", { colspan: 11, class: "hint" }, "No runs yet: build a train and press Run."),
+        ),
       );
     for (const run of items) tbody.append(row(run));
     clear(pager);
     const total = page.total ?? items.length;
     pager.append(
-      h("span", { class: "hint" }, total ? `${offset + 1}–${offset + items.length} of ${total}` : ""),
+      h(
+        "span",
+        { class: "hint" },
+        total ? `${offset + 1}–${offset + items.length} of ${total}` : "",
+      ),
       h(
         "button",
         {
@@ -345,7 +378,8 @@ export async function mountRun(root, id, { openEditorWith }) {
   }
 
   if (run.status !== "succeeded") {
-    head.querySelector("#run-progress-row").hidden = run.status !== "failed" && run.status !== "cancelled";
+    head.querySelector("#run-progress-row").hidden =
+      run.status !== "failed" && run.status !== "cancelled";
     clear(body).append(
       h(
         "div",
@@ -371,14 +405,20 @@ export async function mountRun(root, id, { openEditorWith }) {
   clear(body).append(h("p", { class: "hint" }, "Loading results…"));
   let result, series, consist, paper;
   try {
-    [result, consist, paper] = await Promise.all([api.result(id), api.consist(id), loadPaperPreset()]);
+    [result, consist, paper] = await Promise.all([
+      api.result(id),
+      api.consist(id),
+      loadPaperPreset(),
+    ]);
     series = await api.series(id, {
       quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
       max_points: plotPoints((consist.vehicles || []).length),
     });
   } catch (err) {
     if (gen !== generation) return;
-    clear(body).append(h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`));
+    clear(body).append(
+      h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`),
+    );
     return;
   }
   if (gen !== generation) return;
@@ -388,7 +428,9 @@ export async function mountRun(root, id, { openEditorWith }) {
 function vehicleNames(consist, series) {
   const vs = (consist && consist.vehicles) || [];
   const numbers = series.vehicles || vs.map((_, k) => k + 1);
-  return numbers.map((n) => `vehicle ${n}${vs[n - 1] && vs[n - 1].name ? ` (${vs[n - 1].name})` : ""}`);
+  return numbers.map(
+    (n) => `vehicle ${n}${vs[n - 1] && vs[n - 1].name ? ` (${vs[n - 1].name})` : ""}`,
+  );
 }
 
 function couplingNames(result, series) {
@@ -444,7 +486,11 @@ function summaryPanel({ id, run, result, consist, paper }) {
     h("a", { class: "button", id: "download-csv", href: links.csv(id) }, "Full data (CSV)"),
     h("a", { class: "button", id: "download-report", href: links.report(id) }, "HTML report"),
     h("a", { class: "button ghost", id: "download-result", href: links.result(id) }, "Result JSON"),
-    h("a", { class: "button ghost", id: "download-consist", href: links.consist(id) }, "Train JSON"),
+    h(
+      "a",
+      { class: "button ghost", id: "download-consist", href: links.consist(id) },
+      "Train JSON",
+    ),
   );
   const base = slug(run.name || id);
   wireDownload(downloads.querySelector("#download-csv"), `${base}-series.csv`);
@@ -617,7 +663,8 @@ function renderResults(body, ctx) {
   const { id, result, series, consist, openEditorWith } = ctx;
   const s = result.summary || {};
   const t = series.t_s || [];
-  const plot = (plotId, label) => h("div", { class: "plot", id: plotId, role: "img", "aria-label": label });
+  const plot = (plotId, label) =>
+    h("div", { class: "plot", id: plotId, role: "img", "aria-label": label });
   const elStroke = plot("plot-strokes", "strokes of all devices over time");
   const elForce = plot("plot-forces", "forces of all devices over time");
   const elBrake = plot("plot-brake", "brake force of each vehicle over time");
@@ -653,7 +700,11 @@ function renderResults(body, ctx) {
   ]
     .filter(([, r]) => !r || r[1] < end)
     .map(([label, range]) =>
-      h("button", { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) }, label),
+      h(
+        "button",
+        { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) },
+        label,
+      ),
     );
   // a single vehicle has no couplings: its device plots say so instead of empty axes
   const hasDevices = couplings.length > 0;
@@ -671,8 +722,16 @@ function renderResults(body, ctx) {
       ),
       windowButtons,
       h("span", { class: "spacer" }),
-      h("span", { class: "hint" }, "Click a legend entry to hide a line, double-click to show only it."),
-      h("button", { type: "button", onclick: async () => openEditorWith(consist) }, "Edit this train"),
+      h(
+        "span",
+        { class: "hint" },
+        "Click a legend entry to hide a line, double-click to show only it.",
+      ),
+      h(
+        "button",
+        { type: "button", onclick: async () => openEditorWith(consist) },
+        "Edit this train",
+      ),
     ),
     h(
       "div",
