@@ -19,7 +19,9 @@ function plotPoints(n) {
 let generation = 0;
 
 function sleep(ms) {
-  return new Promise((resolve) => setTimeout(resolve, ms));
+  return new Promise((resolve) => {
+    setTimeout(resolve, ms);
+  });
 }
 
 function statusBadge(status) {
