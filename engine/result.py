@@ -11,6 +11,18 @@ from engine.brakes import BrakeTables, G, brake_tables, cylinder_fractions
 from engine.consist import Consist
 from engine.devices import coupling_energy, coupling_forces
 from engine.motion import BRAKE_REGULARISATION_M_S, Train, speeds
+from engine.steps import (
+    P_COMPRESSION,
+    P_COMPRESSION_T,
+    P_MAX_STROKE,
+    P_MIN_STROKE,
+    P_TENSION,
+    P_TENSION_T,
+    S_LEAD_STOP_T,
+    S_LEAD_STOP_X,
+    S_MAX_DECEL,
+    S_MAX_DECEL_T,
+)
 
 RESULT_SCHEMA_VERSION = 1
 
@@ -106,7 +118,7 @@ def build_result(
     solver: dict[str, Any],
     ended_by: str,
 ) -> Result:
-    """Assemble the Result from the solver's bookkeeping (see `engine.solve`)."""
+    """Assemble the Result from the solver's bookkeeping (the arrays of `engine.steps.Run`)."""
     n = train.n
     nc = n - 1
     m = train.mass_kg
@@ -199,18 +211,18 @@ def build_result(
             {
                 "index": i + 1,
                 "between": [names[i], names[i + 1]],
-                "max_compression_kn": float(p[2]) * 1e-3,
-                "max_compression_time_s": _none_if_negative(p[3]),
-                "max_tension_kn": float(p[0]) * 1e-3,
-                "max_tension_time_s": _none_if_negative(p[1]),
-                "min_stroke_mm": float(p[4]) * 1e3,
-                "max_stroke_mm": float(p[5]) * 1e3,
+                "max_compression_kn": float(p[P_COMPRESSION]) * 1e-3,
+                "max_compression_time_s": _none_if_negative(p[P_COMPRESSION_T]),
+                "max_tension_kn": float(p[P_TENSION]) * 1e-3,
+                "max_tension_time_s": _none_if_negative(p[P_TENSION_T]),
+                "min_stroke_mm": float(p[P_MIN_STROKE]) * 1e3,
+                "max_stroke_mm": float(p[P_MAX_STROKE]) * 1e3,
                 "friction_energy_kj": float(friction_each[i]) * 1e-3,
             }
         )
 
     warnings = input_warnings(consist, brakes)
-    lead_stop = _none_if_negative(stats[0])
+    lead_stop = _none_if_negative(stats[S_LEAD_STOP_T])
     if consist.scenario.end == "standstill" and ended_by != "standstill":
         warnings.append(
             f"the train did not come to a standstill within max_duration_s = "
@@ -220,9 +232,9 @@ def build_result(
         "end_time_s": float(t_end),
         "ended_by": ended_by,
         "stopping_time_s": lead_stop,
-        "stopping_distance_m": float(stats[1]) if lead_stop is not None else None,
-        "max_deceleration_m_s2": float(stats[2]),
-        "max_deceleration_time_s": float(stats[3]),
+        "stopping_distance_m": float(stats[S_LEAD_STOP_X]) if lead_stop is not None else None,
+        "max_deceleration_m_s2": float(stats[S_MAX_DECEL]),
+        "max_deceleration_time_s": float(stats[S_MAX_DECEL_T]),
         "energy_balance_residual": float(residual),
         "phases": phases,
         "solver": solver,

@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 import engine
-from engine import solve
+from engine import rodas
 
 
 def _run(monkeypatch, attempts: int, progress=None, consist=None) -> engine.Result:
-    monkeypatch.setattr(solve, "ATTEMPTS_PER_CALL", attempts)
+    monkeypatch.setattr(rodas, "ATTEMPTS_PER_CALL", attempts)
     return engine.simulate(consist or engine.presets.load("paper"), progress=progress)
 
 
@@ -29,7 +29,7 @@ def test_returning_to_python_does_not_change_the_result(monkeypatch):
 
 def test_progress_is_reported_through_the_braking_transient(monkeypatch):
     fractions: list[float] = []
-    result = _run(monkeypatch, solve.ATTEMPTS_PER_CALL, progress=fractions.append)
+    result = _run(monkeypatch, rodas.ATTEMPTS_PER_CALL, progress=fractions.append)
     stop = result.summary["stopping_time_s"]
     # The first 10 s of 43.5 s hold most of the 2100 steps: several reports fall in them.
     early = [f for f in fractions if f * stop < 10.0]
@@ -42,6 +42,6 @@ def test_a_short_run_of_few_steps_reports_progress(monkeypatch):
     paper["vehicles"] = paper["vehicles"][:3]
     paper["scenario"].update(end="duration", duration_s=2.0)
     fractions: list[float] = []
-    result = _run(monkeypatch, solve.ATTEMPTS_PER_CALL, fractions.append, paper)
-    assert result.summary["solver"]["steps"] < solve.ATTEMPTS_PER_CALL  # one budget's worth
+    result = _run(monkeypatch, rodas.ATTEMPTS_PER_CALL, fractions.append, paper)
+    assert result.summary["solver"]["steps"] < rodas.ATTEMPTS_PER_CALL  # one budget's worth
     assert len([f for f in fractions if 0.0 < f < 1.0]) >= 2, fractions

@@ -1,0 +1,323 @@
+"""The compiled backend: Rodas4 in numba (`rodas_advance`) and its driver loop.
+
+Rodas4 of Hairer & Wanner, *Solving ODEs II* (1996), §IV.7: 6 stages, order 4(3),
+L-stable, stiffly accurate, with the exact Jacobian of `engine.motion.evaluate` and the
+O(n) linear solve of `engine.motion.solve_linear`; steps land on the corners of the fill
+curves. Every accepted step goes to `engine.steps.accept_step` inside the kernel.
+
+`integrate_compiled` calls the kernel again and again, reporting progress in between (a
+cancel raises there), and turns its status into an ending or a `SimulationError`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from engine.motion import evaluate, solve_linear
+from engine.steps import (
+    C_EVALS,
+    C_REJECTED,
+    C_SAMPLES,
+    C_STEPS,
+    H_FIRST_S,
+    H_MAX_S,
+    Progress,
+    Run,
+    SimulationError,
+    accept_step,
+    hermite,
+)
+
+MAX_STEPS = 2_000_000
+"""More accepted steps than this end the run with a SimulationError."""
+
+# Rodas4 of Hairer & Wanner (1996), §IV.7, in the form
+#   (1/(h*gamma) - J) K_i = f(t + alpha_i h, Y + sum_j A_ij K_j) + sum_j C_ij/h K_j + h*g_i*f_t
+#   Y1 = Y + sum_j M_j K_j,   error estimate K_6.
+_GAMMA = 0.25
+_ALPHA = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+_G = np.array([0.25, -0.1043, 0.1035, -0.03620000000000023, 0.0, 0.0])
+_A = np.zeros((6, 6))
+_A[1, 0] = 1.544
+_A[2, :2] = [0.9466785280815826, 0.2557011698983284]
+_A[3, :3] = [3.314825187068521, 2.896124015972201, 0.9986419139977817]
+_A[4, :4] = [1.221224509226641, 6.019134481288629, 12.53708332932087, -0.6878860361058950]
+_A[5, :5] = [*_A[4, :4], 1.0]
+_C = np.zeros((6, 6))
+_C[1, 0] = -5.6688
+_C[2, :2] = [-2.430093356833875, -0.2063599157091915]
+_C[3, :3] = [-0.1073529058151375, -9.594562251023355, -20.47028614809616]
+_C[4, :4] = [7.496443313967647, -10.24680431464352, -33.99990352819905, 11.70890893206160]
+_C[5, :5] = [
+    8.083246795921522,
+    -7.981132988064893,
+    -31.52159432874371,
+    16.31930543123136,
+    -6.058818238834054,
+]
+_M = np.array([*_A[4, :4], 1.0, 1.0])
+
+STATUS_DONE, STATUS_STANDSTILL, STATUS_BUFFER, STATUS_STEP_SMALL, STATUS_NONFINITE = range(5)
+STATUS_BUDGET = 5  # t_report passed or max_attempts made: back to Python for progress
+
+# The kernel returns to Python, which reports progress (and may be cancelled), after
+# ATTEMPTS_PER_CALL step attempts or once an accepted step passes t_report, whichever comes
+# first: steps for the braking transient, where most of them are, simulated time for the
+# rest. Neither shortens a step, so the steps do not depend on how often it returns.
+ATTEMPTS_PER_CALL = 256
+# ctrl: the step controller's memory carried from one call to the next, so that returning
+# to Python does not change the sequence of steps: [last attempt rejected, h_acc, err_acc]
+CTRL_REJECTED, CTRL_H_ACC, CTRL_ERR_ACC = range(3)
+
+
+# nogil: a run computing in a thread (a Dask worker's) must not starve the threads beside it
+# (the worker's event loop sends heartbeats and the run's progress events meanwhile).
+@njit(cache=True, nogil=True)
+def rodas_advance(
+    t,
+    h,
+    Y,
+    t_stop,
+    t_report,
+    max_attempts,
+    ctrl,
+    rtol,
+    atol,
+    breaks,
+    vehicles,
+    couplings,
+    curve_times,
+    curve_fractions,
+    curve_offsets,
+    midpoint,
+    gradient_from,
+    gradient_sin,
+    dt,
+    samples,
+    counters,
+    peaks,
+    stats,
+    end_at_standstill,
+    alpha_c,
+    g_c,
+    a_c,
+    c_c,
+    m_c,
+):
+    """Integrate from t towards t_stop with Rodas4, returning early after ``max_attempts``
+    step attempts or past ``t_report``; returns (status, t, h). Y and ctrl (the step
+    controller's memory) are updated.
+    """
+    n = vehicles.shape[0]
+    N = Y.shape[0]
+    f0 = np.empty(N)
+    ft0 = np.empty(N)
+    jac0 = np.zeros((8, n))
+    f1 = np.empty(N)
+    ft1 = np.empty(N)
+    jac1 = np.zeros((8, n))
+    fs = np.empty(N)
+    fts = np.empty(N)
+    jacs = np.zeros((8, n))
+    K = np.empty((6, N))
+    Ys = np.empty(N)
+    rhs = np.empty(N)
+    Ynew = np.empty(N)
+    work = np.zeros((3, n + 1))
+    work_solve = np.zeros((5, n))
+    ct, cf, co = curve_times, curve_fractions, curve_offsets
+    mp, gf, gs = midpoint, gradient_from, gradient_sin
+    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work)
+    counters[C_EVALS] += 1
+    rejected = ctrl[CTRL_REJECTED] > 0.5
+    h_acc = ctrl[CTRL_H_ACC]
+    err_acc = ctrl[CTRL_ERR_ACC]
+    nb = breaks.shape[0]
+    bidx = 0
+    attempts = 0
+    while True:
+        tiny = 1e-12 * max(1.0, abs(t))
+        status = -1
+        if t >= t_stop - tiny:
+            status = STATUS_DONE
+        elif samples.shape[0] - counters[C_SAMPLES] < h / dt + 3:
+            status = STATUS_BUFFER
+        elif attempts >= max_attempts or (attempts > 0 and t >= t_report):
+            status = STATUS_BUDGET
+        if status >= 0:
+            ctrl[CTRL_REJECTED] = 1.0 if rejected else 0.0
+            ctrl[CTRL_H_ACC] = h_acc
+            ctrl[CTRL_ERR_ACC] = err_acc
+            return status, t, h
+        attempts += 1
+        while bidx < nb and breaks[bidx] <= t + tiny:
+            bidx += 1
+        t_target = t_stop
+        if bidx < nb and breaks[bidx] < t_target:
+            t_target = breaks[bidx]
+        hit = False
+        h_try = min(h, H_MAX_S)
+        if t + h_try >= t_target - tiny:
+            h_try = t_target - t
+            hit = True
+        if h_try < 1e-14 * max(1.0, abs(t)):
+            return STATUS_STEP_SMALL, t, h
+        alpha = 1.0 / (h_try * _GAMMA)
+        for s in range(6):
+            if s == 0:
+                for j in range(N):
+                    fs[j] = f0[j]
+            else:
+                for j in range(N):
+                    acc = Y[j]
+                    for q in range(s):
+                        acc += a_c[s, q] * K[q, j]
+                    Ys[j] = acc
+                left = hit and alpha_c[s] == 1.0
+                ts = t_target if left else t + alpha_c[s] * h_try
+                evaluate(
+                    ts, Ys, left, vehicles, couplings, ct, cf, co, mp, gf, gs, fs, jacs, fts, work
+                )
+                counters[C_EVALS] += 1
+            for j in range(N):
+                acc = fs[j] + h_try * g_c[s] * ft0[j]
+                for q in range(s):
+                    acc += c_c[s, q] / h_try * K[q, j]
+                rhs[j] = acc
+            solve_linear(alpha, vehicles, jac0, rhs, K[s], work_solve)
+        err = 0.0
+        finite = True
+        for j in range(N):
+            acc = Y[j]
+            for q in range(6):
+                acc += m_c[q] * K[q, j]
+            Ynew[j] = acc
+            scale = atol[j] + rtol * max(abs(Y[j]), abs(acc))
+            e = K[5, j] / scale
+            err += e * e
+            if not math.isfinite(acc):
+                finite = False
+        err = math.sqrt(err / N)
+        if not finite or not math.isfinite(err):
+            h = 0.2 * h_try
+            counters[C_REJECTED] += 1
+            rejected = True
+            if h < 1e-14 * max(1.0, abs(t)):
+                return STATUS_NONFINITE, t, h
+            continue
+        if err <= 1.0:
+            t_new = t_target if hit else t + h_try
+            evaluate(
+                t_new, Ynew, hit, vehicles, couplings, ct, cf, co, mp, gf, gs, f1, jac1, ft1, work
+            )
+            counters[C_EVALS] += 1
+            theta = accept_step(
+                t,
+                h_try,
+                Y,
+                f0,
+                Ynew,
+                f1,
+                couplings,
+                n,
+                dt,
+                samples,
+                counters,
+                peaks,
+                stats,
+                end_at_standstill,
+            )
+            if theta < 1.0:
+                for j in range(N):
+                    Y[j] = hermite(theta, h_try, Y[j], f0[j], Ynew[j], f1[j])
+                return STATUS_STANDSTILL, t + theta * h_try, h
+            # step-size control of Hairer's RODAS: the standard estimate, and
+            # Gustafsson's predictive one once there is a previous accepted step
+            quot = min(5.0, max(1.0 / 6.0, err**0.25 / 0.9))
+            if h_acc > 0.0:
+                pred = h_acc / h_try * (err * err / err_acc) ** 0.25 / 0.9
+                quot = max(quot, min(5.0, max(1.0 / 6.0, pred)))
+            h_acc = h_try
+            err_acc = max(1e-2, err)
+            h_new = h_try / quot
+            if rejected:
+                h_new = min(h_new, h_try)
+            if hit and h_new < h and err < 1.0:
+                h_new = h  # a step shortened to land on a corner says little of the next one
+            t = t_new
+            for j in range(N):
+                Y[j] = Ynew[j]
+            if hit:
+                evaluate(
+                    t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work
+                )
+                counters[C_EVALS] += 1
+            else:
+                f0, f1 = f1, f0
+                ft0, ft1 = ft1, ft0
+                jac0, jac1 = jac1, jac0
+            h = h_new
+            rejected = False
+        else:
+            h = h_try / min(5.0, max(1.0 / 6.0, err**0.25 / 0.9))
+            counters[C_REJECTED] += 1
+            rejected = True
+
+
+def integrate_compiled(run: Run, progress: Progress | None) -> str:
+    """Integrate `run` to its end with `rodas_advance`, reporting progress between calls.
+
+    Returns how the run ended: ``"standstill"`` or ``"end"`` (t_end reached).
+
+    Raises
+    ------
+    SimulationError
+        if the step size underflows, the solution becomes non-finite or the run takes more
+        than MAX_STEPS steps.
+    """
+    args = run.train.args()
+    h = H_FIRST_S
+    ctrl = np.array([0.0, 0.0, 1.0])  # not rejected, no previous step (CTRL_*)
+    report_every_s = max(run.t_end / 50.0, 0.5)
+    while True:
+        status, t, h = rodas_advance(
+            run.t,
+            h,
+            run.Y,
+            run.t_end,
+            run.t + report_every_s,
+            ATTEMPTS_PER_CALL,
+            ctrl,
+            run.rtol,
+            run.atol,
+            run.breaks,
+            *args,
+            run.dt,
+            run.samples,
+            run.counters,
+            run.peaks,
+            run.stats,
+            run.end_at_standstill,
+            _ALPHA,
+            _G,
+            _A,
+            _C,
+            _M,
+        )
+        run.t = t
+        if status == STATUS_BUFFER:
+            run.grow_samples()
+            continue
+        if status == STATUS_STEP_SMALL:
+            raise SimulationError(f"step size too small at t = {t:.6g} s")
+        if status == STATUS_NONFINITE:
+            raise SimulationError(f"the solution became non-finite at t = {t:.6g} s")
+        if run.counters[C_STEPS] > MAX_STEPS:
+            raise SimulationError(f"more than {MAX_STEPS} steps by t = {t:.6g} s")
+        if status == STATUS_STANDSTILL or t >= run.t_end - 1e-12 * max(1.0, run.t_end):
+            return "standstill" if status == STATUS_STANDSTILL else "end"
+        if progress is not None:
+            progress(run.progress_fraction())

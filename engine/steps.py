@@ -1,0 +1,251 @@
+"""The step bookkeeping every backend shares: one run's arrays and `accept_step`.
+
+A backend integrates; after every accepted step [t0, t0 + h] it hands (Y0, f0, Y1, f1) to
+`accept_step`, which books the step into the arrays of a `Run` (the solver contract of
+`engine.solve`). The arrays are plain numpy, indexed by the slot names below, so that the
+compiled kernel (`engine.rodas`) fills them without leaving numba and `engine.result` reads
+them by name.
+
+`Run` lives here rather than beside a backend because it is the other half of this
+contract: it allocates the arrays `accept_step` fills (sized by the slots below), sets the
+tolerances every backend uses and books t = 0 before any backend starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from engine.consist import Consist
+from engine.devices import coupling_force
+from engine.motion import STANDSTILL_M_S, Train, initial_state, speeds
+
+Progress = Callable[[float], None]
+"""Called with the fraction of the run done, in [0, 1]."""
+
+H_MAX_S = 0.25
+"""Largest step [s]: keeps the dense output of the long stopping phase fine."""
+H_FIRST_S = 1e-4
+"""First step tried [s]."""
+
+
+class SimulationError(RuntimeError):
+    """The solver could not integrate the consist; the message says why.
+
+    Defined here, below the backends that raise it, so that they need not import
+    `engine.solve` (which imports them); the public name is `engine.SimulationError`.
+    """
+
+
+# stats slots: the lead vehicle's stop time [s] (-1 until it stops) and distance [m], the
+# largest deceleration of any vehicle [m/s^2] and its time [s]
+S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T = range(4)
+# counters slots: samples written, accepted steps, rejected steps, evaluations of the
+# right-hand side (reported as ``nfev``)
+C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS = range(4)
+# peaks columns, one row per coupling: largest tension [N] and its time [s] (-1: none yet),
+# largest compression [N] (a magnitude) and its time [s], smallest and largest stroke [m]
+P_TENSION, P_TENSION_T, P_COMPRESSION, P_COMPRESSION_T, P_MIN_STROKE, P_MAX_STROKE = range(6)
+
+
+@njit(cache=True)
+def hermite(theta, h, a0, d0, a1, d1):
+    """The cubic Hermite interpolant of a step at theta = (t - t0)/h in [0, 1].
+
+    a0, a1 are the values at the step's ends, d0, d1 their time derivatives [per s], h the
+    step [s]; fourth-order accurate, as the methods' own dense outputs.
+    """
+    t2 = theta * theta
+    t3 = t2 * theta
+    return (
+        (2 * t3 - 3 * t2 + 1) * a0
+        + (t3 - 2 * t2 + theta) * h * d0
+        + (-2 * t3 + 3 * t2) * a1
+        + (t3 - t2) * h * d1
+    )
+
+
+@njit(cache=True)
+def _max_speed(theta, h, Y0, f0, Y1, f1, n):
+    """Largest speed of any vehicle [m/s] at theta of the step, from the interpolated lead
+    speed and stroke rates (v_{i+1} = v_i - w_i)."""
+    nc = n - 1
+    v = hermite(theta, h, Y0[2 * nc], f0[2 * nc], Y1[2 * nc], f1[2 * nc])
+    top = v
+    for i in range(nc):
+        v -= hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
+        if v > top:
+            top = v
+    return top
+
+
+@njit(cache=True)
+def accept_step(
+    t0,
+    h,
+    Y0,
+    f0,
+    Y1,
+    f1,
+    couplings,
+    n,
+    dt,
+    samples,
+    counters,
+    peaks,
+    stats,
+    end_at_standstill,
+):
+    """Book one accepted step; returns the fraction of it that the run keeps (1.0, or
+    less when every vehicle came to a standstill inside it)."""
+    nc = n - 1
+    theta_end = 1.0
+    if end_at_standstill and _max_speed(1.0, h, Y0, f0, Y1, f1, n) < STANDSTILL_M_S:
+        lo = 0.0
+        hi = 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if _max_speed(mid, h, Y0, f0, Y1, f1, n) < STANDSTILL_M_S:
+                hi = mid
+            else:
+                lo = mid
+        theta_end = hi
+
+    # peaks at four points of the step (the start was the end of the previous step)
+    for q in range(1, 5):
+        theta = theta_end * q / 4.0
+        tq = t0 + theta * h
+        for i in range(nc):
+            y = hermite(theta, h, Y0[i], f0[i], Y1[i], f1[i])
+            w = hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
+            force = coupling_force(y, w, couplings[i])[0]
+            if force > peaks[i, P_TENSION]:
+                peaks[i, P_TENSION] = force
+                peaks[i, P_TENSION_T] = tq
+            if -force > peaks[i, P_COMPRESSION]:
+                peaks[i, P_COMPRESSION] = -force
+                peaks[i, P_COMPRESSION_T] = tq
+            if y < peaks[i, P_MIN_STROKE]:
+                peaks[i, P_MIN_STROKE] = y
+            if y > peaks[i, P_MAX_STROKE]:
+                peaks[i, P_MAX_STROKE] = y
+
+    # the lead vehicle's stop
+    iv = 2 * nc
+    ix = 2 * nc + 1
+    lead_stopped = hermite(theta_end, h, Y0[iv], f0[iv], Y1[iv], f1[iv]) < STANDSTILL_M_S
+    if stats[S_LEAD_STOP_T] < 0.0 and lead_stopped:
+        lo = 0.0
+        hi = theta_end
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if hermite(mid, h, Y0[iv], f0[iv], Y1[iv], f1[iv]) < STANDSTILL_M_S:
+                hi = mid
+            else:
+                lo = mid
+        stats[S_LEAD_STOP_T] = t0 + hi * h
+        stats[S_LEAD_STOP_X] = hermite(hi, h, Y0[ix], f0[ix], Y1[ix], f1[ix])
+
+    # largest deceleration of any vehicle, at the end of the step
+    if theta_end == 1.0:
+        a = f1[iv]
+        for i in range(n):
+            if i > 0:
+                a -= f1[nc + i - 1]
+            if -a > stats[S_MAX_DECEL]:
+                stats[S_MAX_DECEL] = -a
+                stats[S_MAX_DECEL_T] = t0 + h
+
+    # samples every dt
+    t_keep = t0 + theta_end * h
+    width = samples.shape[1]
+    k = counters[C_SAMPLES]
+    while k < samples.shape[0]:
+        ts = k * dt
+        if ts > t_keep + 1e-9 * dt:
+            break
+        theta = (ts - t0) / h
+        theta = min(max(theta, 0.0), theta_end)
+        for j in range(width):
+            samples[k, j] = hermite(theta, h, Y0[j], f0[j], Y1[j], f1[j])
+        k += 1
+    counters[C_SAMPLES] = k
+    counters[C_STEPS] += 1
+    return theta_end
+
+
+class Run:
+    """The mutable bookkeeping of one integration, shared by the backends.
+
+    It sits beside `accept_step` rather than in a backend because the two are one contract:
+    it allocates the arrays `accept_step` fills (stats, counters, peaks by the slots above;
+    the samples, grown on demand), sets the tolerances every backend uses, and books t = 0.
+    """
+
+    def __init__(self, consist: Consist, train: Train, rtol: float, series: bool = True):
+        self.consist = consist
+        self.train = train
+        self.rtol = rtol
+        n = train.n
+        nc = n - 1
+        v0 = consist.scenario.initial_speed_m_s
+        self.Y = initial_state(train, v0)
+        self.kinetic0 = 0.5 * float(train.mass_kg.sum()) * v0 * v0
+        scale = np.empty(train.n_state)
+        scale[:nc] = 1e-3
+        # 0.1 m/s: at rtol 1e-6 the stroke rates are then held to 1e-7 m/s, a thousandth
+        # of the width 1/u = 1e-4 m/s in which the friction term switches (MODEL.md §9)
+        scale[nc : 2 * nc] = 1e-1
+        scale[2 * nc] = 1.0
+        scale[2 * nc + 1] = 10.0
+        scale[2 * nc + 2 :] = max(self.kinetic0, 1.0)
+        self.atol = rtol * scale
+        self.t_end = consist.t_end_s
+        # without series, sample only the start and the end
+        self.dt = consist.scenario.output_interval_s if series else 2.0 * self.t_end
+        self.end_at_standstill = consist.scenario.end == "standstill"
+        self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2))
+        self.counters = np.zeros(4, dtype=np.int64)
+        self.peaks = np.zeros((nc, 6))
+        self.peaks[:, P_TENSION_T] = -1.0
+        self.peaks[:, P_COMPRESSION_T] = -1.0
+        self.stats = np.array([-1.0, 0.0, 0.0, 0.0])
+        self.breaks = train.brakes.breakpoints(self.t_end)
+        self.t = 0.0
+
+    def _initial_capacity(self) -> int:
+        horizon = self.t_end
+        if self.end_at_standstill:
+            horizon = min(horizon, 1.5 * self.estimated_stop_s() + 5.0)
+        return int(horizon / self.dt) + 3
+
+    def estimated_stop_s(self) -> float:
+        """Rough stopping time for progress reports [s]: full brakes after the fill time."""
+        brakes = self.train.brakes
+        total = float(brakes.max_force_n.sum())
+        if total <= 0.0:
+            return self.t_end
+        v0 = self.consist.scenario.initial_speed_m_s
+        fill = float(np.max(brakes.start_s + brakes.full_s))
+        return min(self.t_end, 0.5 * fill + v0 * float(self.train.mass_kg.sum()) / total)
+
+    def grow_samples(self) -> None:
+        bigger = np.zeros((2 * self.samples.shape[0], self.samples.shape[1]))
+        bigger[: self.samples.shape[0]] = self.samples
+        self.samples = bigger
+
+    def start(self) -> bool:
+        """Book t = 0; True if the train already stands."""
+        self.samples[0] = self.Y[: self.samples.shape[1]]
+        self.counters[C_SAMPLES] = 1
+        n = self.train.n
+        if self.end_at_standstill and speeds(self.Y, n, np.empty(n)).max() < STANDSTILL_M_S:
+            self.stats[S_LEAD_STOP_T] = 0.0
+            return True
+        return False
+
+    def progress_fraction(self) -> float:
+        horizon = self.estimated_stop_s() if self.end_at_standstill else self.t_end
+        return min(0.99, self.t / max(horizon, 1e-9))
