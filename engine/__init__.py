@@ -2,14 +2,17 @@
 
 Public API
 ----------
-parse_consist(data) -> Consist       validate consist JSON (raises ConsistError)
+parse_consist(data) -> Consist       validate consist JSON with engine.schema's pydantic
+                                     models and convert it to SI (raises ConsistError)
 input_warnings(consist) -> [str]     what a run of it will warn of, known before running
 simulate(consist, progress=None) -> Result
 simulate_many(consists, workers=None) -> list[Result]
 warm_up()                            compile the kernel once per process
 presets.names(), presets.load(name)  shipped consists as JSON
 
-The engine imports nothing from the app, the web or pydantic.
+`engine.schema` is the one definition of the consist's fields (pydantic v2 models and their
+JSON Schema, which the service documents and the dashboard reads). The engine imports
+nothing from the app or the web.
 """
 
 from engine import presets

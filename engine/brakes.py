@@ -8,8 +8,8 @@ import numpy as np
 from numba import njit
 
 from engine.consist import Consist
+from engine.constants import G
 
-G = 9.80665  # standard gravity [m/s^2]; the one place it is defined
 ADHESION_WARNING_LIMIT = 0.15
 """Braking adhesion above which wheels are likely to lock on dry rail (UIC 544-1 plans
 passenger brakes for at most 0.15). A `max_force_kn` above mu*m*g with this mu warns."""

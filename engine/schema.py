@@ -1,30 +1,124 @@
-"""The train-consist JSON (MODEL.md §6, schema_version 1) as pydantic models.
+"""The train-consist JSON (MODEL.md §6, schema_version 1) as pydantic v2 models.
 
-These models document the request body in OpenAPI (/docs). They do not validate it: the
-one authority on what a valid consist is, is ``engine.parse_consist`` (STYLE.md: one
-source for each fact), and the API answers 422 with exactly its list of issues.
+This module is the one definition of every consist field: its type, unit, plausible range
+(with the reason in its description), default and the rules between fields. The engine
+validates with it (`engine.parse_consist`), the service documents its request bodies with
+it (OpenAPI) and serves `consist_json_schema()` at ``GET /api/v1/schemas/consist``, from
+which the dashboard takes defaults, bounds, units and descriptions.
+
+Validation errors keep the paths users know (``vehicles[3].mass_t``): `validate_consist`
+turns pydantic's errors into `ConsistIssue`s with messages in the words of the field.
+
+Every numeric property carries its unit twice: in brackets at the end of its description
+(for people reading /docs) and as ``"x-unit"`` (for the page). The root carries
+``"x-constants"``: the physical constants the page needs to show derived values (g).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+import json
+import math
+import types
+import typing
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
-from pydantic.json_schema import SkipJsonSchema
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StringConstraints,
+    ValidationError,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from engine import presets
+from engine.constants import G
 
-# An optional field the engine wants absent rather than null: the schema shows it without
-# null (``X | None`` would tell clients that null is valid, and the engine rejects it).
-# Where null means something (``stroke_limit_mm: null`` = unlimited), ``| None`` stays.
-Absent = SkipJsonSchema[None]
+SCHEMA_VERSION = 1
+
+Path = tuple[str | int, ...]
 
 
-def _paper_example() -> dict:
-    try:
-        return presets.load("paper")
-    except KeyError:
-        return {}
+def format_path(path: Path) -> str:
+    """``("vehicles", 3, "mass_t")`` -> ``"vehicles[3].mass_t"``."""
+    text = ""
+    for part in path:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text or "(root)"
+
+
+@dataclass(frozen=True)
+class ConsistIssue:
+    """One invalid field: its path in the consist JSON and why it is rejected."""
+
+    path: Path
+    message: str
+
+    def __str__(self) -> str:
+        return f"{format_path(self.path)}: {self.message}"
+
+
+class ConsistError(ValueError):
+    """The consist JSON is invalid; `issues` names every offending field."""
+
+    def __init__(self, issues: list[ConsistIssue]):
+        self.issues = list(issues)
+        lines = "\n".join(f"  {issue}" for issue in self.issues)
+        super().__init__(f"invalid consist ({len(self.issues)} problem(s)):\n{lines}")
+
+    def to_list(self) -> list[dict[str, Any]]:
+        """The issues as JSON: ``[{"loc": [...], "path": "a.b[0]", "msg": "..."}]``."""
+        return [
+            {"loc": list(issue.path), "path": format_path(issue.path), "msg": issue.message}
+            for issue in self.issues
+        ]
+
+
+# --------------------------------------------------------------------------- field kinds
+
+_RULE = "consist_rule"
+
+
+def _rule(message: str, *at: str | int) -> PydanticCustomError:
+    """A broken rule between fields, reported at the field ``at`` below the model."""
+    return PydanticCustomError(_RULE, "{message}", {"message": message, "at": at})
+
+
+def _no_text_or_bool(value: Any) -> Any:
+    # pydantic's lax int reads "3" and true; the consist JSON wants a number (3 or 3.0)
+    if isinstance(value, bool | str):
+        raise PydanticCustomError("int_type", "Input should be a valid integer")
+    return value
+
+
+Integer = Annotated[int, Field(strict=False), BeforeValidator(_no_text_or_bool)]
+Name = Annotated[str, StringConstraints(pattern=r"\S")]
+
+
+def quantity(
+    default: Any = ...,
+    *,
+    unit: str,
+    description: str,
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+) -> Any:
+    """A numeric field: bounds, and its unit in the description and as ``x-unit``."""
+    shown = f" [{unit}]" if unit != "-" else " [-]"
+    return Field(
+        default,
+        ge=ge,
+        gt=gt,
+        le=le,
+        description=description + shown,
+        json_schema_extra={"x-unit": unit},
+    )
 
 
 def _absent_means_default(schema: dict) -> None:
@@ -35,132 +129,440 @@ def _absent_means_default(schema: dict) -> None:
             del prop["default"]
 
 
-class _Doc(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra=_absent_means_default)
+class _Model(BaseModel):
+    # strict: "90" is not a mass and 1 is not true; floats still take integers
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        frozen=True,
+        json_schema_extra=_absent_means_default,
+    )
 
 
-class Resistance(_Doc):
-    """Davis running resistance R(v) = a + b·v + c·v² (MODEL.md §4, ext)."""
-
-    a_n: float = Field(0, ge=0, description="constant term a [N]")
-    b_n_per_m_s: float = Field(0, ge=0, description="linear term b [N/(m/s)]")
-    c_n_per_m2_s2: float = Field(0, ge=0, description="quadratic term c [N/(m/s)²]")
+# --------------------------------------------------------------------------- vehicles
 
 
-class Brake(_Doc):
+class Resistance(_Model):
+    """Davis running resistance R(v) = a + b·v + c·v², v in m/s (MODEL.md §4, ext)."""
+
+    a_n: float = quantity(
+        0.0,
+        ge=0,
+        le=1e5,
+        unit="N",
+        description="constant term a; a heavy wagon has 1–3 kN, 100 kN is 10 kN/t at 10 t",
+    )
+    b_n_per_m_s: float = quantity(
+        0.0,
+        ge=0,
+        le=1e4,
+        unit="N·s/m",
+        description="linear term b; tens to hundreds for real vehicles",
+    )
+    c_n_per_m2_s2: float = quantity(
+        0.0,
+        ge=0,
+        le=1e3,
+        unit="N·s²/m²",
+        description="quadratic (aerodynamic) term c; a whole high-speed train has about 10",
+    )
+
+
+class Brake(_Model):
     """A vehicle's brake (MODEL.md §3): exactly one of adhesion_coefficient / max_force_kn."""
 
     enabled: bool = Field(True, description="false: this vehicle has no brake force")
-    adhesion_coefficient: float | None = Field(
-        None, gt=0, le=1, description="μ_a: B_max = μ_a·m·g (paper eq. 4) [-]"
+    adhesion_coefficient: float | None = quantity(
+        None,
+        gt=0,
+        le=0.5,
+        unit="-",
+        description="μ_a: B_max = μ_a·m·g (paper eq. 4); wheel–rail adhesion stays below "
+        "0.5 even on dry sanded rail",
     )
-    max_force_kn: float | None = Field(None, ge=0, description="B_max given directly [kN]")
-    fill_curve: str | None = Field(
+    max_force_kn: float | None = quantity(
+        None,
+        ge=0,
+        le=2000,
+        unit="kN",
+        description="B_max given directly; 2000 kN is μ 0.2 on a 1000 t vehicle",
+    )
+    fill_curve: Name | None = Field(
         None, description="name of a curve in brake_system.fill_curves; absent: the default one"
     )
 
+    @model_validator(mode="after")
+    def _one_force(self) -> Brake:
+        given_mu = self.adhesion_coefficient is not None
+        given_force = self.max_force_kn is not None
+        if self.enabled and given_mu and given_force:
+            raise _rule("give exactly one of adhesion_coefficient or max_force_kn, not both")
+        if self.enabled and not given_mu and not given_force:
+            raise _rule("an enabled brake needs adhesion_coefficient or max_force_kn")
+        return self
 
-class Vehicle(_Doc):
+
+class Vehicle(_Model):
     """Vehicle i (1-based, from the front; vehicle 1 leads)."""
 
-    name: str | Absent = Field(None, description='label; default "vehicle <i>"')
-    kind: Literal["locomotive", "coach", "wagon", "other"] = "coach"
-    mass_t: float = Field(gt=0, description="mass [t]")
-    length_m: float = Field(gt=0, description="length over buffers [m]")
-    brake: Brake | Absent = Field(None, description="absent: no brake")
-    resistance: Resistance | Absent = None
+    name: Name = Field(None, description='label; default "vehicle <i>"')
+    kind: Literal["locomotive", "coach", "wagon", "other"] = Field(
+        "coach", description="what the vehicle is (labels and defaults of the page)"
+    )
+    mass_t: float = quantity(
+        ge=1,
+        le=1000,
+        unit="t",
+        description="mass; from a 1 t trolley to the heaviest locomotives and special "
+        "wagons (several hundred t)",
+    )
+    length_m: float = quantity(
+        ge=2,
+        le=50,
+        unit="m",
+        description="length over buffers; 2 m is below any vehicle, 50 m above any single car body",
+    )
+    brake: Brake = Field(
+        default_factory=lambda: Brake(enabled=False), description="absent: no brake"
+    )
+    resistance: Resistance = Field(
+        default_factory=Resistance, description="absent: no running resistance"
+    )
 
 
-class DeviceLaw(_Doc):
+# --------------------------------------------------------------------------- couplings
+
+
+def _elastic(default: Any = ...) -> Any:
+    return quantity(
+        default,
+        ge=1e4,
+        le=1e10,
+        unit="N/m",
+        description="elastic stiffness k_e (buffer) or k_ec (draw gear); 10 kN/m to 10 GN/m "
+        "spans every buffer, draft gear and drawbar",
+    )
+
+
+def _friction(default: Any = ...) -> Any:
+    return quantity(
+        default,
+        ge=0,
+        le=1e10,
+        unit="N/m",
+        description="friction coefficient k_f or k_fc; at most elastic_n_per_m",
+    )
+
+
+def _stroke_limit() -> Any:
+    return quantity(
+        None,
+        ge=1,
+        le=1000,
+        unit="mm",
+        description="travel before the device goes solid (UIC buffers 105–110 mm, "
+        "cushioned underframes several hundred); null: unlimited",
+    )
+
+
+def _solid_stiffness() -> Any:
+    return quantity(
+        None,
+        ge=1e5,
+        le=1e11,
+        unit="N/m",
+        description="stiffness added past stroke_limit_mm; required with it",
+    )
+
+
+class DeviceLaw(_Model):
     """One side of a coupling: F = k·Δ + k_f·|Δ|·tanh(u·Δ̇) (MODEL.md §2, paper eq. 3)."""
 
-    elastic_n_per_m: float = Field(
-        gt=0, description="elastic stiffness k_e (buffer) or k_ec (draw gear) [N/m]"
-    )
-    friction_n_per_m: float = Field(
-        ge=0, description="friction coefficient k_f or k_fc [N/m]; at most elastic_n_per_m"
-    )
-    stroke_limit_mm: float | None = Field(
-        None, gt=0, description="travel before the device goes solid [mm]; null: unlimited"
-    )
-    solid_stiffness_n_per_m: float | None = Field(
-        None, gt=0, description="stiffness added past stroke_limit_mm [N/m]; required with it"
-    )
+    elastic_n_per_m: float = _elastic()
+    friction_n_per_m: float = _friction()
+    stroke_limit_mm: float | None = _stroke_limit()
+    solid_stiffness_n_per_m: float | None = _solid_stiffness()
+
+    @model_validator(mode="after")
+    def _rules(self) -> DeviceLaw:
+        if self.friction_n_per_m > self.elastic_n_per_m:
+            # Unloading follows (k - k_f)*stroke: with k_f > k the device would pull while
+            # compressed, which no RINGFEDER device does (MODEL.md §2).
+            raise _rule(
+                "must not exceed elastic_n_per_m (unloading branch k - k_f would turn negative)",
+                "friction_n_per_m",
+            )
+        if self.stroke_limit_mm is not None and self.solid_stiffness_n_per_m is None:
+            raise _rule("required when stroke_limit_mm is set", "solid_stiffness_n_per_m")
+        return self
 
 
-class DeviceLawOverride(_Doc):
-    elastic_n_per_m: float | Absent = Field(None, gt=0, description="[N/m]")
-    friction_n_per_m: float | Absent = Field(None, ge=0, description="[N/m]")
-    stroke_limit_mm: float | None = Field(None, gt=0, description="[mm]")
-    solid_stiffness_n_per_m: float | None = Field(None, gt=0, description="[N/m]")
+class DeviceLawOverride(_Model):
+    """Fields of a DeviceLaw to change for one coupling; the rest comes from the default."""
+
+    elastic_n_per_m: float = _elastic(None)
+    friction_n_per_m: float = _friction(None)
+    stroke_limit_mm: float | None = _stroke_limit()
+    solid_stiffness_n_per_m: float | None = _solid_stiffness()
 
 
-class CouplingDefault(_Doc):
+_U_WHY = (
+    "u in tanh(u·Δ̇): the friction switches within 1/u; 1e2 (1 cm/s) to 1e7 (0.1 µm/s), "
+    "the paper's 1e4 in between"
+)
+_SLACK_WHY = "free play around Δ = 0; screw couplings have none, a loose coupler train 50–100 mm"
+
+
+class CouplingDefault(_Model):
+    """The device laws of every coupling, unless an override changes them."""
+
     buffer: DeviceLaw = Field(description="buffers: work in compression (Δ < 0)")
     draw_gear: DeviceLaw = Field(description="draw gear: works in extension (Δ > 0)")
-    friction_scale_s_per_m: float = Field(1e4, gt=0, description="u in tanh(u·Δ̇) [s/m]")
-    slack_mm: float = Field(0, ge=0, description="free play around Δ = 0 [mm]")
+    friction_scale_s_per_m: float = quantity(1e4, ge=1e2, le=1e7, unit="s/m", description=_U_WHY)
+    slack_mm: float = quantity(0.0, ge=0, le=500, unit="mm", description=_SLACK_WHY)
 
 
-class CouplingOverride(_Doc):
+class CouplingOverride(_Model):
     """Merged over the default for one coupling."""
 
-    index: int = Field(ge=1, description="coupling number 1..n-1 (joins vehicle i and i+1)")
-    buffer: DeviceLawOverride | Absent = None
-    draw_gear: DeviceLawOverride | Absent = None
-    friction_scale_s_per_m: float | Absent = Field(None, gt=0, description="[s/m]")
-    slack_mm: float | Absent = Field(None, ge=0, description="[mm]")
+    index: Integer = Field(ge=1, description="coupling number 1..n-1 (joins vehicle i and i+1)")
+    buffer: DeviceLawOverride = Field(None, description="fields of the buffer to change")
+    draw_gear: DeviceLawOverride = Field(None, description="fields of the draw gear to change")
+    friction_scale_s_per_m: float = quantity(None, ge=1e2, le=1e7, unit="s/m", description=_U_WHY)
+    slack_mm: float = quantity(None, ge=0, le=500, unit="mm", description=_SLACK_WHY)
+
+    def merged_over(self, default: dict[str, Any]) -> dict[str, Any]:
+        """The JSON of this coupling: the default's, with this override's given fields."""
+        merged = dict(default)
+        for key, value in self.model_dump(exclude_unset=True, exclude={"index"}).items():
+            if isinstance(value, dict) and isinstance(merged.get(key), dict):
+                merged[key] = {**merged[key], **value}
+            else:
+                merged[key] = value
+        return merged
 
 
-class Couplings(_Doc):
+class Couplings(_Model):
+    """Coupling i joins vehicle i and i+1: a default for all and overrides for some."""
+
     default: CouplingDefault
-    overrides: list[CouplingOverride] = Field(default_factory=list)
+    overrides: list[CouplingOverride] = Field(
+        default_factory=list, description="at most one per coupling number"
+    )
+
+    @model_validator(mode="after")
+    def _once_each(self) -> Couplings:
+        seen: set[int] = set()
+        for k, override in enumerate(self.overrides):
+            if override.index in seen:
+                raise _rule(
+                    f"coupling {override.index} is overridden twice", "overrides", k, "index"
+                )
+            seen.add(override.index)
+        return self
 
 
-class FillCurve(_Doc):
-    points: list[tuple[float, float]] = Field(
-        description="[seconds since the distributor started, p/p_max in 0..1], "
-        "non-decreasing in time; 0 before the first point, held after the last"
+# --------------------------------------------------------------------------- brake system
+
+_CURVE_TIME = Annotated[float, Field(ge=0, le=600)]
+_CURVE_FRACTION = Annotated[float, Field(ge=0, le=1)]
+
+
+def _pair(value: Any) -> Any:
+    # strict mode takes no list for a tuple, and decoded JSON has only lists
+    return tuple(value) if isinstance(value, list) else value
+
+
+_POINT = Annotated[tuple[_CURVE_TIME, _CURVE_FRACTION], BeforeValidator(_pair)]
+
+
+class FillCurve(_Model):
+    """Cylinder pressure fraction p/p_max against seconds since the distributor started."""
+
+    points: list[_POINT] = Field(
+        min_length=1,
+        description="[seconds since the distributor started (0–600: G-mode freight brakes "
+        "fill in under a minute), p/p_max in 0..1], non-decreasing in time; 0 before the "
+        "first point, held after the last",
+        json_schema_extra={"x-unit": ["s", "-"]},
+    )
+
+    @model_validator(mode="after")
+    def _monotone(self) -> FillCurve:
+        for k in range(1, len(self.points)):
+            t, before = self.points[k][0], self.points[k - 1][0]
+            if t < before:
+                raise _rule(
+                    f"times must be non-decreasing ({t:g} s after {before:g} s)", "points", k, 0
+                )
+        return self
+
+
+class BrakeSystem(_Model):
+    """The brake pipe and the distributors' fill curves (MODEL.md §3)."""
+
+    wave_speed_m_s: float = quantity(
+        250.0,
+        ge=50,
+        le=350,
+        unit="m/s",
+        description="braking-wave speed c (paper: 250); a pneumatic signal travels below "
+        "the speed of sound in the pipe (about 340), slow freight pipes not below 50",
+    )
+    valve_vehicle: Integer = Field(1, ge=1, description="vehicle (1-based) with the brake valve")
+    default_fill_curve: Name | None = Field(None, description="curve for brakes that name none")
+    fill_curves: dict[str, FillCurve] = Field(default_factory=dict, description="named fill curves")
+
+
+# --------------------------------------------------------------------------- scenario
+
+
+class GradientSegment(_Model):
+    """A constant gradient from `from_m` on, up to the next segment."""
+
+    from_m: float = quantity(
+        ge=-1e6,
+        le=1e6,
+        unit="m",
+        description="track position where it starts, from the front of the train at t = 0; "
+        "±1000 km covers any route",
+    )
+    permille: float = quantity(
+        ge=-100,
+        le=100,
+        unit="‰",
+        description="gradient, positive uphill; adhesion railways stay within ±100",
     )
 
 
-class BrakeSystem(_Doc):
-    wave_speed_m_s: float = Field(250, gt=0, description="braking-wave speed c [m/s]")
-    valve_vehicle: int = Field(1, ge=1, description="vehicle (1-based) with the brake valve")
-    default_fill_curve: str | None = Field(None, description="curve for brakes that name none")
-    fill_curves: dict[str, FillCurve] = Field(default_factory=dict)
+class Track(_Model):
+    """The route under the train (MODEL.md §4)."""
 
-
-class GradientSegment(_Doc):
-    from_m: float = Field(description="track position where it starts [m], from the front at t = 0")
-    permille: float = Field(ge=-100, le=100, description="gradient, positive uphill [‰]")
-
-
-class Track(_Doc):
     gradient: list[GradientSegment] = Field(
-        default_factory=lambda: [GradientSegment(from_m=0, permille=0)]
+        default_factory=lambda: [GradientSegment(from_m=0, permille=0)],
+        min_length=1,
+        description="segments in increasing from_m; the first also covers the track behind",
     )
 
+    @model_validator(mode="after")
+    def _increasing(self) -> Track:
+        for k in range(1, len(self.gradient)):
+            here, before = self.gradient[k].from_m, self.gradient[k - 1].from_m
+            if here <= before:
+                raise _rule(
+                    f"must increase along the track ({here:g} m after {before:g} m)",
+                    "gradient",
+                    k,
+                    "from_m",
+                )
+        return self
 
-class Scenario(_Doc):
-    initial_speed_kmh: float = Field(
-        ge=0, le=600, description="speed of every vehicle at t = 0 [km/h]"
+
+MAX_SAMPLES = 2_000_000
+"""Samples of the series over max_duration_s the engine allocates at most."""
+
+
+class Scenario(_Model):
+    """Initial state and end of the run (MODEL.md §5)."""
+
+    initial_speed_kmh: float = quantity(
+        ge=0,
+        le=400,
+        unit="km/h",
+        description="speed of every vehicle at t = 0; 400 is above any service speed",
     )
-    brake_start_s: float = Field(0, ge=0, description="time the brake valve opens [s]")
+    brake_start_s: float = quantity(
+        0.0, ge=0, le=1e5, unit="s", description="time the brake valve opens"
+    )
     end: Literal["standstill", "duration"] = Field(
         "standstill", description="stop at standstill, or after duration_s"
     )
-    duration_s: float | None = Field(
-        None, gt=0, description='simulated time when end = "duration" [s]'
+    duration_s: float | None = quantity(
+        None,
+        gt=0,
+        le=1e5,
+        unit="s",
+        description='simulated time when end = "duration"; 1e5 s is a day-long trip',
     )
-    max_duration_s: float = Field(300, gt=0, description="upper bound of the simulated time [s]")
-    output_interval_s: float = Field(0.01, gt=0, description="sampling interval of the series [s]")
-    track: Track | Absent = None
+    max_duration_s: float = quantity(
+        300.0, gt=0, le=1e5, unit="s", description="upper bound of the simulated time"
+    )
+    output_interval_s: float = quantity(
+        0.01,
+        ge=1e-4,
+        le=60,
+        unit="s",
+        description="sampling interval of the series; 0.1 ms resolves any buffer impact",
+    )
+    track: Track = Field(default_factory=Track, description="absent: level straight track")
+
+    @model_validator(mode="after")
+    def _rules(self) -> Scenario:
+        if self.end == "duration" and self.duration_s is None:
+            raise _rule('required when end is "duration"', "duration_s")
+        samples = self.max_duration_s / self.output_interval_s
+        if samples > MAX_SAMPLES:
+            raise _rule(
+                f"too fine: {samples:.0f} samples over max_duration_s (at most 2,000,000)",
+                "output_interval_s",
+            )
+        return self
 
 
-class Solver(_Doc):
-    method: Literal["auto", "compiled", "scipy-radau", "scipy-bdf"] = "auto"
-    rtol: float = Field(1e-6, ge=1e-12, le=1e-2, description="relative tolerance [-]")
+class Solver(_Model):
+    """Integration options (docs/engine.md)."""
+
+    method: Literal["auto", "compiled", "scipy-radau", "scipy-bdf"] = Field(
+        "auto", description="auto: the compiled Rodas4 kernel"
+    )
+    rtol: float = quantity(
+        1e-6,
+        ge=1e-12,
+        le=1e-2,
+        unit="-",
+        description="relative tolerance; the peaks converge at 1e-6 (docs/engine.md)",
+    )
+
+
+# --------------------------------------------------------------------------- the consist
+
+
+def _consist_extra(schema: dict) -> None:
+    _absent_means_default(schema)
+    schema["x-constants"] = {"g_m_s2": G}
+    from engine import presets  # presets import nothing of this module; only the example
+
+    schema["examples"] = [presets.load("paper")]
+
+
+class ConsistModel(_Model):
+    """A train and its braking scenario (MODEL.md §6)."""
+
+    model_config = ConfigDict(title="Consist", json_schema_extra=_consist_extra)
+
+    schema_version: Literal[1] = Field(1, description="the version of this JSON (1)")
+    name: Name = Field("unnamed train", description="label of the train/run")
+    vehicles: list[Vehicle] = Field(min_length=1, description="vehicles 1..n from the front")
+    couplings: Couplings = Field(None, description="required for more than one vehicle")
+    brake_system: BrakeSystem = Field(default_factory=BrakeSystem)
+    scenario: Scenario
+    solver: Solver = Field(default_factory=Solver)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _whole_train(cls, data: Any, handler: Any) -> ConsistModel:
+        """Rules across the train (vehicle numbers, curve names, merged overrides), checked
+        on the raw JSON so that they are reported together with every field error."""
+        problems = list(_train_rules(data)) if isinstance(data, dict) else []
+        try:
+            model = handler(data)
+        except ValidationError as err:
+            problems = [_as_line_error(e) for e in err.errors()] + problems
+            model = None
+        if problems:
+            raise ValidationError.from_exception_data(cls.__name__, problems)
+        return model
 
 
 def consist_json_schema() -> dict:
@@ -168,24 +570,274 @@ def consist_json_schema() -> dict:
     return ConsistModel.model_json_schema()
 
 
-def _consist_extra(schema: dict) -> None:
-    _absent_means_default(schema)
-    schema["examples"] = [_paper_example()]
+# --------------------------------------------------------------------------- rules across the train
 
 
-class ConsistModel(_Doc):
-    """A train and its braking scenario (MODEL.md §6). Validated by engine.parse_consist."""
+def _as_line_error(error: dict[str, Any]) -> InitErrorDetails:
+    """A pydantic error as a line error to raise again, with its type, message and ctx."""
+    ctx = error.get("ctx") or {}
+    if error["type"] == _RULE:
+        kind = _rule(ctx["message"], *ctx.get("at", ()))
+    else:
+        kind = PydanticCustomError(error["type"], error["msg"], ctx)
+    return {"type": kind, "loc": tuple(error["loc"]), "input": error["input"]}
 
-    model_config = ConfigDict(
-        extra="forbid",
-        title="Consist",
-        json_schema_extra=_consist_extra,
+
+def _error_at(loc: Path, message: str) -> InitErrorDetails:
+    return {"type": _rule(message), "loc": loc, "input": None}
+
+
+def _curve_names(brake_system: Any) -> tuple[set[str], str | None] | None:
+    if not isinstance(brake_system, dict):
+        return None
+    curves = brake_system.get("fill_curves", {})
+    names = set(curves) if isinstance(curves, dict) else set()
+    default = brake_system.get("default_fill_curve")
+    return names, default if isinstance(default, str) else None
+
+
+def _train_rules(data: dict[str, Any]):
+    """Yield the broken rules across the train as line errors (paths from the root)."""
+    vehicles = data.get("vehicles")
+    n = len(vehicles) if isinstance(vehicles, list) else 0
+
+    # couplings: needed between vehicles, overrides only for couplings that exist
+    couplings = data.get("couplings")
+    if "couplings" not in data and n > 1:
+        yield _error_at(("couplings",), "field required for a train of more than one vehicle")
+    if isinstance(couplings, dict):
+        overrides = couplings.get("overrides")
+        if n == 1 and overrides:
+            yield _error_at(
+                ("couplings", "overrides"), "a train of one vehicle has no couplings to override"
+            )
+        elif n > 1 and isinstance(overrides, list):
+            yield from _override_rules(couplings.get("default"), overrides, n)
+
+    # brake system: the valve on a vehicle of the train, fill curves that exist
+    system = data.get("brake_system", {})
+    valve = system.get("valve_vehicle", 1) if isinstance(system, dict) else 1
+    if n and isinstance(valve, int) and not isinstance(valve, bool) and valve > n:
+        yield _error_at(
+            ("brake_system", "valve_vehicle"),
+            f"must be a vehicle number from 1 to {n}, got {valve}",
+        )
+    names = _curve_names(system)
+    if names is None:
+        return
+    defined, default = names
+    listed = ", ".join(sorted(defined)) or "none"
+    if default is not None and default not in defined:
+        yield _error_at(
+            ("brake_system", "default_fill_curve"),
+            f"unknown fill curve {default!r} (defined: {listed})",
+        )
+    for k, vehicle in enumerate(vehicles if isinstance(vehicles, list) else []):
+        brake = vehicle.get("brake") if isinstance(vehicle, dict) else None
+        if not isinstance(brake, dict) or brake.get("enabled", True) is not True:
+            continue
+        curve = brake.get("fill_curve")
+        where = ("vehicles", k, "brake", "fill_curve")
+        if isinstance(curve, str) and curve not in defined:
+            yield _error_at(where, f"unknown fill curve {curve!r} (defined: {listed})")
+        elif curve is None and default is None:
+            yield _error_at(
+                where, "no fill curve: name one here or set brake_system.default_fill_curve"
+            )
+
+
+def _override_rules(default: Any, overrides: list[Any], n: int):
+    """Index range, and the merged coupling of each override (a fault of the default is
+    reported once, at the default, not again under every override merged over it)."""
+    known: set[tuple[Path, str]] = set()
+    if isinstance(default, dict):
+        try:
+            CouplingDefault.model_validate(default)
+        except ValidationError as err:
+            known = {(i.path, i.message) for i in _issues(err, CouplingDefault)}
+    for k, raw in enumerate(overrides):
+        if not isinstance(raw, dict):
+            continue
+        where: Path = ("couplings", "overrides", k)
+        index = raw.get("index")
+        # below 1 is the field's own bound; above n-1 depends on the train
+        if isinstance(index, int) and not isinstance(index, bool) and index > n - 1:
+            yield _error_at(
+                (*where, "index"),
+                f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {index}",
+            )
+        if not isinstance(default, dict):
+            continue
+        try:
+            override = CouplingOverride.model_validate(raw)
+        except ValidationError:
+            continue  # its own fields are reported where they are
+        try:
+            CouplingDefault.model_validate(override.merged_over(default))
+        except ValidationError as err:
+            for issue in _issues(err, CouplingDefault):
+                if (issue.path, issue.message) not in known:
+                    yield _error_at((*where, *issue.path), issue.message)
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def _shown(value: Any) -> str:
+    """A value as JSON spells it (null, true, "text", NaN); containers by their type."""
+    if isinstance(value, dict | list | tuple):
+        return _type_name(value)
+    if isinstance(value, float) and math.isfinite(value):
+        return f"{value:g}"
+    try:
+        return json.dumps(value)
+    except TypeError:
+        return _type_name(value)
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    return {dict: "object", list: "array", tuple: "array", str: "string", bool: "boolean"}.get(
+        type(value), type(value).__name__
     )
 
-    schema_version: Literal[1] = 1
-    name: str | Absent = Field(None, description="label of the train/run")
-    vehicles: list[Vehicle] = Field(min_length=1, description="vehicles 1..n from the front")
-    couplings: Couplings | Absent = Field(None, description="required for more than one vehicle")
-    brake_system: BrakeSystem | Absent = None
-    scenario: Scenario
-    solver: Solver | Absent = None
+
+def _unwrap(annotation: Any) -> Any:
+    """The model, list, dict or literal type inside Optional/Annotated wrappers."""
+    while True:
+        origin = typing.get_origin(annotation)
+        if origin is Annotated:
+            annotation = typing.get_args(annotation)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(annotation) if a is not type(None)]
+            annotation = args[0]
+        else:
+            return annotation
+
+
+def _field_at(root: type[BaseModel], loc: Path) -> tuple[type[BaseModel] | None, str | None]:
+    """The model holding the field at `loc` and the field's name: (model, None) for a key
+    the model does not have, (None, None) inside a list item that is no model."""
+    annotation: Any = root
+    holder: tuple[type[BaseModel] | None, str | None] = (None, None)
+    for position, part in enumerate(loc):
+        origin = typing.get_origin(annotation)
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            if not (isinstance(part, str) and part in annotation.model_fields):
+                return (annotation, None) if position == len(loc) - 1 else (None, None)
+            holder = (annotation, part)
+            annotation = _unwrap(annotation.model_fields[part].annotation)
+        elif origin is list or origin is dict:
+            holder = (None, None)
+            annotation = _unwrap(typing.get_args(annotation)[-1])
+        else:
+            return None, None
+    return holder
+
+
+def _range_text(model: type[BaseModel] | None, name: str | None) -> str | None:
+    """``>= 1 and <= 1000 t`` from the field's bounds, or None if it has none."""
+    if model is None or name is None:
+        return None
+    info = model.model_fields[name]
+    bounds = []
+    for item in info.metadata:
+        for attr, symbol in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
+            value = getattr(item, attr, None)
+            if value is not None:
+                bounds.append(f"{symbol} {value:g}")
+    if not bounds:
+        return None
+    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+    unit = extra.get("x-unit")
+    suffix = f" {unit}" if isinstance(unit, str) and unit != "-" else ""
+    return " and ".join(bounds) + suffix
+
+
+def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
+    kind, value, ctx = error["type"], error.get("input"), error.get("ctx") or {}
+    loc = tuple(error["loc"])
+    if kind == _RULE:
+        return ctx["message"]
+    if kind == "missing":
+        return "field required"
+    if kind == "extra_forbidden":
+        model, _ = _field_at(root, loc)
+        allowed = ", ".join(model.model_fields) if model is not None else ""
+        return f"unknown field (allowed: {allowed})" if allowed else "unknown field"
+    if kind in ("float_type", "float_parsing"):
+        return f"must be a number, got {_type_name(value)}"
+    if kind == "finite_number":
+        return "must be a finite number"
+    if kind in ("int_type", "int_parsing", "int_from_float"):
+        return f"must be an integer, got {_shown(value)}"
+    if kind in ("greater_than", "greater_than_equal", "less_than_equal", "less_than"):
+        model, name = _field_at(root, loc)
+        bounds = _range_text(model, name)
+        if len(loc) >= 3 and _is_point(loc[:-1]) and loc[-1] in (0, 1):
+            what = (
+                "time must be >= 0 and <= 600 s" if loc[-1] == 0 else "fraction must be in [0, 1]"
+            )
+            return f"{what}, got {_shown(value)}"
+        if bounds is None:  # no field of a model: a bound inside a list item
+            symbol = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(
+                kind, "<="
+            )
+            limit = next(iter(ctx.values()))
+            return f"must be {symbol} {limit:g}, got {_shown(value)}"
+        return f"must be {bounds}, got {_shown(value)}"
+    if kind == "bool_type":
+        return f"must be true or false, got {_shown(value)}"
+    if kind in ("string_type", "string_pattern_mismatch", "string_too_short"):
+        return f"must be a non-empty string, got {_shown(value)}"
+    if kind == "literal_error":
+        if loc == ("schema_version",):
+            return (
+                f"unsupported schema_version {_shown(value)} (this engine reads {SCHEMA_VERSION})"
+            )
+        model, name = _field_at(root, loc)
+        if model is not None and name is not None:
+            choices = typing.get_args(_unwrap(model.model_fields[name].annotation))
+            return f"must be one of {', '.join(map(str, choices))}; got {_shown(value)}"
+        return f"must be one of {ctx.get('expected')}; got {_shown(value)}"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"must be an object, got {_type_name(value)}"
+    if kind in ("tuple_type", "too_long") or (kind == "too_short" and _is_point(loc)):
+        return "must be a pair [seconds, fraction] of finite numbers"
+    if kind == "list_type" or kind == "too_short":
+        if loc == ("vehicles",):
+            return "must be a non-empty array of vehicles"
+        return "must be a non-empty array" if kind == "too_short" else "must be an array"
+    return error["msg"]
+
+
+def _is_point(loc: Path) -> bool:
+    return len(loc) >= 2 and loc[-2] == "points" and isinstance(loc[-1], int)
+
+
+def _issues(err: ValidationError, root: type[BaseModel]) -> list[ConsistIssue]:
+    issues = []
+    for error in err.errors():
+        loc = tuple(error["loc"])
+        if error["type"] == _RULE:
+            loc = (*loc, *error["ctx"].get("at", ()))
+        issues.append(ConsistIssue(loc, _message(error, root)))
+    return issues
+
+
+def validate_consist(data: Any) -> ConsistModel:
+    """The consist JSON (decoded) as the validated model.
+
+    Raises
+    ------
+    ConsistError
+        naming every offending field by its path; nothing is partly accepted.
+    """
+    try:
+        return ConsistModel.model_validate(data)
+    except ValidationError as err:
+        issues = _issues(err, ConsistModel)
+    # one issue per field and message (a rule can be reached from two sides)
+    unique = list(dict.fromkeys(issues))
+    raise ConsistError(unique)
