@@ -9,41 +9,34 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
+import json
 import math
 from collections.abc import Sequence
+from importlib import resources
 from typing import Any
 
 import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
 
-# viridis-like ramp from the front (dark) to the rear (light) of the train, as on the page
-_TRAIN_COLOURS = (
-    (68, 1, 84),
-    (72, 40, 120),
-    (62, 74, 137),
-    (49, 104, 142),
-    (38, 130, 142),
-    (31, 158, 137),
-    (53, 183, 121),
-    (109, 205, 89),
-    (180, 222, 44),
+from engine.result import worst_couplings
+
+# The figures' colours, train ramp, phase marks and time window, shared with the page
+# (web/js/plots.js reads the same file), so a run looks alike in the report and the page.
+_STYLE: dict[str, Any] = json.loads(
+    resources.files("web").joinpath("plot-style.json").read_text(encoding="utf-8")
 )
-_PHASES = (
-    ("wave_at_last_vehicle_s", "wave at last"),
-    ("first_full_pressure_s", "first full"),
-    ("all_full_pressure_s", "all full"),
-)
+_RAMP: list[list[int]] = _STYLE["train_ramp"]["stops"]
+_PHASES: list[list[str]] = _STYLE["phase_marks"]["marks"]
 _FIGURE_CONFIG = {"displaylogo": False, "responsive": True}
 
 
 def _colour(k: int, n: int) -> str:
-    x = 0.0 if n <= 1 else k / (n - 1) * (len(_TRAIN_COLOURS) - 1)
-    i = min(int(x), len(_TRAIN_COLOURS) - 2)
-    f = x - i
-    rgb = (
-        round(a + (b - a) * f)
-        for a, b in zip(_TRAIN_COLOURS[i], _TRAIN_COLOURS[i + 1], strict=True)
-    )
+    """Vehicle or device k of n on the train ramp, as the page's trainColor."""
+    x = 0.0 if n <= 1 else k / (n - 1) * _STYLE["train_ramp"]["end"]
+    pos = x * (len(_RAMP) - 1)
+    i = min(int(pos), len(_RAMP) - 2)
+    f = pos - i
+    rgb = (round(a + (b - a) * f) for a, b in zip(_RAMP[i], _RAMP[i + 1], strict=True))
     return "rgb({},{},{})".format(*rgb)
 
 
@@ -72,8 +65,12 @@ def _num(value: Any, digits: int = 1, unit: str = "") -> str:
 def _layout(title: str, xtitle: str, ytitle: str, **extra: Any) -> dict[str, Any]:
     layout: dict[str, Any] = {
         "title": {"text": title, "x": 0.01, "xanchor": "left", "font": {"size": 15}},
-        "xaxis": {"title": {"text": xtitle}, "gridcolor": "#e4e7eb", "zeroline": False},
-        "yaxis": {"title": {"text": ytitle}, "gridcolor": "#e4e7eb", "zerolinecolor": "#9aa5b1"},
+        "xaxis": {"title": {"text": xtitle}, "gridcolor": _STYLE["grid"], "zeroline": False},
+        "yaxis": {
+            "title": {"text": ytitle},
+            "gridcolor": _STYLE["grid"],
+            "zerolinecolor": _STYLE["zero_line"],
+        },
         "template": "plotly_white",
         "height": 420,
         "margin": {"l": 70, "r": 20, "t": 50, "b": 50},
@@ -96,7 +93,7 @@ def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
                 "x1": phases[k],
                 "y0": 0,
                 "y1": 1,
-                "line": {"color": "#7b8794", "width": 1, "dash": "dot"},
+                "line": _STYLE["phase_marks"]["line"],
             }
             for k, _ in marks
         ],
@@ -110,7 +107,7 @@ def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
                 "showarrow": False,
                 "xanchor": "left",
                 "yanchor": "top",
-                "font": {"size": 10, "color": "#52606d"},
+                "font": {"size": 10, "color": _STYLE["phase_marks"]["label_color"]},
             }
             for j, (k, label) in enumerate(marks)
         ],
@@ -121,14 +118,17 @@ def time_window_s(phases: dict[str, Any], end_s: float) -> float | None:
     """The time window the figures open on [s], or None for the whole run.
 
     The paper's figures show the braking phases and the rebound after them (0-10 s for its
-    train): at least 10 s, else 1.8 x the time all brakes are full, rounded up; the whole
-    run when it is not much longer than that. The same rule as the dashboard's
-    (web/js/runs.js, renderResults), so the report opens where the page does.
+    train): at least min_s, else all_full_factor x the time all brakes are full, rounded up;
+    the whole run when it is not much longer than that. The same rule and numbers
+    (web/plot-style.json, time_window) as the dashboard's (web/js/runs.js, renderResults),
+    so the report opens where the page does.
     """
+    rule = _STYLE["time_window"]
     all_full = phases.get("all_full_pressure_s")
-    scaled = all_full * 1.8 if isinstance(all_full, int | float) and math.isfinite(all_full) else 10
-    window = max(10, math.ceil(scaled))
-    return float(window) if end_s > 1.3 * window else None
+    finite = isinstance(all_full, int | float) and math.isfinite(all_full)
+    scaled = all_full * rule["all_full_factor"] if finite else rule["min_s"]
+    window = max(rule["min_s"], math.ceil(scaled))
+    return float(window) if end_s > rule["whole_run_factor"] * window else None
 
 
 def _lines(
@@ -170,7 +170,7 @@ def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
         text=[f"{v:.1f}" for v in values],
         textposition="outside",
         cliponaxis=False,
-        marker_color="#2f6fb2" if compression else "#c2452d",
+        marker_color=_STYLE["bars"]["compression" if compression else "tension"],
         customdata=[[_plain(" – ".join(c.get("between") or [])), c.get(tkey)] for c in couplings],
         hovertemplate="<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
     )
@@ -203,7 +203,7 @@ def _loop(
         y=list(force),
         mode="lines+markers",
         name=name,
-        line={"width": 1, "color": "rgba(47,111,178,0.45)"},
+        line={"width": 1, "color": _STYLE["loop_line"]},
         marker={
             "size": 3,
             "color": list(t),
@@ -225,7 +225,8 @@ def _loop(
 
 def _fill_curves(curves: dict[str, Any]) -> go.Figure:
     traces = []
-    for name, curve in curves.items():
+    colours = _STYLE["run_colors"]
+    for k, (name, curve) in enumerate(curves.items()):
         points = [
             p
             for p in (curve or {}).get("points", [])
@@ -241,6 +242,7 @@ def _fill_curves(curves: dict[str, Any]) -> go.Figure:
                 y=[p[1] for p in points + held],
                 mode="lines+markers" if len(points) <= 40 else "lines",
                 name=_plain(name),
+                line={"color": colours[k % len(colours)], "width": 2},  # as on the page
             )
         )
     layout = _layout(
@@ -265,10 +267,6 @@ def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]], css: str = "")
     return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _worst(couplings: list[dict[str, Any]], key: str) -> dict[str, Any] | None:
-    return max(couplings, key=lambda c: float(c.get(key) or 0.0), default=None)
-
-
 def _summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
     summary = result.get("summary") or {}
     couplings = result.get("couplings") or []
@@ -280,10 +278,9 @@ def _summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
         ("End of the run", _num(summary.get("end_time_s"), 2, "s")),
         ("Max deceleration", _num(summary.get("max_deceleration_m_s2"), 3, "m/s²")),
     ]
-    for key, label in (("max_compression_kn", "compression"), ("max_tension_kn", "tension")):
-        worst = _worst(couplings, key)
+    for label, worst in worst_couplings(couplings).items():
         if worst is not None:
-            tkey = key.replace("_kn", "_time_s")
+            key, tkey = f"max_{label}_kn", f"max_{label}_time_s"
             between = " – ".join(worst.get("between") or [])
             rows.append(
                 (
@@ -551,7 +548,7 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
     if couplings:
         out.append(_figure_html(_bars(couplings, compression=True), "fig-max-compression"))
         out.append(_figure_html(_bars(couplings, compression=False), "fig-max-tension"))
-        worst = _worst(couplings, "max_compression_kn")
+        worst = worst_couplings(couplings)["compression"]
         if (
             worst is not None
             and worst.get("index") in coupling_numbers

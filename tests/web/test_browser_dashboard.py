@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import re
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -87,6 +88,11 @@ def plot_layout(page: Any, plot_id: str) -> dict[str, Any]:
     )
 
 
+def plot_style() -> dict[str, Any]:
+    """The figures' shared style file, as the page and the report read it."""
+    return json.loads(resources.files("web").joinpath("plot-style.json").read_text("utf-8"))
+
+
 # ---------------------------------------------------------------- tests
 
 
@@ -119,6 +125,13 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     phases = result["summary"]["phases"]
     marks = sorted(s["x0"] for s in plot_layout(page, "plot-brake")["shapes"])
     assert marks == pytest.approx(sorted(phases.values()))
+    # drawn in the style the HTML report reads too (web/plot-style.json)
+    style = plot_style()
+    assert all(
+        s["line"] == style["phase_marks"]["line"] for s in plot_layout(page, "plot-brake")["shapes"]
+    )
+    bar_colour = page.evaluate("document.getElementById('plot-max-tension').data[0].marker.color")
+    assert bar_colour == style["bars"]["tension"]
 
     # summary panel: stopping distance and the worst device as the API reports them
     summary = page.locator("#summary-panel")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from importlib import resources
 
 import pytest
 
@@ -95,8 +96,8 @@ def test_report_opens_on_the_braking_window(full_stop):
     all_full = result["summary"]["phases"]["all_full_pressure_s"]
     end = series["t_s"][-1]
     window = time_window_s(result["summary"]["phases"], end)
-    # the dashboard's rule (web/js/runs.js): max(10, ceil(1.8 * all full)) when the run is
-    # longer than 1.3 windows; for the paper 1.8 * 5.4 s < 10 s
+    # the dashboard's rule (web/js/runs.js, web/plot-style.json): max(10, ceil(1.8 * all
+    # full)) when the run is longer than 1.3 windows; for the paper 1.8 * 5.4 s < 10 s
     assert window == max(10, math.ceil(1.8 * all_full)) == 10
     assert end > 30
     for div_id in ("fig-strokes", "fig-forces", "fig-brake"):
@@ -124,3 +125,27 @@ def test_report_holds_the_fill_curve_after_its_last_point(short_run):
     # one more point 1.5 s later at the last value, as the editor's preview draws it
     assert curve["x"][-1] == pytest.approx(points[-1][0] + 1.5)
     assert curve["y"][-1] == points[-1][1]
+
+
+def test_report_draws_with_the_pages_plot_style(short_run):
+    """Colours, the train ramp and the phase marks come from web/plot-style.json, the file
+    the page's plots.js imports: the report and the page cannot drift apart."""
+    style = json.loads(resources.files("web").joinpath("plot-style.json").read_text("utf-8"))
+    consist, result, series = short_run
+    page = build_report_html({"name": "style"}, consist, result, series)
+    for div_id, which in (("fig-max-compression", "compression"), ("fig-max-tension", "tension")):
+        assert _figure(page, div_id)["data"][0]["marker"]["color"] == style["bars"][which]
+    strokes = _figure(page, "fig-strokes")
+    colours = [trace["line"]["color"] for trace in strokes["data"]]
+    stops = style["train_ramp"]["stops"]
+    assert colours[0] == "rgb({},{},{})".format(*stops[0])  # the front on the first stop
+    # the rear at `end` along the ramp (the page's trainColor), short of the last stop
+    pos = style["train_ramp"]["end"] * (len(stops) - 1)
+    i, f = int(pos), pos - int(pos)
+    rear = [round(a + (b - a) * f) for a, b in zip(stops[i], stops[i + 1], strict=True)]
+    assert colours[-1] == "rgb({},{},{})".format(*rear)
+    assert strokes["layout"]["yaxis"]["gridcolor"] == style["grid"]
+    shapes = _figure(page, "fig-brake")["layout"]["shapes"]
+    assert shapes and all(s["line"] == style["phase_marks"]["line"] for s in shapes)
+    (curve,) = _figure(page, "fig-fill-curves")["data"]
+    assert curve["line"]["color"] == style["run_colors"][0]

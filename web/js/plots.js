@@ -1,6 +1,8 @@
 // Plotly figures of a run, after the seed paper's figures (see docs/dashboard.md).
 // plotly.js is the copy the app serves at /vendor/plotly.min.js (window.Plotly).
 
+import PLOT_STYLE from "../plot-style.json" with { type: "json" };
+
 const FONT = {
   family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif",
   size: 12,
@@ -12,36 +14,18 @@ const CONFIG = {
   modeBarButtonsToRemove: ["lasso2d", "select2d"],
 };
 
-// viridis, sampled: front of the train dark blue, rear yellow, so the order reads at a glance
-const VIRIDIS = [
-  [68, 1, 84],
-  [72, 40, 120],
-  [62, 74, 137],
-  [49, 104, 142],
-  [38, 130, 142],
-  [31, 158, 137],
-  [53, 183, 121],
-  [109, 205, 89],
-  [180, 222, 44],
-  [253, 231, 37],
-];
-export const RUN_COLORS = [
-  "#1f77b4",
-  "#d62728",
-  "#2ca02c",
-  "#9467bd",
-  "#ff7f0e",
-  "#17becf",
-  "#8c564b",
-  "#e377c2",
-];
+// Colours, the train ramp and the phase marks are shared with the HTML report (app/report.py
+// reads the same file), so a run's figures look alike in both.
+export const STYLE = PLOT_STYLE;
+export const RUN_COLORS = STYLE.run_colors;
+const RAMP = STYLE.train_ramp.stops;
 
 export function trainColor(k, n) {
-  const x = n <= 1 ? 0 : (k / (n - 1)) * 0.9; // stop before the palest yellow
-  const pos = x * (VIRIDIS.length - 1);
-  const i = Math.min(Math.floor(pos), VIRIDIS.length - 2);
+  const x = n <= 1 ? 0 : (k / (n - 1)) * STYLE.train_ramp.end;
+  const pos = x * (RAMP.length - 1);
+  const i = Math.min(Math.floor(pos), RAMP.length - 2);
   const f = pos - i;
-  const c = VIRIDIS[i].map((v, j) => Math.round(v + (VIRIDIS[i + 1][j] - v) * f));
+  const c = RAMP[i].map((v, j) => Math.round(v + (RAMP[i + 1][j] - v) * f));
   return `rgb(${c.join(",")})`;
 }
 
@@ -59,12 +43,12 @@ function baseLayout(title, xtitle, ytitle, extra = {}) {
     title: { text: title, font: { size: 14 }, x: 0.01, xanchor: "left" },
     font: FONT,
     margin: { l: 62, r: 12, t: 36, b: 44 },
-    xaxis: { title: { text: xtitle }, zeroline: false, gridcolor: "#e4e7eb" },
+    xaxis: { title: { text: xtitle }, zeroline: false, gridcolor: STYLE.grid },
     yaxis: {
       title: { text: ytitle },
       zeroline: true,
-      zerolinecolor: "#9aa5b1",
-      gridcolor: "#e4e7eb",
+      zerolinecolor: STYLE.zero_line,
+      gridcolor: STYLE.grid,
     },
     hovermode: "closest",
     legend: { font: { size: 10 }, tracegroupgap: 0 },
@@ -82,11 +66,7 @@ function draw(el, traces, layout) {
 
 /** Vertical lines at the braking phases (summary.phases; paper: 0.9 s, 4.5 s, 5.4 s). */
 export function phaseMarks(phases) {
-  const marks = [
-    ["wave_at_last_vehicle_s", "wave at last"],
-    ["first_full_pressure_s", "first full"],
-    ["all_full_pressure_s", "all full"],
-  ].filter(([key]) => phases && Number.isFinite(phases[key]));
+  const marks = STYLE.phase_marks.marks.filter(([key]) => phases && Number.isFinite(phases[key]));
   return {
     shapes: marks.map(([key]) => ({
       type: "line",
@@ -96,7 +76,7 @@ export function phaseMarks(phases) {
       x1: phases[key],
       y0: 0,
       y1: 1,
-      line: { color: "#7b8794", width: 1, dash: "dot" },
+      line: STYLE.phase_marks.line,
     })),
     annotations: marks.map(([key, label], j) => ({
       xref: "x",
@@ -107,7 +87,7 @@ export function phaseMarks(phases) {
       showarrow: false,
       xanchor: "left",
       yanchor: "top",
-      font: { size: 10, color: "#52606d" },
+      font: { size: 10, color: STYLE.phase_marks.label_color },
       bgcolor: "rgba(255,255,255,0.75)",
     })),
   };
@@ -163,7 +143,7 @@ export function plotMaxBars(el, couplings, which) {
     x: couplings.map((c) => String(c.index)),
     y,
     name: compression ? "max compression" : "max tension",
-    marker: { color: compression ? "#2f6fb2" : "#c2452d" },
+    marker: { color: STYLE.bars[which] },
     // value labels as in the paper's bar charts, while they still fit
     text: y.length <= 24 ? y.map((v) => v.toFixed(1)) : undefined,
     textposition: "outside",
@@ -198,7 +178,7 @@ export function plotLoop(el, { t, stroke, force, name, trange }) {
     x: stroke,
     y: force,
     name,
-    line: { width: 1, color: "rgba(47,111,178,0.45)" },
+    line: { width: 1, color: STYLE.loop_line },
     marker: {
       size: 3,
       color: t,
@@ -216,7 +196,7 @@ export function plotLoop(el, { t, stroke, force, name, trange }) {
     "force [kN]  (< 0 compression)",
   );
   layout.xaxis.zeroline = true;
-  layout.xaxis.zerolinecolor = "#9aa5b1";
+  layout.xaxis.zerolinecolor = STYLE.zero_line;
   return draw(el, [trace], layout);
 }
 
@@ -284,7 +264,7 @@ export function plotGradient(el, segments) {
         mode: "lines",
         x,
         y,
-        line: { color: "#52606d", width: 2 },
+        line: { color: STYLE.profile_line, width: 2 },
         hovertemplate: "%{x:.0f} m: %{y:.1f} ‰<extra></extra>",
       },
     ],

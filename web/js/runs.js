@@ -2,7 +2,7 @@
 
 import { api, links, wireDownload } from "./api.js";
 import { clear, fmt, fmtDate, h, slug, toast } from "./dom.js";
-import { plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
+import { STYLE, plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 const POLL_MS = 600;
@@ -690,11 +690,13 @@ function renderResults(body, ctx) {
   const end = t.length ? t[t.length - 1] : 0;
   // the paper's figures show the braking phases and the rebound after them (0–10 s for
   // its train): open on that window, scaled to when the last brake is full (the HTML
-  // report uses the same rule: app/report.py, time_window_s)
+  // report uses the same rule and numbers: app/report.py, time_window_s)
   const phases = s.phases || {};
   const allFull = Number(phases.all_full_pressure_s);
-  const window = Math.max(10, Math.ceil(Number.isFinite(allFull) ? allFull * 1.8 : 10));
-  const xrange = end > 1.3 * window ? [0, window] : undefined;
+  const tw = STYLE.time_window;
+  const scaled = Number.isFinite(allFull) ? allFull * tw.all_full_factor : tw.min_s;
+  const window = Math.max(tw.min_s, Math.ceil(scaled));
+  const xrange = end > tw.whole_run_factor * window ? [0, window] : undefined;
   const windowButtons = [
     [`0–${window} s`, [0, window]],
     [`0–${2 * window} s`, [0, 2 * window]],
