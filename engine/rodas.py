@@ -110,6 +110,11 @@ def rodas_advance(
     """Integrate from t towards t_stop with Rodas4, returning early after ``max_attempts``
     step attempts or past ``t_report``; returns (status, t, h). Y and ctrl (the step
     controller's memory) are updated.
+
+    counters[C_EVALS] counts the calls of `evaluate`: one at the start of each call, five
+    per step attempt (stages 2-6; stage 1 is f at the step's start), one at the end of each
+    accepted step (f1, which is the next step's first stage) and one more after a step that
+    landed on a corner (the right limit there, where f jumps).
     """
     n = vehicles.shape[0]
     N = Y.shape[0]

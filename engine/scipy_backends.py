@@ -16,6 +16,7 @@ from scipy import integrate, sparse
 
 from engine.motion import evaluate, jacobian_matrix
 from engine.steps import (
+    C_EVALS,
     C_REJECTED,
     C_SAMPLES,
     H_FIRST_S,
@@ -54,7 +55,11 @@ def integrate_scipy(run: Run, method: str, progress: Progress | None) -> str:
     ft_buf = np.empty(N)
     work = np.zeros((3, n + 1))
 
+    # nfev counts every call of fun: scipy's own (its nfev) plus the bookkeeping's end-point
+    # evaluations (one at t = 0 and one per accepted step). The calls of evaluate for the
+    # Jacobian are not counted: scipy counts those as njev.
     def fun(t: float, Y: np.ndarray) -> np.ndarray:
+        run.counters[C_EVALS] += 1
         dY = np.empty(N)
         evaluate(t, Y, False, *args, dY, jac_buf, ft_buf, work)
         return dY

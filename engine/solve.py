@@ -14,7 +14,7 @@ hands (Y0, f0, Y1, f1) to `engine.steps.accept_step`, which
   vehicle is below 0.01 m/s (bisection on the interpolant), which ends the run.
 
 It books them into the arrays of an `engine.steps.Run`, which `engine.result.build_result`
-turns into the Result.
+turns into the Result, and counts the evaluations of the right-hand side (``nfev``).
 
 Backends
 --------
@@ -46,7 +46,7 @@ from engine.motion import build_train
 from engine.result import Result, build_result
 from engine.rodas import integrate_compiled
 from engine.scipy_backends import integrate_scipy
-from engine.steps import C_REJECTED, C_SAMPLES, C_STEPS, Progress, Run, SimulationError
+from engine.steps import C_EVALS, C_REJECTED, C_SAMPLES, C_STEPS, Progress, Run, SimulationError
 
 __all__ = ["SimulationError", "simulate", "simulate_many", "warm_up"]
 
@@ -107,6 +107,7 @@ def simulate(
             "rtol": run.rtol,
             "steps": int(run.counters[C_STEPS]),
             "rejected_steps": int(run.counters[C_REJECTED]),
+            "nfev": int(run.counters[C_EVALS]),
             "wall_s": wall,
         },
         ended_by=ending,

@@ -29,6 +29,11 @@ class SolverInfo(_Doc):
     rtol: float = Field(0, description="relative tolerance used [-]")
     steps: int = Field(0, description="accepted steps")
     rejected_steps: int = Field(0, description="steps rejected by the error control")
+    nfev: int = Field(
+        0,
+        description="evaluations of the right-hand side (all stages and step ends, rejected "
+        "steps included; scipy paths: scipy's own plus one per accepted step and one at t = 0)",
+    )
     wall_s: float = Field(0, description="computing time [s]")
 
 

@@ -27,7 +27,7 @@ SUMMARY_KEYS = {
 SUMMARY_EXTRA = {"ended_by", "max_deceleration_time_s"}  # documented additions
 PHASE_KEYS = {"wave_at_last_vehicle_s", "first_full_pressure_s", "all_full_pressure_s"}
 SOLVER_KEYS = {"method", "rtol", "steps", "wall_s"}
-SOLVER_EXTRA = {"rejected_steps"}
+SOLVER_EXTRA = {"rejected_steps", "nfev"}
 COUPLING_KEYS = {
     "index",
     "between",
