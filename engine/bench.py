@@ -1,7 +1,8 @@
 """`ltdsim bench`: wall time and accuracy of the solvers on the cases of docs/performance.md.
 
 Each case runs several times after a warm-up run; the figure is the median wall time of
-`engine.simulate` (the kernel's own `wall_s` plus building the train and the result).
+`engine.simulate` (the run's own `wall_s`, which covers building the train and integrating,
+plus building the result).
 Accuracy is the largest deviation of any coupling's compression or tension peak from a run
 of the scipy Radau path at a 100x tighter tolerance, relative to that peak (peaks below 1 %
 of the run's largest peak, compression or tension, are compared against that 1 % instead, so that a near-zero peak
