@@ -13,8 +13,9 @@ hands (Y0, f0, Y1, f1) to `engine.steps.accept_step`, which
 - finds the lead vehicle's stop and, for ``end: standstill``, the time at which every
   vehicle is below 0.01 m/s (bisection on the interpolant), which ends the run.
 
-It books them into the arrays of an `engine.steps.Run`, which `engine.result.build_result`
-turns into the Result, and counts the evaluations of the right-hand side (``nfev``).
+It books them into the arrays of an `engine.steps.Run`, in which the backend also counts
+its steps and its evaluations of the right-hand side (``nfev``); `engine.result.build_result`
+turns those arrays into the Result.
 
 Backends
 --------

@@ -5,10 +5,6 @@ A backend integrates; after every accepted step [t0, t0 + h] it hands (Y0, f0, Y
 `engine.solve`). The arrays are plain numpy, indexed by the slot names below, so that the
 compiled kernel (`engine.rodas`) fills them without leaving numba and `engine.result` reads
 them by name.
-
-`Run` lives here rather than beside a backend because it is the other half of this
-contract: it allocates the arrays `accept_step` fills (sized by the slots below), sets the
-tolerances every backend uses and books t = 0 before any backend starts.
 """
 
 from __future__ import annotations
