@@ -137,8 +137,13 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     summary = page.locator("#summary-panel")
     distance = result["summary"]["stopping_distance_m"]
     assert f"{distance:,.1f} m" in summary.inner_text()
-    worst = max(couplings, key=lambda c: c["max_compression_kn"])
-    assert f"device {worst['index']}" in page.locator("#fig-worst-compression").inner_text()
+    # (the service's choice of the worst device, engine.result.worst_couplings: the page
+    # shows it and chooses nothing itself)
+    worst = api.get(f"/simulations/{run_id}").json()["worst"]
+    for which in ("compression", "tension"):
+        box = page.locator(f"#fig-worst-{which}").inner_text()
+        assert f"{worst[which]['kn']:,.1f} kN" in box
+        assert f"device {worst[which]['index']} (" in box
     # the paper's phase times are quoted for the paper's train, with why they differ
     hint = page.locator("#paper-phases")
     assert hint.inner_text() == "(paper: 0.9 / 4.5 / 5.4 s)"
@@ -148,10 +153,10 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     page.goto(f"{server.base_url}/#/runs")
     listed = page.locator(f'tr[data-run-id="{run_id}"]')
     for which in ("compression", "tension"):
-        top = max(couplings, key=lambda c: c[f"max_{which}_kn"])
+        top = worst[which]
         cell = listed.locator(f'[data-worst="{which}"]')
         page.wait_for_function("el => !el.textContent.includes('…')", arg=cell.element_handle())
-        assert cell.inner_text() == f"{top[f'max_{which}_kn']:,.1f} kN · device {top['index']}"
+        assert cell.inner_text() == f"{top['kn']:,.1f} kN · device {top['index']}"
     shot(page, "runs")
     page.goto("about:blank")
     page.goto(f"{server.base_url}/#/runs/{run_id}")
@@ -314,6 +319,15 @@ def test_compare_two_wave_speeds(page, server, api, console, shot):
     lines = plot_data(page, "plot-compare-series")
     assert len(lines) == 2 and all(len(line["x"]) > 100 for line in lines)
     assert "brake_system.wave_speed_m_s" in page.locator("#compare-table").inner_text()
+    # the worst devices are the service's (the run's `worst`), and the series shown by
+    # default is the first run's worst compression device
+    worst = [api.get(f"/simulations/{run_id}").json()["worst"] for run_id in (fast, slow)]
+    for which in ("compression", "tension"):
+        cells = page.locator("#compare-table tr", has_text=f"worst {which}").locator("td")
+        assert cells.all_inner_texts() == [
+            f"{w[which]['kn']:,.1f} kN (device {w[which]['index']})" for w in worst
+        ]
+    assert page.locator("#compare-device").input_value() == str(worst[0]["compression"]["index"])
     console.assert_clean()
 
 

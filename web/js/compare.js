@@ -4,6 +4,7 @@ import { api } from "./api.js";
 import { clear, fmt, h, toast } from "./dom.js";
 import { describePath, parsePath } from "./model.js";
 import { plotCompareBars, plotCompareLines } from "./plots.js";
+import { servedWorst } from "./runs.js";
 
 const MAX_POINTS = 1500;
 
@@ -150,10 +151,7 @@ export async function mountCompare(root, ids) {
     runs[k].label = label;
   });
   const nDevices = Math.max(...runs.map((r) => r.result.couplings.length));
-  const worst = runs[0].result.couplings.reduce(
-    (a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a),
-    null,
-  );
+  const worst = servedWorst(runs[0].run, runs[0].result).compression;
   const quantity = h(
     "select",
     { id: "compare-quantity", "aria-label": "quantity" },
@@ -179,13 +177,6 @@ export async function mountCompare(root, ids) {
       h("th", { scope: "row", title }, label),
       runs.map((r) => h("td", { class: "num" }, f(r))),
     );
-  const worstC = (r) =>
-    r.result.couplings.reduce(
-      (a, c) => (!a || c.max_compression_kn > a.max_compression_kn ? c : a),
-      null,
-    );
-  const worstT = (r) =>
-    r.result.couplings.reduce((a, c) => (!a || c.max_tension_kn > a.max_tension_kn ? c : a), null);
   clear(root).append(
     h(
       "section",
@@ -224,14 +215,12 @@ export async function mountCompare(root, ids) {
             row("stopping time", (r) => fmt(r.result.summary.stopping_time_s, 2, "s")),
             row("simulated time", (r) => fmt(r.result.summary.end_time_s, 2, "s")),
             row("max deceleration", (r) => fmt(r.result.summary.max_deceleration_m_s2, 2, "m/s²")),
-            row("worst compression", (r) => {
-              const c = worstC(r);
-              return c ? `${fmt(c.max_compression_kn, 1, "kN")} (device ${c.index})` : "—";
-            }),
-            row("worst tension", (r) => {
-              const c = worstT(r);
-              return c ? `${fmt(c.max_tension_kn, 1, "kN")} (device ${c.index})` : "—";
-            }),
+            ["compression", "tension"].map((which) =>
+              row(`worst ${which}`, (r) => {
+                const w = servedWorst(r.run, r.result)[which];
+                return w ? `${fmt(w.kn, 1, "kN")} (device ${w.index})` : "—";
+              }),
+            ),
             diffs.fields
               .slice(0, MAX_FIELD_ROWS)
               .map((d) =>

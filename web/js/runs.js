@@ -28,10 +28,13 @@ function statusBadge(status) {
   return h("span", { class: `badge status-${status}` }, status);
 }
 
-function worstOf(couplings, key) {
-  let best = null;
-  for (const c of couplings || []) if (!best || c[key] > best[key]) best = c;
-  return best;
+/**
+ * The worst compression and tension as the service chose them (engine.result.worst_couplings,
+ * the one home of that rule): {compression: {kn, index, time_s}, tension: ...}, each null
+ * for a train without couplings. Served with the result and with the run alike.
+ */
+export function servedWorst(run, result) {
+  return (result && result.worst) || (run && run.worst) || { compression: null, tension: null };
 }
 
 // ------------------------------------------------------------------ the list of runs
@@ -468,8 +471,11 @@ function loadPaperPreset() {
 
 function summaryPanel({ id, run, result, consist, paper }) {
   const s = result.summary || {};
-  const comp = worstOf(result.couplings, "max_compression_kn");
-  const tens = worstOf(result.couplings, "max_tension_kn");
+  const worst = servedWorst(run, result);
+  const between = (w) => {
+    const c = (result.couplings || []).find((x) => x.index === w.index);
+    return c && c.between ? ` (${c.between.join("–")})` : "";
+  };
   const phases = s.phases || {};
   const solver = s.solver || {};
   const warnings = s.warnings || [];
@@ -533,22 +539,16 @@ function summaryPanel({ id, run, result, consist, paper }) {
             "fig-stopping",
           ),
       fig("Max deceleration", fmt(s.max_deceleration_m_s2, 2, "m/s²")),
-      comp
-        ? fig(
-            "Worst compression",
-            fmt(comp.max_compression_kn, 1, "kN"),
-            `device ${comp.index} (${(comp.between || []).join("–")}) at ${fmt(comp.max_compression_time_s, 2, "s")}`,
-            "fig-worst-compression",
-          )
-        : null,
-      tens
-        ? fig(
-            "Worst tension",
-            fmt(tens.max_tension_kn, 1, "kN"),
-            `device ${tens.index} (${(tens.between || []).join("–")}) at ${fmt(tens.max_tension_time_s, 2, "s")}`,
-            "fig-worst-tension",
-          )
-        : null,
+      ["compression", "tension"].map((which) => {
+        const w = worst[which];
+        if (!w) return null;
+        return fig(
+          `Worst ${which}`,
+          fmt(w.kn, 1, "kN"),
+          `device ${w.index}${between(w)} at ${fmt(w.time_s, 2, "s")}`,
+          `fig-worst-${which}`,
+        );
+      }),
       fig(
         "Energy balance residual",
         Number.isFinite(residual) ? residual.toExponential(2) : "—",
@@ -662,7 +662,7 @@ function couplingTable(result) {
 }
 
 function renderResults(body, ctx) {
-  const { id, result, series, consist, openEditorWith } = ctx;
+  const { id, run, result, series, consist, openEditorWith } = ctx;
   const s = result.summary || {};
   const t = series.t_s || [];
   const plot = (plotId, label) =>
@@ -675,7 +675,7 @@ function renderResults(body, ctx) {
   const elTens = plot("plot-max-tension", "max tension force per device");
   const elLoop = plot("plot-loop", "force-stroke loop of one device");
   const couplings = result.couplings || [];
-  const worst = worstOf(couplings, "max_compression_kn");
+  const worst = servedWorst(run, result).compression;
   const deviceSelect = h(
     "select",
     { id: "loop-device", "aria-label": "device for the force–stroke loop" },
