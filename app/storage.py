@@ -17,10 +17,12 @@ from typing import Any
 import numpy as np
 
 import engine
+from engine.result import COUPLING_SERIES, VEHICLE_SERIES
 
 SERIES_FORMAT = "npz-v1"
-COUPLING_QUANTITIES = ("stroke_mm", "force_kn")
-VEHICLE_QUANTITIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+# the series' layout is the engine's (engine.result); storage keeps it under these names
+COUPLING_QUANTITIES = COUPLING_SERIES
+VEHICLE_QUANTITIES = VEHICLE_SERIES
 _ENGINE_DIR = Path(engine.__file__).resolve().parent
 
 

@@ -26,6 +26,18 @@ from engine.steps import (
 
 RESULT_SCHEMA_VERSION = 1
 
+# The layout of the series (MODEL.md §8): besides ``t_s``, one row per coupling of each of
+# these, and one row per vehicle of each of those. Storage, the series endpoint and the
+# service's size limit read it from here.
+COUPLING_SERIES = ("stroke_mm", "force_kn")
+VEHICLE_SERIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+
+
+def series_values(n_vehicles: int, samples: int) -> int:
+    """How many numbers the series of a train of `n_vehicles` holds over `samples` times."""
+    per_sample = len(COUPLING_SERIES) * max(n_vehicles - 1, 0) + len(VEHICLE_SERIES) * n_vehicles
+    return samples * per_sample
+
 
 @dataclass
 class Result:
@@ -151,13 +163,16 @@ def build_result(
     fade = np.clip(speed / BRAKE_REGULARISATION_M_S, -1.0, 1.0)
     brake_force = brakes.max_force_n[:, None] * fraction * fade
     forces = coupling_forces(strokes, rates, train.couplings) if nc else np.zeros((0, times.size))
-    series = {
-        "t_s": times,
-        "stroke_mm": strokes * 1e3,
-        "force_kn": forces * 1e-3,
+    by_coupling = {"stroke_mm": strokes * 1e3, "force_kn": forces * 1e-3}
+    by_vehicle = {
         "speed_kmh": speed * 3.6,
         "brake_force_kn": brake_force * 1e-3,
         "cylinder_fraction": fraction,
+    }
+    series = {
+        "t_s": times,
+        **{key: by_coupling[key] for key in COUPLING_SERIES},
+        **{key: by_vehicle[key] for key in VEHICLE_SERIES},
     }
 
     # ----- energy balance (MODEL.md §5)

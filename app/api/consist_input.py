@@ -16,6 +16,7 @@ from fastapi import HTTPException, Request, status
 
 import engine
 from engine.consist import format_path
+from engine.result import series_values
 
 
 class ConsistRejected(Exception):
@@ -108,7 +109,7 @@ def validate(
             )
         )
     samples = math.floor(consist.t_end_s / scenario.output_interval_s) + 1
-    values = samples * (2 * (n - 1) + 3 * n)
+    values = series_values(n, samples)
     if values > max_series_values:
         problems.append(
             issue(
