@@ -23,7 +23,8 @@ from app import __version__, db
 from app.api.consist_input import ConsistRejected, as_detail
 from app.api.deps import get_client
 from app.api.routes import health, presets, simulations
-from app.jobs.executor import Executor, make_executor
+from app.jobs.executor import Executor
+from app.jobs.factory import make_executor
 from app.jobs.manager import RunManager
 from app.schemas import ConsistModel, ResultModel
 from app.settings import Settings

@@ -1,9 +1,12 @@
 """The Dask backend: runs go to a ``distributed`` cluster (``LTDSIM_EXECUTOR=dask``).
 
 The service connects one ``distributed.Client`` to ``LTDSIM_DASK_SCHEDULER`` and submits
-one task per run. The task (`run_on_worker`) needs only ``engine`` and ``distributed`` on
-the worker: it travels *by value* (cloudpickle, see `bind_worker_task`), so a worker never
-imports ``app`` (no web stack, no database driver, no settings).
+one task per run. The task (`run_on_worker`, computing the run with app.jobs.task as the
+process pool does) needs only ``engine`` and ``distributed`` on the worker: it travels *by
+value* (cloudpickle, see `bind_worker_task`), so a worker never imports ``app`` (no web
+stack, no database driver, no settings). The validated ``engine.Consist`` is the task's
+argument, pickled into the task itself: about 30 kB for the 101 vehicles of the
+freight-100 preset, too little to be worth a scatter (each run's consist is used once).
 
 Progress: the task's progress callback logs structured events on a topic of this executor
 (``Worker.log_event``); the scheduler forwards them to the client's topic subscription, and
@@ -25,7 +28,6 @@ worker is free again within one progress interval.
 from __future__ import annotations
 
 import contextlib
-import importlib
 import itertools
 import logging
 import queue
@@ -46,82 +48,59 @@ from app.jobs.executor import (
     ProgressCallback,
     RunCancelled,
     RunFailed,
-    RunInvalid,
-    RunSolverError,
     RunTimeout,
     WorkerCrashed,
+    failure,
 )
+from app.jobs.task import TaskStopped, load_task, run_task, throttled
 
 if TYPE_CHECKING:
-    from app.settings import Settings
+    import engine
 
 log = logging.getLogger("ltdsim.dask")
 
-# Ship the worker-side functions by value: workers need `engine` and `distributed` only.
+# Ship the worker-side functions, and the task code they call, by value: workers need
+# `engine` and `distributed` only.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
+cloudpickle.register_pickle_by_value(sys.modules[run_task.__module__])
 
-# Progress is sent at most this often per run, so a fast run does not flood the scheduler.
-PROGRESS_EVERY_S = 0.2
 _SUPERVISE_EVERY_S = 0.25
 _CLUSTER_REFRESH_S = 2.0
 _CONNECT_TIMEOUT_S = 60.0
-_ERRORS: dict[str, type[RunFailed]] = {"invalid": RunInvalid, "solver": RunSolverError}
 
 
 # ---- worker side (pickled by value; imports nothing from app) -------------------------------
 
 
-class TaskCancelled(Exception):
-    """Raised from the progress callback to stop a run whose task was cancelled."""
+def run_on_worker(task_spec: str, run_id: str, consist: engine.Consist, topic: str) -> tuple:
+    """Compute one run on a Dask worker: app.jobs.task's outcome, ``("done", payload)`` or
+    ``("error", kind, message)``.
 
-
-def run_on_worker(task_spec: str, run_id: str, consist: dict, topic: str) -> tuple:
-    """Compute one run on a Dask worker.
-
-    Returns ``("done", result)`` with the engine's `Result`, or ``("error", kind, message)``
-    with kind ``invalid`` (engine.ConsistError), ``solver`` (engine.SimulationError) or
-    ``internal``. Progress goes out as events ``{"run_id", "key", "fraction", "worker"}``
-    on ``topic``, starting with fraction 0.0.
+    Progress goes out as events ``{"run_id", "key", "fraction", "worker"}`` on ``topic``,
+    starting with fraction 0.0; a progress call that finds the task cancelled stops it.
     """
-    import traceback
-
-    import engine
-
     worker = distributed.get_worker()
     key = worker.get_current_task()
-    module_name, _, function_name = task_spec.partition(":")
-    task = getattr(importlib.import_module(module_name), function_name or "simulate")
-    last_sent = time.monotonic()
 
     def send(fraction: float) -> None:
         event = {"run_id": run_id, "key": key, "fraction": fraction, "worker": worker.address}
         worker.log_event(topic, event)
 
-    def progress(fraction: float) -> None:
-        nonlocal last_sent
+    def still_wanted() -> None:
         task_state = worker.state.tasks.get(key)
         if task_state is None or task_state.state in ("cancelled", "released", "forgotten"):
-            raise TaskCancelled(run_id)
-        now = time.monotonic()
-        if now - last_sent >= PROGRESS_EVERY_S:
-            last_sent = now
-            send(float(fraction))
+            raise TaskStopped(run_id)
 
     send(0.0)
-    try:
-        return ("done", task(consist, progress=progress))
-    except TaskCancelled:
-        return ("error", "cancelled", "cancelled")
-    except engine.ConsistError as exc:
-        return ("error", "invalid", str(exc))
-    except engine.SimulationError as exc:
-        return ("error", "solver", f"simulation failed: {exc}")
-    except Exception as exc:  # noqa: BLE001 - reported as the run's error text
-        detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-        return ("error", "internal", f"internal error in the Dask worker: {detail}")
+    return run_task(
+        load_task(task_spec),
+        consist,
+        throttled(send, check=still_wanted),
+        where="the Dask worker",
+    )
 
 
-def bind_worker_task(task_spec: str, topic: str) -> Callable[[str, dict], tuple]:
+def bind_worker_task(task_spec: str, topic: str) -> Callable[[str, engine.Consist], tuple]:
     """`run_on_worker` for one executor, as the callable it submits: ``run(run_id, consist)``.
 
     A closure on purpose: ``distributed`` first tries the standard pickle, which would send
@@ -129,7 +108,7 @@ def bind_worker_task(task_spec: str, topic: str) -> Callable[[str, dict], tuple]
     it fall back to cloudpickle, which sends this module's functions by value.
     """
 
-    def run(run_id: str, consist: dict) -> tuple:
+    def run(run_id: str, consist: engine.Consist) -> tuple:
         return run_on_worker(task_spec, run_id, consist, topic)
 
     return run
@@ -207,7 +186,7 @@ class DaskExecutor:
     def submit(
         self,
         run_id: str,
-        consist: dict[str, Any],
+        consist: engine.Consist,
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,
@@ -350,7 +329,7 @@ class DaskExecutor:
                     self._finish(job, result=outcome[1])
                 else:
                     _, kind, message = outcome
-                    self._finish(job, error=_ERRORS.get(kind, RunFailed)(message))
+                    self._finish(job, error=failure(kind, message))
             elif status == "error":
                 self._finish(job, error=self._describe_error(job, dask_future.exception()))
             else:  # cancelled by the scheduler: it restarted or lost this client
@@ -393,14 +372,3 @@ class DaskExecutor:
             if not dask_future.done():
                 dask_future.cancel()  # the worker's next progress call stops the computation
             dask_future.release()
-
-
-def make_executor(settings: Settings) -> DaskExecutor:
-    """The backend for ``LTDSIM_EXECUTOR=dask`` (app.jobs.executor.make_executor calls this)."""
-    if not settings.dask_scheduler:
-        raise RuntimeError("LTDSIM_EXECUTOR=dask needs LTDSIM_DASK_SCHEDULER=tcp://host:port")
-    return DaskExecutor(
-        settings.dask_scheduler,
-        run_timeout_s=settings.run_timeout_s,
-        task=settings.worker_task,
-    )

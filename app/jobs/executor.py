@@ -1,22 +1,23 @@
-"""The one interface through which the service runs simulations, and how a backend is chosen.
+"""The one interface through which the service runs simulations.
 
 Executor interface
 ------------------
 A backend is any object with these methods (see `Executor`)::
 
-    submit(run_id: str, consist: dict, on_progress: Callable[[float], None],
+    submit(run_id: str, consist: engine.Consist, on_progress: Callable[[float], None],
            *, priority: int = 10) -> concurrent.futures.Future
     cancel(run_id: str) -> bool
     info() -> dict
     shutdown() -> None
 
-- ``submit`` queues one run of ``consist`` (MODEL.md §6 JSON, already validated by
-  ``engine.parse_consist``) and returns at once. The future resolves to the engine's
-  ``Result`` or to the dict of ``Result.to_dict(series=True)``; app.storage.split_output
-  takes either. On failure it raises a `RunFailed` subclass: `RunInvalid` (the engine
-  rejected the consist), `RunSolverError` (engine.SimulationError), `RunTimeout` (longer
-  than the backend's time limit, ``settings.run_timeout_s``), `WorkerCrashed` (the process
-  computing it died), `RunCancelled` (``cancel`` was called); anything else is a bug.
+- ``submit`` queues one run of ``consist`` (validated in the service by
+  ``engine.parse_consist``; the worker does not parse it again) and returns at once. The
+  future resolves to the engine's ``Result`` or to the dict of
+  ``Result.to_dict(series=True)``; app.storage.split_output takes either. On failure it
+  raises a `RunFailed` subclass: `RunInvalid` (the engine rejected the consist),
+  `RunSolverError` (engine.SimulationError), `RunTimeout` (longer than the backend's time
+  limit, ``settings.run_timeout_s``), `WorkerCrashed` (the process computing it died),
+  `RunCancelled` (``cancel`` was called); anything else is a bug.
 - ``on_progress(fraction)`` is called with 0.0 when a worker starts the run (the service
   marks it ``running`` then) and with fractions up to 1.0 while it runs, from any thread.
   It must be cheap; the service throttles its database writes itself.
@@ -29,10 +30,12 @@ A backend is any object with these methods (see `Executor`)::
   the service marks nothing failed at shutdown, it re-queues unfinished runs at start-up.
 
 Backends: ``process`` (app.jobs.process_pool, the default) and ``dask``
-(app.jobs.dask_executor, selected by ``LTDSIM_EXECUTOR=dask``, imported only then; it
-provides ``make_executor(settings)`` or a class ``DaskExecutor(settings)``). The
-worker side needs only ``engine``: the task is ``settings.worker_task`` (default
-``engine:simulate``), called as ``task(consist, progress=callback)``.
+(app.jobs.dask_executor); app.jobs.factory picks one from the settings. Both compute a
+run with app.jobs.task, which needs only ``engine``: the task is ``settings.worker_task``
+(default ``engine:simulate``), called as ``task(consist, progress=callback)``.
+
+Imports: this module <- the backends <- app.jobs.factory <- app.main; the run manager
+needs only this module.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from concurrent.futures import Future
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
-    from app.settings import Settings
+    import engine
 
 ProgressCallback = Callable[[float], None]
 
@@ -51,9 +54,12 @@ PRIORITY_QUEUED = 10
 
 
 class RunFailed(Exception):
-    """A run did not produce a result; ``reason`` is the text the API shows."""
+    """A run did not produce a result; ``reason`` is the text the API shows.
 
-    kind = "failed"
+    ``kind`` names the failure in a task's ``("error", kind, message)`` (app.jobs.task).
+    """
+
+    kind = "internal"
 
     def __init__(self, reason: str):
         super().__init__(reason)
@@ -80,13 +86,24 @@ class RunCancelled(RunFailed):
     kind = "cancelled"
 
 
+_BY_KIND = {
+    error.kind: error
+    for error in (RunInvalid, RunSolverError, RunTimeout, WorkerCrashed, RunCancelled)
+}
+
+
+def failure(kind: str, message: str) -> RunFailed:
+    """The exception of a task's ``("error", kind, message)``; RunFailed for ``internal``."""
+    return _BY_KIND.get(kind, RunFailed)(message)
+
+
 class Executor(Protocol):
     """What the service needs from a backend (the module docstring has the details)."""
 
     def submit(
         self,
         run_id: str,
-        consist: dict[str, Any],
+        consist: engine.Consist,
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,
@@ -97,21 +114,3 @@ class Executor(Protocol):
     def info(self) -> dict[str, Any]: ...
 
     def shutdown(self) -> None: ...
-
-
-def make_executor(settings: Settings) -> Executor:
-    """The backend named by ``settings.executor`` (``LTDSIM_EXECUTOR``)."""
-    if settings.executor == "dask":
-        # Imported lazily: dask.distributed is heavy, and only this backend needs it.
-        import importlib
-
-        module = importlib.import_module("app.jobs.dask_executor")
-        factory = getattr(module, "make_executor", None) or module.DaskExecutor
-        return factory(settings)
-    from app.jobs.process_pool import ProcessExecutor
-
-    return ProcessExecutor(
-        workers=settings.pool_size,
-        run_timeout_s=settings.run_timeout_s,
-        task=settings.worker_task,
-    )

@@ -9,10 +9,15 @@ renews its lease every quarter of ``lease_timeout_s``, and at start-up and at ev
 heartbeat takes over the unfinished runs of instances that stopped or whose lease expired
 (`runs.claim_unfinished`); at every heartbeat it also stops its runs that were cancelled
 through another instance.
+
+Runs reach the executor as validated ``engine.Consist`` objects: the route validates a
+posted consist once; a stored one (re-queued after a restart, taken over from another
+instance) is validated here, and one the engine no longer accepts fails its run.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
 import time
@@ -22,8 +27,15 @@ from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
+import engine
 from app import runs
-from app.jobs.executor import PRIORITY_QUEUED, Executor, RunCancelled, RunFailed
+from app.jobs.executor import (
+    PRIORITY_QUEUED,
+    PRIORITY_SYNC,
+    Executor,
+    RunCancelled,
+    RunFailed,
+)
 from app.storage import split_output
 
 log = logging.getLogger("ltdsim.runs")
@@ -31,6 +43,10 @@ log = logging.getLogger("ltdsim.runs")
 # Progress writes per run: at most one per interval unless the fraction jumps this much.
 _PROGRESS_WRITE_S = 0.5
 _PROGRESS_WRITE_STEP = 0.05
+
+
+def _no_progress(_fraction: float) -> None:
+    """A synchronous run stores no progress: its caller waits for the answer."""
 
 
 class RunManager:
@@ -83,9 +99,12 @@ class RunManager:
     def _claim(self, *, own: bool) -> int:
         with self.sessions() as session:
             pending = runs.claim_unfinished(session, instance=self.instance_id, own=own)
-            consists = [(run.id, run.consist) for run in pending]
+            stored = [(run.id, run.consist) for run in pending]
         submitted = 0
-        for run_id, consist in consists:
+        for run_id, data in stored:
+            consist = self._revalidate(run_id, data)
+            if consist is None:
+                continue
             try:
                 self.submit(run_id, consist)
                 submitted += 1
@@ -94,6 +113,20 @@ class RunManager:
                 with self.sessions() as session:
                     runs.disown(session, run_id=run_id, instance=self.instance_id)
         return submitted
+
+    def _revalidate(self, run_id: str, data: Any) -> engine.Consist | None:
+        """The stored consist of a claimed run, validated; None, and the run failed, if
+        this engine no longer accepts it (it was stored by an older one)."""
+        try:
+            return engine.parse_consist(data)
+        except engine.ConsistError as exc:
+            reason = f"the stored consist is not valid for this version of the engine: {exc}"
+        except Exception as exc:  # noqa: BLE001 - a stored row no reader expected
+            reason = f"the stored consist could not be read: {type(exc).__name__}: {exc}"
+        with self.sessions() as session:
+            runs.store_failure(session, run_id=run_id, reason=reason)
+        log.warning("run %s failed: %s", run_id, reason)
+        return None
 
     def _heartbeat_loop(self) -> None:
         while not self._stop_heartbeat.wait(self.lease_timeout_s / 4.0):
@@ -126,7 +159,9 @@ class RunManager:
         if taken:
             log.info("took over %d run(s) of a stopped or silent instance", taken)
 
-    def submit(self, run_id: str, consist: dict[str, Any]) -> None:
+    def submit(self, run_id: str, consist: engine.Consist) -> None:
+        """Hand the stored run ``run_id`` of ``consist`` to the executor; its outcome is
+        stored when it ends."""
         future = self.executor.submit(
             run_id,
             consist,
@@ -137,7 +172,24 @@ class RunManager:
             self._active.add(run_id)
         future.add_done_callback(lambda done: self._on_done(run_id, done))
 
+    async def compute_now(self, consist: engine.Consist) -> Any:
+        """The executor's output for ``consist``, computed ahead of queued runs and stored
+        nowhere (POST /simulate). A caller that goes away (cancelled) frees the worker."""
+        job_id = f"sync-{runs.new_run_id()}"
+        future = self.executor.submit(job_id, consist, _no_progress, priority=PRIORITY_SYNC)
+        try:
+            return await asyncio.wrap_future(future)
+        except asyncio.CancelledError:
+            self.executor.cancel(job_id)
+            raise
+
+    def pool_info(self) -> dict[str, Any]:
+        """The executor's description for GET /health."""
+        return self.executor.info()
+
     def cancel(self, run_id: str) -> bool:
+        """Mark a queued or running run cancelled and stop its computation; False if it
+        was finished already."""
         with self.sessions() as session:
             stopped = runs.store_failure(
                 session, run_id=run_id, reason="cancelled by request", status="cancelled"

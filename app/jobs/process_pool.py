@@ -22,32 +22,33 @@ from concurrent.futures import Future
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.jobs.executor import (
     PRIORITY_QUEUED,
     ProgressCallback,
     RunCancelled,
     RunFailed,
-    RunInvalid,
-    RunSolverError,
     RunTimeout,
     WorkerCrashed,
+    failure,
 )
 from app.jobs.worker import worker_main
+
+if TYPE_CHECKING:
+    import engine
 
 log = logging.getLogger("ltdsim.pool")
 
 _POLL_S = 0.1
 _WARM_UP_LIMIT_S = 300.0
 _RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)
-_ERRORS: dict[str, type[RunFailed]] = {"invalid": RunInvalid, "solver": RunSolverError}
 
 
 @dataclass(eq=False)
 class _Job:
     run_id: str
-    consist: dict[str, Any]
+    consist: engine.Consist
     on_progress: ProgressCallback
     future: Future[Any] = field(default_factory=Future)
     cancel_requested: bool = False
@@ -210,8 +211,7 @@ class _Worker:
                 job.future.set_result(message[2])
                 return
             elif kind == "error":
-                error_type = _ERRORS.get(message[2], RunFailed)
-                self._fail(job, error_type(message[3]))
+                self._fail(job, failure(message[2], message[3]))
                 return
 
     def _crashed(self, job: _Job) -> None:
@@ -263,7 +263,7 @@ class ProcessExecutor:
     def submit(
         self,
         run_id: str,
-        consist: dict[str, Any],
+        consist: engine.Consist,
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,

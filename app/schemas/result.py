@@ -1,6 +1,7 @@
 """The result JSON (MODEL.md §8) as pydantic models, for the OpenAPI reference.
 
-The served JSON is the engine's ``Result.to_dict()`` unchanged; these models describe it.
+The served JSON is the engine's ``Result.to_dict()`` unchanged, plus ``worst`` where the
+service adds it (GET /simulations/{id}/result); these models describe it.
 """
 
 from __future__ import annotations
@@ -68,6 +69,21 @@ class CouplingMaxima(_Doc):
     friction_energy_kj: float = Field(description="energy dissipated by friction [kJ]")
 
 
+class WorstForce(BaseModel):
+    """The largest force of one kind over every coupling of a run."""
+
+    kn: float = Field(description="magnitude [kN]")
+    index: int = Field(description="coupling number (joins vehicle i and i+1)")
+    time_s: float | None = Field(None, description="when [s]")
+
+
+class WorstForces(BaseModel):
+    """The couplings ``engine.result.worst_couplings`` picks, as the API shows them."""
+
+    compression: WorstForce | None = Field(None, description="worst buffer force")
+    tension: WorstForce | None = Field(None, description="worst draw-gear force")
+
+
 class ResultModel(_Doc):
     """Result of one run (MODEL.md §8), without its series."""
 
@@ -76,3 +92,8 @@ class ResultModel(_Doc):
     schema_version: int = 1
     summary: Summary
     couplings: list[CouplingMaxima]
+    worst: WorstForces | None = Field(
+        None,
+        description="worst compression and tension of the run; added by the service to "
+        "GET /simulations/{id}/result (not part of the engine's result), null for one vehicle",
+    )

@@ -3,37 +3,35 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.schemas.result import Summary
+from app.schemas.result import Summary, WorstForce, WorstForces
+from engine.result import worst_couplings
+
+if TYPE_CHECKING:
+    from app.models import Run
 
 RunStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 
 
-class WorstForce(BaseModel):
-    """The largest force of one kind over every coupling of a run."""
-
-    kn: float = Field(description="magnitude [kN]")
-    index: int = Field(description="coupling number (joins vehicle i and i+1)")
-    time_s: float | None = Field(None, description="when [s]")
-
-
-class WorstForces(BaseModel):
-    compression: WorstForce | None = Field(None, description="worst buffer force")
-    tension: WorstForce | None = Field(None, description="worst draw-gear force")
-
-
-def worst_forces(couplings: list[dict[str, Any]]) -> WorstForces:
-    """The worst compression and tension among a result's couplings (a non-empty list)."""
-    worst = {}
-    for kind in ("compression", "tension"):
-        top = max(couplings, key=lambda c: c[f"max_{kind}_kn"])
-        worst[kind] = WorstForce(
-            kn=top[f"max_{kind}_kn"], index=top["index"], time_s=top[f"max_{kind}_time_s"]
+def worst_forces(couplings: list[dict[str, Any]] | None) -> WorstForces | None:
+    """The worst compression and tension among a result's couplings, by the engine's rule
+    (`engine.result.worst_couplings`); None before the run has succeeded and for a train
+    of one vehicle, which has no coupling."""
+    if not couplings:
+        return None
+    forces = {
+        kind: WorstForce(
+            kn=coupling[f"max_{kind}_kn"],
+            index=coupling["index"],
+            time_s=coupling[f"max_{kind}_time_s"],
         )
-    return WorstForces(**worst)
+        for kind, coupling in worst_couplings(couplings).items()
+        if coupling is not None  # None only for a train without couplings, excluded above
+    }
+    return WorstForces(**forces)
 
 
 class RunPublic(BaseModel):
@@ -57,6 +55,14 @@ class RunPublic(BaseModel):
     worst: WorstForces | None = Field(
         None, description="worst compression and tension of the run, once it has succeeded"
     )
+
+
+def run_public(run: Run) -> dict[str, Any]:
+    """A stored run as GET /simulations/{id} shows it, ``worst`` computed as it is served
+    (so runs stored before it existed show it too)."""
+    public = RunPublic.model_validate(run)
+    public.worst = worst_forces(run.couplings)
+    return public.model_dump(mode="json")
 
 
 class RunCreated(RunPublic):

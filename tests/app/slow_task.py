@@ -1,6 +1,7 @@
 """A worker task for the pool tests: the real engine, slowed down or crashing on request.
 
-``LTDSIM_WORKER_TASK=tests.app.slow_task:simulate``. The consist's ``name`` (which the
+``LTDSIM_WORKER_TASK=tests.app.slow_task:simulate``. Like every task it is given the
+validated ``engine.Consist``, never JSON. The consist's ``name`` (which the
 physics ignores) says what to do: ``"slow 3"`` spreads the run over about 3 s of wall time
 (the engine's own progress callbacks wait), ``"crash"`` ends the worker process with
 ``os._exit(3)`` halfway through, ``"solver error"`` raises engine.SimulationError as a
@@ -17,8 +18,8 @@ from typing import Any
 import engine
 
 
-def simulate(consist: dict[str, Any], progress: Callable[[float], None] | None = None) -> Any:
-    name = str(consist.get("name", ""))
+def simulate(consist: engine.Consist, progress: Callable[[float], None] | None = None) -> Any:
+    name = consist.name
     if name == "solver error":
         raise engine.SimulationError("step size fell below 1e-14 s at t = 0.5 s (test)")
     delay_s = float(name.split()[1]) if name.startswith("slow ") else 0.0
@@ -34,3 +35,12 @@ def simulate(consist: dict[str, Any], progress: Callable[[float], None] | None =
             progress(fraction)
 
     return engine.simulate(consist, progress=slowed)
+
+
+def received(consist: engine.Consist, progress: Callable[[float], None] | None = None) -> Any:
+    """What the worker was handed, instead of a result: its type and train."""
+    return {
+        "type": f"{type(consist).__module__}.{type(consist).__qualname__}",
+        "vehicles": consist.n_vehicles,
+        "name": consist.name,
+    }

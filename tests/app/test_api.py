@@ -16,6 +16,7 @@ import pytest
 
 import engine
 from engine import presets
+from engine.result import worst_couplings
 from tests.app.conftest import small_consist, submit, wait_for
 
 API = "/api/v1"
@@ -81,6 +82,14 @@ def test_paper_preset_served_maxima_equal_the_engine(client: httpx.Client) -> No
         "time_s": squeeze["max_compression_time_s"],
     }
     assert (run["worst"]["compression"]["index"], run["worst"]["tension"]["index"]) == (7, 7)
+    # The result names them too, by the engine's one rule (engine.result.worst_couplings).
+    assert served["worst"] == run["worst"]
+    tug = worst_couplings(expected["couplings"])["tension"]
+    assert served["worst"]["tension"] == {
+        "kn": tug["max_tension_kn"],
+        "index": tug["index"],
+        "time_s": tug["max_tension_time_s"],
+    }
 
 
 def test_identical_consist_reuses_the_stored_result(client: httpx.Client) -> None:
@@ -201,17 +210,12 @@ def test_unknown_preset_and_delete_are_404(client: httpx.Client) -> None:
     assert "paper" in [p["name"] for p in client.get(f"{API}/presets").json()]
 
 
-def test_report_is_html_or_501_without_the_module(client: httpx.Client) -> None:
+def test_report_is_html(client: httpx.Client) -> None:
     run = wait_for(client, submit(client, small_consist(3, speed_kmh=70.0))["id"])
     response = client.get(f"{API}/simulations/{run['id']}/report")
-    try:
-        import app.report  # noqa: F401
-    except ModuleNotFoundError:
-        assert response.status_code == 501
-        assert "app.report" in response.json()["detail"]
-    else:
-        assert response.status_code == 200, response.text
-        assert response.headers["content-type"].startswith("text/html")
+    assert response.status_code == 200, response.text
+    assert response.headers["content-type"].startswith("text/html")
+    assert f"run {run['id']}" in response.text
 
 
 def test_dashboard_plotly_and_openapi(client: httpx.Client) -> None:

@@ -3,7 +3,8 @@
 The cluster's workers are separate processes that cannot import ``app`` (a preload blocks
 it), so every test here also shows that a worker needs only the engine. The scheduler
 allows one lost worker per task (``allowed-failures: 1``): a run whose worker is killed
-once is retried and succeeds; killed twice, it fails with a clear reason.
+once is retried and succeeds; killed twice, it fails with a clear reason. The executor is
+handed the validated ``engine.Consist`` (as the service hands it), which travels in the task.
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ import httpx
 import numpy as np
 import pytest
 from distributed import LocalCluster
+from distributed.protocol import pickle as dask_pickle
 
 import engine
-from app.jobs.dask_executor import DaskExecutor, make_executor
-from app.jobs.executor import RunCancelled, RunInvalid, RunTimeout, WorkerCrashed
+from app.jobs.dask_executor import DaskExecutor, bind_worker_task
+from app.jobs.executor import RunCancelled, RunSolverError, RunTimeout, WorkerCrashed
+from app.jobs.factory import make_executor
 from app.jobs.process_pool import ProcessExecutor
 from app.settings import Settings
 from app.storage import split_output
@@ -36,18 +39,18 @@ PRELOAD = Path(__file__).with_name("no_app_on_workers.py")
 LONG_RUN_VEHICLES = 165
 
 
-def wave_speed_variants(count: int) -> list[dict]:
+def wave_speed_variants(count: int) -> list[engine.Consist]:
     """The paper preset with the braking wave at 150, 160, ... m/s (distinct results)."""
     consists = []
     for number in range(count):
         consist = engine.presets.load("paper")
         consist["brake_system"]["wave_speed_m_s"] = 150.0 + 10.0 * number
         consist["name"] = f"paper, wave {150 + 10 * number} m/s"
-        consists.append(consist)
+        consists.append(engine.parse_consist(consist))
     return consists
 
 
-def long_consist() -> dict:
+def long_consist_json() -> dict:
     consist = engine.presets.load("paper")
     vehicles = consist["vehicles"]
     consist["vehicles"] = [
@@ -55,6 +58,10 @@ def long_consist() -> dict:
         for i in range(LONG_RUN_VEHICLES)
     ]
     return consist
+
+
+def long_consist() -> engine.Consist:
+    return engine.parse_consist(long_consist_json())
 
 
 def comparable(output) -> tuple[dict, dict[str, np.ndarray]]:
@@ -266,11 +273,27 @@ def test_a_run_over_its_time_limit_fails_with_timeout(cluster, settled):
         strict.shutdown()
 
 
-def test_engine_errors_are_not_retried(settled):
-    consist = engine.presets.load("paper")
-    consist["vehicles"][3]["mass_t"] = -5
-    with pytest.raises(RunInvalid, match=r"vehicles\[3\]\.mass_t"):
-        settled.submit("invalid", consist, lambda fraction: None).result(timeout=30)
+def test_engine_errors_are_not_retried(cluster, settled):
+    failing = DaskExecutor(cluster.scheduler_address, task="tests.app.slow_task:simulate")
+    try:
+        consist = engine.presets.load("paper")
+        consist["name"] = "solver error"  # tests.app.slow_task raises engine.SimulationError
+        # Comes back as a value, the run's own error: not retried as a lost worker would be.
+        future = failing.submit("solver-error", engine.parse_consist(consist), lambda f: None)
+        with pytest.raises(RunSolverError, match="simulation failed: step size fell below"):
+            future.result(timeout=30)
+    finally:
+        failing.shutdown()
+
+
+def test_a_task_is_small_enough_to_send_with_its_consist():
+    """The consist goes as the task's argument, not scattered ahead: for the 101 vehicles
+    of freight-100 the task (function by value and consist) is about 36 kB, far below
+    what makes Dask warn of a large graph (megabytes)."""
+    consist = engine.parse_consist(engine.presets.load("freight-100"))
+    task = bind_worker_task("engine:simulate", "ltdsim-progress-test")
+    size = len(dask_pickle.dumps(task)) + len(dask_pickle.dumps(consist))
+    assert size < 100_000, size
 
 
 def test_info_describes_the_cluster(settled):
@@ -284,14 +307,12 @@ def test_info_describes_the_cluster(settled):
 
 
 def test_settings_select_the_dask_backend(cluster, monkeypatch):
-    from app.jobs.executor import make_executor as make_configured_executor
-
     monkeypatch.setenv("LTDSIM_EXECUTOR", "dask")
     monkeypatch.setenv("LTDSIM_DASK_SCHEDULER", cluster.scheduler_address)
-    backend = make_configured_executor(Settings())
+    backend = make_executor(Settings())
     try:
         assert isinstance(backend, DaskExecutor)
-        paper = engine.presets.load("paper")
+        paper = engine.parse_consist(engine.presets.load("paper"))
         output = backend.submit("via-settings", paper, lambda fraction: None).result(timeout=60)
         assert comparable(output)[0] == comparable(engine.simulate(paper))[0]
     finally:
@@ -307,7 +328,7 @@ def test_the_service_on_dask_shows_progress_and_the_result(cluster, settled, tmp
     """`ltdsim serve` with LTDSIM_EXECUTOR=dask: GET /simulations/{id} shows the progress
     moving while the cluster computes, then the same maxima as the engine here."""
     env = {"LTDSIM_EXECUTOR": "dask", "LTDSIM_DASK_SCHEDULER": cluster.scheduler_address}
-    consist = long_consist()
+    consist = long_consist_json()
     with ServerProcess(tmp_path, env=env, wait_for_workers=False) as server:
         api = f"{server.base_url}/api/v1"
         with httpx.Client(base_url=api, timeout=30) as client:

@@ -2,29 +2,20 @@
 
 from __future__ import annotations
 
-import asyncio
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.responses import HTMLResponse, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-import engine
-from app import runs
+from app import runs, service
 from app import series as series_view
-from app.api.consist_input import ConsistRejected, as_detail, decode_json, read_body, validate
+from app.api.consist_input import decode_json, read_body
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
-from app.jobs.executor import (
-    PRIORITY_SYNC,
-    RunFailed,
-    RunInvalid,
-    RunTimeout,
-)
+from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
-from app.schemas.runs import ValidationProblem, ValidationReport, worst_forces
-from app.settings import Settings
-from app.storage import split_output
+from app.schemas.runs import ValidationProblem, ValidationReport, run_public
 
 router = APIRouter(tags=["simulations"])
 
@@ -43,22 +34,6 @@ _REJECTED = {
     },
 }
 _NOT_FOUND = {404: {"description": "no such run"}}
-
-
-def _public(run: Run) -> dict[str, Any]:
-    public = RunPublic.model_validate(run)
-    public.worst = worst_forces(run.couplings) if run.couplings else None
-    return public.model_dump(mode="json")
-
-
-def _validate_for_queue(data: Any, settings: Settings) -> engine.Consist:
-    """The engine's checks and the limits of POST /simulations (also POST /validate's)."""
-    return validate(
-        data,
-        max_vehicles=settings.max_vehicles,
-        max_simulated_s=settings.max_simulated_s,
-        max_series_values=settings.max_series_values,
-    )
 
 
 def _run_or_404(session: SessionDep, run_id: str) -> Run:
@@ -95,27 +70,22 @@ async def create_simulation(
 ) -> dict[str, Any]:
     """Queue a run of the posted consist; poll the URL in ``Location`` for its progress."""
     data = decode_json(await read_body(request, settings.max_body_bytes))
-    _validate_for_queue(data, settings)
-
-    def create() -> Run:
-        with manager.sessions() as session:
-            if runs.count_unfinished(session, client=client) >= settings.max_concurrent_per_client:
-                raise HTTPException(
-                    status.HTTP_429_TOO_MANY_REQUESTS,
-                    f"this client already has {settings.max_concurrent_per_client} queued or "
-                    "running simulations (LTDSIM_MAX_CONCURRENT_PER_CLIENT); wait for one to finish",
-                )
-            run = runs.create_run(
-                session, consist=data, client=client, reuse=reuse, owner=manager.instance_id
-            )
-        if run.status == "queued":
-            manager.submit(run.id, data)
-        return run
-
-    run = await run_in_threadpool(create)
+    consist = service.consist_for_queue(data=data, settings=settings)
+    try:
+        run = await run_in_threadpool(
+            service.create_simulation,
+            manager=manager,
+            settings=settings,
+            data=data,
+            consist=consist,
+            client=client,
+            reuse=reuse,
+        )
+    except service.TooManyRuns as exc:
+        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(exc)) from None
     url = f"{request.app.state.api_prefix}/simulations/{run.id}"
     response.headers["Location"] = url
-    return {**_public(run), "url": url}
+    return {**run_public(run), "url": url}
 
 
 @router.post(
@@ -133,12 +103,8 @@ async def validate_consist(
     the dashboard calls it as the engineer types): ``valid``, the problems by path, and the
     warnings a run would carry.
     """
-    try:
-        data = decode_json(await read_body(request, settings.max_body_bytes))
-        consist = _validate_for_queue(data, settings)
-    except ConsistRejected as rejected:
-        return {"valid": False, "detail": as_detail(rejected.issues), "warnings": []}
-    return {"valid": True, "detail": [], "warnings": engine.input_warnings(consist)}
+    body = await read_body(request, settings.max_body_bytes)
+    return service.validation_report(body=body, settings=settings)
 
 
 @router.get("/simulations", response_model=RunList)
@@ -151,7 +117,7 @@ def list_simulations(
     """Stored runs, newest first."""
     items, total = runs.list_runs(session, limit=limit, offset=offset)
     return {
-        "items": [_public(run) for run in items],
+        "items": [run_public(run) for run in items],
         "total": total,
         "limit": limit,
         "offset": offset,
@@ -161,7 +127,7 @@ def list_simulations(
 @router.get("/simulations/{run_id}", response_model=RunPublic, responses=_NOT_FOUND)
 def get_simulation(run_id: str, session: SessionDep, _client: ClientDep) -> dict[str, Any]:
     """A run's status, progress (0..1 while running), error and timestamps."""
-    return _public(_run_or_404(session, run_id))
+    return run_public(_run_or_404(session, run_id))
 
 
 @router.delete(
@@ -174,10 +140,8 @@ def delete_simulation(
 ) -> Any:
     """Cancel a queued or running run (200, status cancelled) or delete a finished one (204)."""
     run = _run_or_404(session, run_id)
-    if run.status in ("queued", "running") and manager.cancel(run_id):
-        session.expire_all()
-        return _public(_run_or_404(session, run_id))
-    runs.delete_run(session, run_id=run_id)
+    if service.cancel_or_delete(session=session, manager=manager, run=run):
+        return run_public(_run_or_404(session, run_id))
     return Response(status_code=status.HTTP_204_NO_CONTENT)
 
 
@@ -204,43 +168,11 @@ def get_simulation_result(
     _client: ClientDep,
     series: Annotated[bool, Query(description="include the full series (MODEL.md §8)")] = False,
 ) -> dict[str, Any]:
-    """Summary and per-coupling maxima (MODEL.md §8), the JSON ``ltdsim simulate`` prints."""
+    """Summary and per-coupling maxima (MODEL.md §8), the JSON ``ltdsim simulate`` prints,
+    and the worst compression and tension (``worst``)."""
     run = _run_or_404(session, run_id)
     _succeeded_or_409(run)
-    result: dict[str, Any] = {
-        "schema_version": 1,
-        "summary": run.summary,
-        "couplings": run.couplings,
-    }
-    if series:
-        result["series"] = {name: values.tolist() for name, values in runs.run_series(run).items()}
-    return result
-
-
-def _selection(
-    run: Run,
-    *,
-    quantities: str | None,
-    couplings: str | None,
-    vehicles: str | None,
-    max_points: int | None,
-) -> dict[str, Any]:
-    stored = runs.run_series(run)
-    if not stored:
-        raise HTTPException(status.HTTP_409_CONFLICT, f"simulation {run.id} has no stored series")
-    try:
-        return series_view.select(
-            stored,
-            quantities=quantities,
-            couplings=couplings,
-            vehicles=vehicles,
-            max_points=max_points,
-        )
-    except series_view.SelectionError as exc:
-        raise HTTPException(
-            status.HTTP_422_UNPROCESSABLE_CONTENT,
-            [{"loc": ["query", exc.param], "path": exc.param, "msg": str(exc)}],
-        ) from None
+    return service.stored_result(run=run, series=series)
 
 
 @router.get(
@@ -285,9 +217,21 @@ def get_simulation_series(
     _succeeded_or_409(run)
     if max_points is None:
         max_points = 2000 if format == "json" else 0
-    selection = _selection(
-        run, quantities=quantities, couplings=couplings, vehicles=vehicles, max_points=max_points
-    )
+    try:
+        selection = service.series_selection(
+            run=run,
+            quantities=quantities,
+            couplings=couplings,
+            vehicles=vehicles,
+            max_points=max_points,
+        )
+    except service.NoSeries as exc:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
+    except series_view.SelectionError as exc:
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            [{"loc": ["query", exc.param], "path": exc.param, "msg": str(exc)}],
+        ) from None
     if format == "csv":
         return StreamingResponse(
             series_view.iter_csv(selection),
@@ -300,29 +244,16 @@ def get_simulation_series(
 @router.get(
     "/simulations/{run_id}/report",
     response_class=HTMLResponse,
-    responses={
-        **_NOT_FOUND,
-        409: {"description": "not succeeded (yet)"},
-        501: {"description": "no report module"},
-    },
+    responses={**_NOT_FOUND, 409: {"description": "not succeeded (yet)"}},
 )
 def get_simulation_report(run_id: str, session: SessionDep, _client: ClientDep) -> HTMLResponse:
     """A self-contained HTML report of a succeeded run (app.report)."""
     run = _run_or_404(session, run_id)
     _succeeded_or_409(run)
     try:
-        from app.report import build_report_html
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("app.report", "app"):
-            raise
-        raise HTTPException(
-            status.HTTP_501_NOT_IMPLEMENTED,
-            "the HTML report is not available in this installation (app.report is missing)",
-        ) from None
-    selection = _selection(run, quantities=None, couplings=None, vehicles=None, max_points=2000)
-    result = {"schema_version": 1, "summary": run.summary, "couplings": run.couplings}
-    html = build_report_html(_public(run), run.consist, result, series_view.to_json(selection))
-    return HTMLResponse(html)
+        return HTMLResponse(service.report_html(run=run))
+    except service.NoSeries as exc:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
 
 
 @router.post(
@@ -348,27 +279,12 @@ async def simulate_now(
     through POST /simulations. The run takes a worker of the pool ahead of queued runs.
     """
     data = decode_json(await read_body(request, settings.max_body_bytes))
-    validate(
-        data,
-        max_vehicles=min(settings.sync_max_vehicles, settings.max_vehicles),
-        max_simulated_s=min(settings.sync_max_simulated_s, settings.max_simulated_s),
-        max_series_values=settings.max_series_values,
-        limit_names=("LTDSIM_SYNC_MAX_VEHICLES", "LTDSIM_SYNC_MAX_SIMULATED_S"),
-    )
-    job_id = f"sync-{runs.new_run_id()}"
-    future = manager.executor.submit(job_id, data, lambda _fraction: None, priority=PRIORITY_SYNC)
+    consist = service.consist_for_now(data=data, settings=settings)
     try:
-        output = await asyncio.wrap_future(future)
-    except asyncio.CancelledError:
-        manager.executor.cancel(job_id)  # the client went away: free the worker
-        raise
+        return await service.simulate_now(manager=manager, consist=consist, series=series)
     except RunInvalid as exc:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.reason) from None
     except RunTimeout as exc:
         raise HTTPException(status.HTTP_504_GATEWAY_TIMEOUT, exc.reason) from None
     except RunFailed as exc:
         raise HTTPException(status.HTTP_500_INTERNAL_SERVER_ERROR, exc.reason) from None
-    result, arrays = split_output(output)
-    if series:
-        result["series"] = {name: values.tolist() for name, values in arrays.items()}
-    return result

@@ -1,0 +1,181 @@
+"""What the API does, as plain functions with keyword-only arguments.
+
+The routes (app.api.routes) translate HTTP to one of these calls and its answer, or its
+exception, back to HTTP; everything else a request causes happens here: the service
+limits on a consist, the per-client quota, creating and submitting a run, the synchronous
+run, cancelling, and the views of a stored result. Database access goes through app.runs,
+computing through the run manager (app.jobs.manager).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+import engine
+from app import runs
+from app import series as series_view
+from app.api.consist_input import ConsistRejected, as_detail, decode_json, validate
+from app.jobs.manager import RunManager
+from app.models import UNFINISHED, Run
+from app.report import build_report_html
+from app.schemas.runs import run_public, worst_forces
+from app.settings import Settings
+from app.storage import split_output
+
+
+class TooManyRuns(Exception):
+    """The client has ``limit`` queued or running runs already."""
+
+    def __init__(self, limit: int):
+        super().__init__(
+            f"this client already has {limit} queued or running simulations "
+            "(LTDSIM_MAX_CONCURRENT_PER_CLIENT); wait for one to finish"
+        )
+        self.limit = limit
+
+
+class NoSeries(Exception):
+    """A succeeded run without stored series (none of this service's runs, but a row of
+    another writer may be one)."""
+
+    def __init__(self, run_id: str):
+        super().__init__(f"simulation {run_id} has no stored series")
+
+
+# ---- consists
+
+
+def consist_for_queue(*, data: Any, settings: Settings) -> engine.Consist:
+    """``data`` validated by the engine and within the limits of POST /simulations; raises
+    ConsistRejected naming every problem."""
+    return validate(
+        data,
+        max_vehicles=settings.max_vehicles,
+        max_simulated_s=settings.max_simulated_s,
+        max_series_values=settings.max_series_values,
+    )
+
+
+def consist_for_now(*, data: Any, settings: Settings) -> engine.Consist:
+    """``data`` validated by the engine and within the tighter limits of POST /simulate."""
+    return validate(
+        data,
+        max_vehicles=min(settings.sync_max_vehicles, settings.max_vehicles),
+        max_simulated_s=min(settings.sync_max_simulated_s, settings.max_simulated_s),
+        max_series_values=settings.max_series_values,
+        limit_names=("LTDSIM_SYNC_MAX_VEHICLES", "LTDSIM_SYNC_MAX_SIMULATED_S"),
+    )
+
+
+def validation_report(*, body: bytes, settings: Settings) -> dict[str, Any]:
+    """What POST /simulations would say of ``body``, as POST /validate answers it: valid,
+    every problem by path, and the warnings a run of it would carry."""
+    try:
+        consist = consist_for_queue(data=decode_json(body), settings=settings)
+    except ConsistRejected as rejected:
+        return {"valid": False, "detail": as_detail(rejected.issues), "warnings": []}
+    return {"valid": True, "detail": [], "warnings": engine.input_warnings(consist)}
+
+
+# ---- runs
+
+
+def create_simulation(
+    *,
+    manager: RunManager,
+    settings: Settings,
+    data: dict[str, Any],
+    consist: engine.Consist,
+    client: str,
+    reuse: bool,
+) -> Run:
+    """Store a run of ``data`` (the consist JSON as posted, kept as is) and hand
+    ``consist`` (its validation, `consist_for_queue`) to the workers, unless an identical
+    consist's result is reused. Blocks on the database: call it off the event loop.
+
+    Raises TooManyRuns when the client is at LTDSIM_MAX_CONCURRENT_PER_CLIENT.
+    """
+    with manager.sessions() as session:
+        if runs.count_unfinished(session, client=client) >= settings.max_concurrent_per_client:
+            raise TooManyRuns(settings.max_concurrent_per_client)
+        run = runs.create_run(
+            session, consist=data, client=client, reuse=reuse, owner=manager.instance_id
+        )
+    if run.status == "queued":
+        manager.submit(run.id, consist)
+    return run
+
+
+async def simulate_now(
+    *, manager: RunManager, consist: engine.Consist, series: bool
+) -> dict[str, Any]:
+    """The result JSON of ``consist`` computed now, ahead of queued runs, stored nowhere;
+    with ``series``, its series as lists. Raises the executor's RunFailed subclasses."""
+    result, arrays = split_output(await manager.compute_now(consist))
+    if series:
+        result["series"] = _as_lists(arrays)
+    return result
+
+
+def cancel_or_delete(*, session: Session, manager: RunManager, run: Run) -> bool:
+    """Cancel ``run`` if it is queued or running (True), else delete it (False): a DELETE
+    that arrives as the run finishes deletes it. ``session`` sees the cancellation."""
+    if run.status in UNFINISHED and manager.cancel(run.id):
+        session.expire_all()
+        return True
+    runs.delete_run(session, run_id=run.id)
+    return False
+
+
+# ---- a succeeded run's result
+
+
+def stored_result(*, run: Run, series: bool = False) -> dict[str, Any]:
+    """The result JSON of a succeeded run (MODEL.md §8) and its ``worst`` couplings,
+    chosen as it is served so that runs stored before ``worst`` existed have it too."""
+    worst = worst_forces(run.couplings)
+    result: dict[str, Any] = {
+        "schema_version": 1,
+        "summary": run.summary,
+        "couplings": run.couplings,
+        "worst": worst.model_dump(mode="json") if worst is not None else None,
+    }
+    if series:
+        result["series"] = _as_lists(runs.run_series(run))
+    return result
+
+
+def series_selection(
+    *,
+    run: Run,
+    quantities: str | None,
+    couplings: str | None,
+    vehicles: str | None,
+    max_points: int | None,
+) -> dict[str, Any]:
+    """The stored series of a succeeded run, selected and down-sampled without losing a
+    peak (app.series); raises NoSeries, or series.SelectionError naming the parameter."""
+    stored = runs.run_series(run)
+    if not stored:
+        raise NoSeries(run.id)
+    return series_view.select(
+        stored, quantities=quantities, couplings=couplings, vehicles=vehicles, max_points=max_points
+    )
+
+
+def report_html(*, run: Run) -> str:
+    """The self-contained HTML report of a succeeded run (app.report), its plots from the
+    series down-sampled to 2000 points; raises NoSeries."""
+    selection = series_selection(
+        run=run, quantities=None, couplings=None, vehicles=None, max_points=2000
+    )
+    return build_report_html(
+        run_public(run), run.consist, stored_result(run=run), series_view.to_json(selection)
+    )
+
+
+def _as_lists(arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    return {name: values.tolist() for name, values in arrays.items()}
