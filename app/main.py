@@ -22,7 +22,7 @@ from fastapi.staticfiles import StaticFiles
 from app import __version__, db
 from app.api.consist_input import ConsistRejected, as_detail
 from app.api.deps import get_client
-from app.api.routes import health, presets, simulations
+from app.api.routes import health, presets, schemas, simulations
 from app.jobs.executor import Executor
 from app.jobs.factory import make_executor
 from app.jobs.manager import RunManager
@@ -129,6 +129,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     api.include_router(health.router)
     protected = [Depends(get_client)]
     api.include_router(presets.router, dependencies=protected)
+    api.include_router(schemas.router, dependencies=protected)
     api.include_router(simulations.router)  # each route takes the client dependency itself
     app.include_router(api)
 

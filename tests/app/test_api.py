@@ -17,6 +17,7 @@ import pytest
 import engine
 from engine import presets
 from engine.result import worst_couplings
+from engine.schema import consist_json_schema
 from tests.app.conftest import small_consist, submit, wait_for
 
 API = "/api/v1"
@@ -458,3 +459,91 @@ def test_service_limits_name_the_field(client: httpx.Client) -> None:
     response = client.post(f"{API}/simulations", json=huge)
     assert response.status_code == 413
     assert "LTDSIM_MAX_BODY_BYTES" in response.json()["detail"]
+
+
+# --------------------------------------------------------------------------- the consist's schema
+
+
+_JSON_TYPES = {dict: "object", list: "array", str: "string", bool: "boolean", type(None): "null"}
+
+
+def _resolve(schema: dict[str, Any], instance: Any, root: dict[str, Any]) -> dict[str, Any]:
+    """``schema`` with its ``$ref`` followed and an ``anyOf`` narrowed to the option of
+    ``instance``'s JSON type."""
+    while "$ref" in schema:
+        schema = root["$defs"][schema["$ref"].rsplit("/", 1)[-1]]
+    kind = _JSON_TYPES.get(type(instance), "number")
+    for option in schema.get("anyOf", []):
+        option = _resolve(option, instance, root)
+        if option.get("type") == kind or (kind == "number" and option.get("type") == "integer"):
+            return option
+    return schema
+
+
+def _fields_outside(instance: Any, schema: dict[str, Any], root: dict[str, Any], path: str) -> list:
+    """Paths of ``instance`` the schema has no property for, or whose number it bounds out."""
+    schema = _resolve(schema, instance, root)
+    if isinstance(instance, dict) and "properties" in schema:
+        missing = [f"{path}.{key}" for key in instance if key not in schema["properties"]]
+        return missing + [
+            problem
+            for key, value in instance.items()
+            if key in schema["properties"]
+            for problem in _fields_outside(value, schema["properties"][key], root, f"{path}.{key}")
+        ]
+    if isinstance(instance, list) and "items" in schema:
+        return [
+            problem
+            for number, item in enumerate(instance)
+            for problem in _fields_outside(item, schema["items"], root, f"{path}[{number}]")
+        ]
+    if isinstance(instance, int | float) and not isinstance(instance, bool):
+        within = (
+            schema.get("minimum", -math.inf) <= instance <= schema.get("maximum", math.inf)
+            and schema.get("exclusiveMinimum", -math.inf) < instance
+            and instance < schema.get("exclusiveMaximum", math.inf)
+        )
+        if not within:
+            return [f"{path} = {instance} out of bounds"]
+    return []
+
+
+def test_the_consist_schema_is_the_engines(client: httpx.Client) -> None:
+    response = client.get(f"{API}/schemas/consist")
+    assert response.status_code == 200
+    assert response.headers["content-type"] == "application/json"
+    assert response.headers["cache-control"] == "no-cache"
+    assert re.fullmatch(r'"[0-9a-f]{32}"', response.headers["etag"])
+    # Through JSON both ways: tuples become lists, as in any client.
+    assert response.json() == json.loads(json.dumps(consist_json_schema()))
+
+
+def test_the_consist_schema_describes_every_field_of_the_presets(client: httpx.Client) -> None:
+    """Without a JSON Schema validator (none is a dependency): every key of each shipped
+    consist, at any depth, is a property where the schema says, its number in bounds."""
+    schema = client.get(f"{API}/schemas/consist").json()
+    vehicle = schema["$defs"]["Vehicle"]["properties"]
+    assert set(presets.load("paper")["vehicles"][0]) <= set(vehicle)
+    for name in presets.names():
+        assert _fields_outside(presets.load(name), schema, schema, name) == []
+    # The walk does see a field the schema lacks.
+    stray = copy.deepcopy(presets.load("paper"))
+    stray["vehicles"][2]["mass_kg"] = 80_000
+    stray["vehicles"][3]["mass_t"] = -5.0
+    assert _fields_outside(stray, schema, schema, "paper") == [
+        "paper.vehicles[2].mass_kg",
+        "paper.vehicles[3].mass_t = -5.0 out of bounds",
+    ]
+
+
+def test_the_consist_schema_is_revalidated_by_its_etag(client: httpx.Client) -> None:
+    first = client.get(f"{API}/schemas/consist")
+    etag = first.headers["etag"]
+    for tags in (etag, f"W/{etag}", f'"other", {etag}', "*"):
+        again = client.get(f"{API}/schemas/consist", headers={"If-None-Match": tags})
+        assert again.status_code == 304, tags
+        assert again.content == b""
+        assert again.headers["etag"] == etag
+        assert again.headers["cache-control"] == "no-cache"
+    changed = client.get(f"{API}/schemas/consist", headers={"If-None-Match": '"other"'})
+    assert changed.status_code == 200 and changed.content == first.content

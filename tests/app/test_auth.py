@@ -24,6 +24,7 @@ def app_settings(tmp_path_factory: pytest.TempPathFactory) -> Settings:
 ROUTES = [
     ("GET", "/presets"),
     ("GET", "/presets/paper"),
+    ("GET", "/schemas/consist"),
     ("GET", "/simulations"),
     ("POST", "/simulations"),
     ("POST", "/simulate"),
