@@ -76,15 +76,14 @@ def run_on_worker(task_spec: str, run_id: str, consist: engine.Consist, topic: s
     """Compute one run on a Dask worker: app.jobs.task's outcome, ``("done", payload)`` or
     ``("error", kind, message)``.
 
-    Progress goes out as events ``{"run_id", "key", "fraction", "worker"}`` on ``topic``,
+    Progress goes out as events ``{"run_id", "key", "fraction"}`` on ``topic``,
     starting with fraction 0.0; a progress call that finds the task cancelled stops it.
     """
     worker = distributed.get_worker()
     key = worker.get_current_task()
 
     def send(fraction: float) -> None:
-        event = {"run_id": run_id, "key": key, "fraction": fraction, "worker": worker.address}
-        worker.log_event(topic, event)
+        worker.log_event(topic, {"run_id": run_id, "key": key, "fraction": fraction})
 
     def still_wanted() -> None:
         task_state = worker.state.tasks.get(key)
@@ -125,7 +124,6 @@ class _Job:
     dask_future: distributed.Future | None = None
     future: Future[Any] = field(default_factory=Future)
     started_at: float | None = None  # monotonic time of the current attempt's start
-    worker: str | None = None
     attempts: int = 0
 
 
@@ -277,7 +275,6 @@ class DaskExecutor:
         fraction = float(message["fraction"])
         if fraction == 0.0:  # an attempt starts (a retry after a lost worker starts anew)
             job.started_at = time.monotonic()
-            job.worker = message.get("worker")
             job.attempts += 1
             if job.attempts == 1 and not job.future.set_running_or_notify_cancel():
                 return  # its caller cancelled it; _on_caller_cancel releases the task

@@ -314,15 +314,6 @@ class ProcessExecutor:
             "processes": workers,
         }
 
-    def wait_ready(self, timeout_s: float = 120.0) -> bool:
-        """Block until every worker has warmed up (tests and benchmarks use this)."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if all(worker.ready for worker in self._workers):
-                return True
-            time.sleep(0.05)
-        return False
-
     def shutdown(self) -> None:
         self.stopping.set()
         for _ in self._workers:
