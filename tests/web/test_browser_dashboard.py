@@ -568,10 +568,12 @@ def test_dotted_fill_curve_name_is_edited_and_used(page, server, api, console, s
     consist = api.get(f"/simulations/{run_id}/consist").json()
     assert consist["brake_system"]["fill_curves"]["UIC.P"]["points"][1] == [0.5, 0.6]
     # vehicle 1 starts braking at 0 s (valve vehicle): at 0.5 s its force is 0.6 B_max,
-    # B_max = μ m g = 0.11 · 120 t · 9.81 m/s² (the preset's P curve gives 0.22 B_max)
+    # B_max = μ m g = 0.11 · 120 t · g (the preset's P curve gives 0.22 B_max), with the
+    # engine's g as the schema serves it
+    g = api.get("/schemas/consist").json()["x-constants"]["g_m_s2"]
     (brake, *_) = plot_data(page, "plot-brake")
     k = min(range(len(brake["x"])), key=lambda j: abs(brake["x"][j] - 0.5))
-    assert brake["y"][k] == pytest.approx(0.6 * 0.11 * 120 * 9.81, rel=0.02)
+    assert brake["y"][k] == pytest.approx(0.6 * 0.11 * 120 * g, rel=0.02)
     console.assert_clean()
 
 

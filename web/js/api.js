@@ -81,6 +81,7 @@ export async function request(method, path, { params, body, signal } = {}) {
 
 export const api = {
   health: () => request("GET", "/health"),
+  consistSchema: () => request("GET", "/schemas/consist"),
   presets: () => request("GET", "/presets"),
   preset: (name) => request("GET", `/presets/${encodeURIComponent(name)}`),
   validate: (consist) => request("POST", "/validate", { body: consist }),

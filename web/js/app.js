@@ -2,9 +2,10 @@
 
 import { api, apiKey, onAuthProblem, setApiKey } from "./api.js";
 import { mountCompare } from "./compare.js";
-import { toast } from "./dom.js";
+import { clear, h, toast } from "./dom.js";
 import { mountEditor, rerender, setConsist } from "./editor.js";
 import { mountRun, mountRunList } from "./runs.js";
+import { ensureSchema } from "./schema.js";
 
 const views = {
   editor: document.getElementById("view-editor"),
@@ -22,10 +23,24 @@ function show(name, nav) {
   }
 }
 
-function openEditorWith(consist) {
-  setConsist(consist);
+/** The consist schema (defaults, bounds, units) the editor and compare views read; on
+ * failure (service down, an API key needed) the view says so and a later visit tries again. */
+async function schemaFor(view) {
+  try {
+    await ensureSchema();
+    return true;
+  } catch (err) {
+    const text = `Could not read the consist's schema from the service: ${err.message}`;
+    clear(view).append(h("div", { class: "card error-text" }, text));
+    return false;
+  }
+}
+
+async function openEditorWith(consist) {
+  const ready = await schemaFor(views.editor); // without it, the editor shows why
+  if (ready) setConsist(consist);
   location.hash = "#/editor";
-  toast("Train loaded into the editor");
+  if (ready) toast("Train loaded into the editor");
 }
 
 const actions = {
@@ -52,6 +67,7 @@ async function route() {
       await mountRunList(views.runs, actions);
     } else if (parts[0] === "compare") {
       show("compare", "compare");
+      if (!(await schemaFor(views.compare))) return;
       const ids = (new URLSearchParams(query || "").get("ids") || "").split(",").filter(Boolean);
       await mountCompare(views.compare, ids);
       if (ids.length < 2) {
@@ -61,6 +77,7 @@ async function route() {
       }
     } else {
       show("editor", "editor");
+      if (!(await schemaFor(views.editor))) return;
       if (!editorMounted) {
         editorMounted = true;
         await mountEditor(views.editor, actions);
@@ -108,11 +125,11 @@ onAuthProblem((status) => {
 async function health() {
   const el = document.getElementById("health");
   try {
-    const h = await api.health();
-    const ok = h.status === "ok" || h.status === "healthy" || h.ok === true;
-    el.textContent = ok ? "service ok" : `service: ${h.status || "?"}`;
+    const state = await api.health();
+    const ok = state.status === "ok" || state.status === "healthy" || state.ok === true;
+    el.textContent = ok ? "service ok" : `service: ${state.status || "?"}`;
     el.dataset.ok = ok ? "yes" : "no";
-    el.title = JSON.stringify(h, null, 1);
+    el.title = JSON.stringify(state, null, 1);
   } catch (err) {
     el.textContent = "service unreachable";
     el.dataset.ok = "no";
@@ -121,6 +138,7 @@ async function health() {
 }
 
 refreshKeyButton();
+ensureSchema().catch(() => {}); // fetched once, now; a view that needs it reports a failure
 window.addEventListener("hashchange", route);
 route();
 health();

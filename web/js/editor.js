@@ -6,8 +6,6 @@ import { api, ApiError } from "./api.js";
 import { parseFillCurveCsv, fillCurveToCsv } from "./csv.js";
 import { clear, h, saveJson, slug, toast, fmt } from "./dom.js";
 import {
-  VEHICLE_KINDS,
-  SOLVER_METHODS,
   clone,
   copiesOf,
   describePath,
@@ -15,6 +13,8 @@ import {
   emptyConsist,
   formatPath,
   getPath,
+  newFillCurve,
+  newGradientSegment,
   newVehicle,
   normalise,
   parsePath,
@@ -22,10 +22,10 @@ import {
   trainStats,
 } from "./model.js";
 import { plotFillCurves, plotGradient } from "./plots.js";
+import { choicesOf, constant, example, fieldInfo, rangeText, unitOf, withUnit } from "./schema.js";
 
 const DRAFT_KEY = "ltdsim.draft";
 const LOADED_KEY = "ltdsim.loaded"; // the draft's last loaded or saved state
-const G = 9.81;
 
 const state = {
   consist: null,
@@ -181,11 +181,6 @@ function vehicleNameInput(k) {
 
 // ------------------------------------------------------------------ inputs bound to paths
 
-function toNumber(raw) {
-  const x = Number(raw.replace(",", "."));
-  return Number.isFinite(x) ? x : raw; // a non-number goes to the service as typed
-}
-
 function readValue(el, kind) {
   if (kind === "bool") return el.checked;
   const raw = el.value.trim();
@@ -195,9 +190,9 @@ function readValue(el, kind) {
     case "num":
     case "num?":
     case "int":
-      return raw === "" ? null : toNumber(raw);
+      return raw === "" ? null : Number(raw); // a number input's value is a number or ""
     case "inherit":
-      return raw === "" ? undefined : toNumber(raw);
+      return raw === "" ? undefined : Number(raw);
     case "select?":
       return raw === "" ? undefined : el.value;
     case "select-null":
@@ -228,24 +223,32 @@ function field(path, kind, opts = {}) {
       ),
     );
   } else if (kind === "bool") {
-    el = h("input", { type: "checkbox", checked: value === undefined ? !!opts.default : !!value });
+    const absent = (fieldInfo(parts) || {}).default; // an absent flag means its default
+    el = h("input", { type: "checkbox", checked: value === undefined ? !!absent : !!value });
     el.dataset.path = path;
   } else {
-    // text inputs with a decimal keyboard: they show 2.8e6 or 1e-6 as typed and let a bad
-    // value through to the service, whose message then appears next to the field
-    const numeric = kind !== "text";
+    // a number's input has the schema's bounds as min and max, so the browser marks a value
+    // out of range as it is typed (:out-of-range); the service's message follows next to the
+    // field. Integers step by 1, other numbers by any amount (2.8e6 and 1e-6 are typed as is).
+    const info = kind === "text" ? null : fieldInfo(parts);
     el = h("input", {
-      type: "text",
+      type: info ? "number" : "text",
       placeholder: opts.placeholder,
       value: showValue(value),
       size: opts.size,
       class: opts.class,
-      inputmode: numeric ? "decimal" : undefined,
+      min: info ? info.min : undefined,
+      max: info ? info.max : undefined,
+      step: info ? (info.type === "integer" ? 1 : "any") : undefined,
     });
     el.dataset.path = path;
+    // a wheel over a focused number input would step its value while the page is scrolled:
+    // the field lets go of the focus instead, and the page scrolls
+    if (info) el.addEventListener("wheel", () => document.activeElement === el && el.blur());
   }
   if (opts.label) el.setAttribute("aria-label", opts.label);
-  if (opts.title) el.title = opts.title;
+  const hint = fieldHint(parts);
+  if (opts.title || hint) el.title = opts.title || hint;
   if (opts.id) el.id = opts.id;
   if (opts.disabled) el.disabled = true;
   const commit = () => {
@@ -257,6 +260,31 @@ function field(path, kind, opts = {}) {
   };
   el.addEventListener(kind === "bool" || kind.startsWith("select") ? "change" : "input", commit);
   return el;
+}
+
+/** A field's description and accepted range from the schema, for its tooltip. */
+function fieldHint(parts) {
+  const info = fieldInfo(parts);
+  if (!info) return "";
+  const range = rangeText(parts);
+  return [info.description, range ? `accepted: ${range}` : ""].filter(Boolean).join(" — ");
+}
+
+/** A table header cell for the field at `path`: its label with the schema's unit, and the
+ * field's description as the tooltip. */
+function headerFor(label, path) {
+  const parts = parsePath(path);
+  return h("th", { title: fieldHint(parts) || undefined }, withUnit(label, parts));
+}
+
+/** "Initial speed" -> "Initial speed [km/h]": a label with the unit of the field at `path`. */
+function labelFor(label, path) {
+  return withUnit(label, parsePath(path));
+}
+
+/** The select options of an enum field, from the schema; `names` may give display text. */
+function choices(path, names = {}) {
+  return choicesOf(parsePath(path)).map((value) => [value, names[value] || value]);
 }
 
 /** The ✕ button of a table row; `label` names what it removes, for screen readers. */
@@ -537,19 +565,26 @@ function vehicleRow(v, k) {
     "select",
     { "aria-label": `vehicle ${k + 1} brake force from`, dataset: { path: `${p}.brake` } },
     h("option", { value: "mu", selected: !byForce }, "adhesion μ"),
-    h("option", { value: "force", selected: byForce }, "max force kN"),
+    h(
+      "option",
+      { value: "force", selected: byForce },
+      labelFor("max force", `${p}.brake.max_force_kn`),
+    ),
   );
   mode.addEventListener("change", () => {
+    // B_max = μ·m·g (paper eq. 4), with the engine's g; a new vehicle's μ where there is none
     const mass = Number(v.mass_t) || 0;
+    const g = constant("g_m_s2");
+    const sampleMu = (newVehicle(k + 1, v.kind || "coach").brake || {}).adhesion_coefficient;
     if (mode.value === "force") {
-      const mu = Number(brake.adhesion_coefficient) || 0.12;
+      const mu = Number(brake.adhesion_coefficient) || sampleMu;
       delete v.brake.adhesion_coefficient;
-      v.brake.max_force_kn = Math.round(mu * mass * G * 10) / 10;
+      v.brake.max_force_kn = Math.round(mu * mass * g * 10) / 10; // kN: t·m/s² = kN
     } else {
       const force = Number(brake.max_force_kn) || 0;
       delete v.brake.max_force_kn;
       v.brake.adhesion_coefficient =
-        mass > 0 && force > 0 ? Math.round((force / (mass * G)) * 1000) / 1000 : 0.12;
+        mass > 0 && force > 0 ? Math.round((force / (mass * g)) * 1000) / 1000 : sampleMu;
     }
     changed({ structural: true });
   });
@@ -589,19 +624,22 @@ function vehicleRow(v, k) {
       {},
       field(`${p}.kind`, "select", {
         label: `vehicle ${k + 1} kind`,
-        options: VEHICLE_KINDS.map((x) => [x, x]),
+        options: choices(`${p}.kind`),
       }),
     ),
     h(
       "td",
       {},
-      field(`${p}.mass_t`, "num", { label: `vehicle ${k + 1} mass [t]`, class: "w-num" }),
+      field(`${p}.mass_t`, "num", {
+        label: labelFor(`vehicle ${k + 1} mass`, `${p}.mass_t`),
+        class: "w-num",
+      }),
     ),
     h(
       "td",
       {},
       field(`${p}.length_m`, "num", {
-        label: `vehicle ${k + 1} length over buffers [m]`,
+        label: labelFor(`vehicle ${k + 1} length over buffers`, `${p}.length_m`),
         class: "w-num",
       }),
     ),
@@ -610,7 +648,6 @@ function vehicleRow(v, k) {
       { class: "center" },
       field(`${p}.brake.enabled`, "bool", {
         label: `vehicle ${k + 1} brake on`,
-        default: true,
         structural: true,
       }),
     ),
@@ -619,7 +656,10 @@ function vehicleRow(v, k) {
       "td",
       {},
       field(valuePath, "num", {
-        label: `vehicle ${k + 1} ${byForce ? "max brake force [kN]" : "adhesion coefficient"}`,
+        label: labelFor(
+          `vehicle ${k + 1} ${byForce ? "max brake force" : "adhesion coefficient"}`,
+          valuePath,
+        ),
         class: "w-num",
         disabled: brake.enabled === false,
       }),
@@ -644,7 +684,9 @@ function vehicleRow(v, k) {
             field(`${p}.resistance.${key}`, "inherit", {
               label: `vehicle ${k + 1} resistance ${key}`,
               class: "w-num",
-              placeholder: "0",
+              placeholder: showValue(
+                (fieldInfo(parsePath(`${p}.resistance.${key}`)) || {}).default,
+              ),
             }),
           ),
         )
@@ -778,17 +820,17 @@ function vehiclesCard() {
             h("th", {}, "#"),
             h("th", {}, "Name"),
             h("th", {}, "Kind"),
-            h("th", {}, "Mass [t]"),
-            h("th", {}, "Length [m]"),
+            headerFor("Mass", "vehicles[0].mass_t"),
+            headerFor("Length", "vehicles[0].length_m"),
             h("th", {}, "Brake"),
             h("th", {}, "Brake force from"),
-            h("th", {}, "μ / kN"),
+            h("th", {}, `μ / ${unitOf(parsePath("vehicles[0].brake.max_force_kn"))}`),
             h("th", {}, "Fill curve"),
             state.showResistance
               ? [
-                  h("th", { title: "Davis a" }, "a [N]"),
-                  h("th", { title: "Davis b" }, "b [N·s/m]"),
-                  h("th", { title: "Davis c" }, "c [N·s²/m²]"),
+                  headerFor("a", "vehicles[0].resistance.a_n"),
+                  headerFor("b", "vehicles[0].resistance.b_n_per_m_s"),
+                  headerFor("c", "vehicles[0].resistance.c_n_per_m2_s2"),
                 ]
               : null,
             h("th", {}, ""),
@@ -853,12 +895,18 @@ function vehiclesCard() {
   return card;
 }
 
+// a device's fields; their units are the schema's (withUnit)
 const DEVICE_FIELDS = [
-  ["elastic_n_per_m", "elastic k [N/m]", "num"],
-  ["friction_n_per_m", "friction k_f [N/m]", "num"],
-  ["stroke_limit_mm", "stroke limit [mm]", "num?"],
-  ["solid_stiffness_n_per_m", "solid stiffness [N/m]", "num?"],
+  ["elastic_n_per_m", "elastic k", "num"],
+  ["friction_n_per_m", "friction k_f", "num"],
+  ["stroke_limit_mm", "stroke limit", "num?"],
+  ["solid_stiffness_n_per_m", "solid stiffness", "num?"],
 ];
+
+/** "elastic k" -> "elastic k [N/m]" for the device field `key` of the default coupling. */
+function deviceLabel(key, label) {
+  return labelFor(label, `couplings.default.buffer.${key}`);
+}
 
 function couplingsCard() {
   const c = state.consist.couplings;
@@ -877,7 +925,7 @@ function couplingsCard() {
           "td",
           {},
           field(`couplings.default.${dev}.${key}`, kind, {
-            label: `default ${dev} ${label}`,
+            label: `default ${dev} ${deviceLabel(key, label)}`,
             class: "w-big",
             placeholder: kind === "num?" ? "none" : undefined,
           }),
@@ -892,9 +940,10 @@ function couplingsCard() {
         `${dev === "buffer" ? "buf" : "draw"} ${label}`,
       ]),
     ),
-    ["friction_scale_s_per_m", "u [s/m]"],
-    ["slack_mm", "slack [mm]"],
+    ["friction_scale_s_per_m", "u"],
+    ["slack_mm", "slack"],
   ];
+  const overridePath = (key) => `couplings.overrides[0].${key}`;
   const overrides = c.overrides || [];
   const n = state.consist.vehicles.length;
   const overrideTable = h(
@@ -910,7 +959,7 @@ function couplingsCard() {
           "tr",
           {},
           h("th", {}, "Coupling #"),
-          overrideKeys.map(([, label]) => h("th", {}, label)),
+          overrideKeys.map(([key, label]) => headerFor(label, overridePath(key))),
           h("th", {}, ""),
         ),
       ),
@@ -927,7 +976,6 @@ function couplingsCard() {
               field(`couplings.overrides[${k}].index`, "int", {
                 label: `override ${k + 1} coupling number`,
                 class: "w-int",
-                min: 1,
               }),
             ),
             overrideKeys.map(([key, label]) =>
@@ -935,7 +983,7 @@ function couplingsCard() {
                 "td",
                 {},
                 field(`couplings.overrides[${k}].${key}`, "inherit", {
-                  label: `override ${k + 1} ${label}`,
+                  label: labelFor(`override ${k + 1} ${label}`, overridePath(key)),
                   class: "w-big",
                   placeholder: showValue(getPath(d, parsePath(key))) || "—",
                 }),
@@ -983,7 +1031,7 @@ function couplingsCard() {
           "tr",
           {},
           h("th", {}, ""),
-          DEVICE_FIELDS.map(([, label]) => h("th", {}, label)),
+          DEVICE_FIELDS.map(([key, label]) => headerFor(label, `couplings.default.buffer.${key}`)),
         ),
       ),
       h("tbody", {}, deviceRows),
@@ -992,11 +1040,11 @@ function couplingsCard() {
       "div",
       { class: "form-row" },
       labelled(
-        "Friction scale u [s/m]",
+        labelFor("Friction scale u", "couplings.default.friction_scale_s_per_m"),
         field("couplings.default.friction_scale_s_per_m", "num", { class: "w-big" }),
       ),
       labelled(
-        "Slack [mm]",
+        labelFor("Slack", "couplings.default.slack_mm"),
         field("couplings.default.slack_mm", "num", { class: "w-num" }),
         "0 = tightened couplers (paper)",
       ),
@@ -1147,7 +1195,13 @@ function curveCard(name, position) {
           h(
             "thead",
             {},
-            h("tr", {}, h("th", {}, "t [s]"), h("th", {}, "p/p_max"), h("th", {}, "")),
+            h(
+              "tr",
+              {},
+              headerFor("t", `${base}.points[0][0]`),
+              headerFor("p/p_max", `${base}.points[0][1]`),
+              h("th", {}, ""),
+            ),
           ),
           h(
             "tbody",
@@ -1160,7 +1214,7 @@ function curveCard(name, position) {
                   "td",
                   {},
                   field(`${base}.points[${j}][0]`, "num", {
-                    label: `${name} point ${j + 1} time [s]`,
+                    label: labelFor(`${name} point ${j + 1} time`, `${base}.points[${j}][0]`),
                     class: "w-num",
                     after: refreshFillPreview,
                   }),
@@ -1257,6 +1311,12 @@ function curveCard(name, position) {
   );
 }
 
+/** "paper: 250": the field's value in the schema's example, the seed paper's train. */
+function paperHint(path) {
+  const value = getPath(example(), parsePath(path));
+  return value === undefined || value === null ? "" : `paper: ${value}`;
+}
+
 function refreshFillPreview() {
   const el = state.root && state.root.querySelector("#plot-fill-preview");
   if (el) plotFillCurves(el, state.consist.brake_system.fill_curves || {});
@@ -1282,13 +1342,13 @@ function brakeCard() {
       "div",
       { class: "form-row" },
       labelled(
-        "Wave speed [m/s]",
+        labelFor("Wave speed", "brake_system.wave_speed_m_s"),
         field("brake_system.wave_speed_m_s", "num", { class: "w-num", id: "wave-speed" }),
-        "paper: 250",
+        paperHint("brake_system.wave_speed_m_s"),
       ),
       labelled(
         "Brake valve vehicle #",
-        field("brake_system.valve_vehicle", "int", { class: "w-int", min: 1 }),
+        field("brake_system.valve_vehicle", "int", { class: "w-int" }),
       ),
       labelled(
         "Default fill curve",
@@ -1326,12 +1386,7 @@ function brakeCard() {
               onclick: () => {
                 let k = names.length + 1;
                 while (state.consist.brake_system.fill_curves[`curve ${k}`]) k += 1;
-                state.consist.brake_system.fill_curves[`curve ${k}`] = {
-                  points: [
-                    [0, 0],
-                    [4, 1],
-                  ],
-                };
+                state.consist.brake_system.fill_curves[`curve ${k}`] = newFillCurve();
                 if (!bs.default_fill_curve) bs.default_fill_curve = `curve ${k}`;
                 changed({ structural: true });
               },
@@ -1350,6 +1405,9 @@ function brakeCard() {
   );
 }
 
+// how the scenario's end choices read; the choices themselves are the schema's
+const END_NAMES = { standstill: "at standstill", duration: "after a duration" };
+
 function scenarioCard() {
   const s = state.consist.scenario;
   const gradient = s.track.gradient;
@@ -1361,23 +1419,23 @@ function scenarioCard() {
       "div",
       { class: "form-row" },
       labelled(
-        "Initial speed [km/h]",
+        labelFor("Initial speed", "scenario.initial_speed_kmh"),
         field("scenario.initial_speed_kmh", "num", { class: "w-num", id: "initial-speed" }),
       ),
-      labelled("Brake start [s]", field("scenario.brake_start_s", "num", { class: "w-num" })),
+      labelled(
+        labelFor("Brake start", "scenario.brake_start_s"),
+        field("scenario.brake_start_s", "num", { class: "w-num" }),
+      ),
       labelled(
         "End",
         field("scenario.end", "select", {
-          options: [
-            ["standstill", "at standstill"],
-            ["duration", "after a duration"],
-          ],
+          options: choices("scenario.end", END_NAMES),
           structural: true,
           id: "scenario-end",
         }),
       ),
       labelled(
-        "Duration [s]",
+        labelFor("Duration", "scenario.duration_s"),
         field("scenario.duration_s", "num?", {
           class: "w-num",
           id: "duration",
@@ -1385,12 +1443,15 @@ function scenarioCard() {
           placeholder: s.end === "duration" ? "" : "n/a",
         }),
       ),
-      labelled("Max duration [s]", field("scenario.max_duration_s", "num", { class: "w-num" })),
-      labelled("Output every [s]", field("scenario.output_interval_s", "num", { class: "w-num" })),
       labelled(
-        "Solver",
-        field("solver.method", "select", { options: SOLVER_METHODS.map((m) => [m, m]) }),
+        labelFor("Max duration", "scenario.max_duration_s"),
+        field("scenario.max_duration_s", "num", { class: "w-num" }),
       ),
+      labelled(
+        labelFor("Output every", "scenario.output_interval_s"),
+        field("scenario.output_interval_s", "num", { class: "w-num" }),
+      ),
+      labelled("Solver", field("solver.method", "select", { options: choices("solver.method") })),
       labelled("rtol", field("solver.rtol", "num", { class: "w-num" })),
     ),
     h(
@@ -1406,7 +1467,7 @@ function scenarioCard() {
           h(
             "span",
             { class: "hint" },
-            "‰, positive uphill; from_m is measured from the train's front at t = 0, ahead positive",
+            "positive uphill; from_m is measured from the train's front at t = 0, ahead positive",
           ),
         ),
         h(
@@ -1418,7 +1479,13 @@ function scenarioCard() {
             h(
               "thead",
               {},
-              h("tr", {}, h("th", {}, "from [m]"), h("th", {}, "gradient [‰]"), h("th", {}, "")),
+              h(
+                "tr",
+                {},
+                headerFor("from", "scenario.track.gradient[0].from_m"),
+                headerFor("gradient", "scenario.track.gradient[0].permille"),
+                h("th", {}, ""),
+              ),
             ),
             h(
               "tbody",
@@ -1431,7 +1498,7 @@ function scenarioCard() {
                     "td",
                     {},
                     field(`scenario.track.gradient[${j}].from_m`, "num", {
-                      label: `segment ${j + 1} from [m]`,
+                      label: labelFor(`segment ${j + 1} from`, "scenario.track.gradient[0].from_m"),
                       class: "w-num",
                       after: refreshGradientPreview,
                     }),
@@ -1440,7 +1507,10 @@ function scenarioCard() {
                     "td",
                     {},
                     field(`scenario.track.gradient[${j}].permille`, "num", {
-                      label: `segment ${j + 1} gradient [‰]`,
+                      label: labelFor(
+                        `segment ${j + 1} gradient`,
+                        "scenario.track.gradient[0].permille",
+                      ),
                       class: "w-num",
                       after: refreshGradientPreview,
                     }),
@@ -1472,8 +1542,10 @@ function scenarioCard() {
               type: "button",
               id: "add-gradient",
               onclick: () => {
+                // a new segment (the schema's sample) starts 1 km past the last one
                 const last = gradient[gradient.length - 1];
-                gradient.push({ from_m: (Number(last && last.from_m) || 0) + 1000, permille: 0 });
+                const from = (Number(last && last.from_m) || 0) + 1000;
+                gradient.push({ ...newGradientSegment(), from_m: from });
                 changed({ structural: true });
               },
             },

@@ -1,7 +1,7 @@
-// The consist JSON (MODEL.md §6) as the editor sees it: paths, defaults, helpers.
+// The consist JSON (MODEL.md §6) as the editor sees it: paths, labels, new trains and rows.
+// Defaults, bounds, units and choices are the served schema's (schema.js), never copied here.
 
-export const VEHICLE_KINDS = ["locomotive", "coach", "wagon", "other"];
-export const SOLVER_METHODS = ["auto", "compiled", "scipy-radau", "scipy-bdf"];
+import { example, instance, schemaLoaded, withUnit } from "./schema.js";
 
 // Paths name a field of the consist JSON: `vehicles[3].brake.mass_t`. Keys that are plain
 // identifiers are written as the engine's format_path writes them (so a 422 "path" matches
@@ -42,47 +42,48 @@ export function detailPath(item) {
   return "";
 }
 
+// Field names as a person reads them; the unit is appended from the schema ("mass [t]").
 const FIELD_LABELS = {
   name: "name",
   kind: "kind",
-  mass_t: "mass [t]",
-  length_m: "length [m]",
+  mass_t: "mass",
+  length_m: "length",
   brake: "brake",
   enabled: "brake on",
   adhesion_coefficient: "adhesion μ",
-  max_force_kn: "max brake force [kN]",
+  max_force_kn: "max brake force",
   fill_curve: "fill curve",
   resistance: "running resistance",
-  a_n: "a [N]",
-  b_n_per_m_s: "b [N·s/m]",
-  c_n_per_m2_s2: "c [N·s²/m²]",
+  a_n: "a",
+  b_n_per_m_s: "b",
+  c_n_per_m2_s2: "c",
   default: "default device",
   buffer: "buffers",
   draw_gear: "draw gear",
-  elastic_n_per_m: "elastic k [N/m]",
-  friction_n_per_m: "friction k_f [N/m]",
-  stroke_limit_mm: "stroke limit [mm]",
-  solid_stiffness_n_per_m: "solid stiffness [N/m]",
-  friction_scale_s_per_m: "friction scale u [s/m]",
-  slack_mm: "slack [mm]",
+  elastic_n_per_m: "elastic k",
+  friction_n_per_m: "friction k_f",
+  stroke_limit_mm: "stroke limit",
+  solid_stiffness_n_per_m: "solid stiffness",
+  friction_scale_s_per_m: "friction scale u",
+  slack_mm: "slack",
   index: "coupling number",
   brake_system: "Brake system",
-  wave_speed_m_s: "wave speed [m/s]",
+  wave_speed_m_s: "wave speed",
   valve_vehicle: "brake valve vehicle",
   default_fill_curve: "default fill curve",
   fill_curves: "fill curves",
   points: "points",
   scenario: "Scenario",
-  initial_speed_kmh: "initial speed [km/h]",
-  brake_start_s: "brake start [s]",
+  initial_speed_kmh: "initial speed",
+  brake_start_s: "brake start",
   end: "end",
-  duration_s: "duration [s]",
-  max_duration_s: "max duration [s]",
-  output_interval_s: "output interval [s]",
+  duration_s: "duration",
+  max_duration_s: "max duration",
+  output_interval_s: "output interval",
   track: "track",
   gradient: "gradient",
-  from_m: "from [m]",
-  permille: "gradient [‰]",
+  from_m: "from",
+  permille: "gradient",
   solver: "Solver",
   method: "method",
   rtol: "rtol",
@@ -98,6 +99,11 @@ export function describePath(parts, consist) {
   const words = [];
   let k = 0;
   const at = (j) => parts[j];
+  // the unit of the field at parts[0..end), from the schema ("" for a path it does not know)
+  const labelled = (label, end) => {
+    if (!schemaLoaded()) return label;
+    return withUnit(label, parts.slice(0, end));
+  };
   while (k < parts.length) {
     const part = at(k);
     const next = at(k + 1);
@@ -119,7 +125,7 @@ export function describePath(parts, consist) {
     } else if (part === "points" && typeof next === "number") {
       const axis = at(k + 2);
       words.push(`point ${next + 1}`);
-      if (axis === 0 || axis === 1) words.push(axis === 0 ? "time [s]" : "p/p_max");
+      if (axis === 0 || axis === 1) words.push(labelled(axis === 0 ? "time" : "p/p_max", k + 3));
       k += axis === 0 || axis === 1 ? 3 : 2;
     } else if (part === "scenario" && next === "track" && at(k + 2) === "gradient") {
       const j = at(k + 3);
@@ -129,7 +135,7 @@ export function describePath(parts, consist) {
       words.push(`item ${part + 1}`);
       k += 1;
     } else {
-      words.push(FIELD_LABELS[part] || String(part));
+      words.push(labelled(FIELD_LABELS[part] || String(part), k + 1));
       k += 1;
     }
   }
@@ -175,82 +181,72 @@ export function setPath(obj, parts, value) {
 
 export const clone = (value) => JSON.parse(JSON.stringify(value));
 
-export function defaultCouplings() {
-  return {
-    default: {
-      buffer: {
-        elastic_n_per_m: 2.8e6,
-        friction_n_per_m: 1.4e6,
-        stroke_limit_mm: null,
-        solid_stiffness_n_per_m: null,
-      },
-      draw_gear: {
-        elastic_n_per_m: 5.46e6,
-        friction_n_per_m: 2.43e6,
-        stroke_limit_mm: null,
-        solid_stiffness_n_per_m: null,
-      },
-      friction_scale_s_per_m: 1e4,
-      slack_mm: 0,
-    },
-    overrides: [],
-  };
+/** The example train of the schema (the paper's): the values of fields without a default. */
+function sampleTrain() {
+  const train = example();
+  return train && typeof train === "object" ? train : {};
 }
 
-export function newVehicle(number, kind = "coach") {
-  return {
-    name: kind === "locomotive" ? "engine" : `${kind} ${number}`,
-    kind,
-    mass_t: kind === "locomotive" ? 120 : 47,
-    length_m: kind === "locomotive" ? 19.5 : 26.4,
-    brake: { enabled: true, adhesion_coefficient: 0.12 },
-  };
+/** The example's first vehicle of `kind` (or its first vehicle): a new row's sample. */
+function sampleVehicle(kind) {
+  const vs = Array.isArray(sampleTrain().vehicles) ? sampleTrain().vehicles : [];
+  return vs.find((v) => v && v.kind === kind) || vs[0] || {};
 }
 
-/** A train that validates: one locomotive, default devices, the P fill curve, level track. */
+/**
+ * A new vehicle of `kind`: the schema's defaults, the example's vehicle of that kind for
+ * the fields without one (mass, length, brake force).
+ */
+export function newVehicle(number, kind) {
+  const v = instance(["vehicles", 0], sampleVehicle(kind));
+  v.kind = kind;
+  v.name = kind === "locomotive" ? "engine" : `${kind} ${number}`;
+  return v;
+}
+
+/** A new gradient segment (schema defaults, else the example's first segment). */
+export function newGradientSegment() {
+  const track = (sampleTrain().scenario || {}).track || {};
+  return instance(["scenario", "track", "gradient", 0], (track.gradient || [])[0]);
+}
+
+/** A new fill curve: the example's default curve (schema defaults where there are any). */
+export function newFillCurve() {
+  const bs = sampleTrain().brake_system || {};
+  const curves = bs.fill_curves || {};
+  const sample = curves[bs.default_fill_curve] || Object.values(curves)[0];
+  return instance(["brake_system", "fill_curves", ""], sample);
+}
+
+/**
+ * A train that validates: one locomotive, the default devices, one fill curve, the example's
+ * scenario; every field with a default has it (the served schema's, see newVehicle).
+ */
 export function emptyConsist() {
-  return {
-    schema_version: 1,
-    name: "new train",
-    vehicles: [newVehicle(1, "locomotive")],
-    couplings: defaultCouplings(),
-    brake_system: {
-      wave_speed_m_s: 250,
-      valve_vehicle: 1,
-      default_fill_curve: "P",
-      fill_curves: {
-        P: {
-          points: [
-            [0, 0],
-            [0.5, 0.2],
-            [4.5, 1.0],
-          ],
-        },
-      },
-    },
-    scenario: {
-      initial_speed_kmh: 160,
-      brake_start_s: 0,
-      end: "standstill",
-      duration_s: null,
-      max_duration_s: 300,
-      output_interval_s: 0.01,
-      track: { gradient: [{ from_m: 0, permille: 0 }] },
-    },
-    solver: { method: "auto", rtol: 1e-6 },
-  };
+  const sample = sampleTrain();
+  const consist = instance([], sample);
+  consist.vehicles = [newVehicle(1, "locomotive")];
+  if (consist.couplings) consist.couplings.overrides = [];
+  const bs = consist.brake_system;
+  if (bs) {
+    // only the curve the brakes use: a new train starts from one
+    const name = bs.default_fill_curve || Object.keys(bs.fill_curves || {})[0];
+    bs.fill_curves = name ? { [name]: newFillCurve() } : {};
+    if (name) bs.default_fill_curve = name;
+  }
+  return consist;
 }
 
 /** Fill in the sections the editor shows, keeping every field that is already there. */
 export function normalise(consist) {
   const base = emptyConsist();
   const c = clone(consist || {});
-  c.schema_version ??= 1;
-  c.name ??= "unnamed train";
+  c.schema_version ??= base.schema_version;
+  c.name ??= base.name;
   if (!Array.isArray(c.vehicles)) c.vehicles = [];
   for (const v of c.vehicles) {
     if (v && typeof v === "object") {
-      v.brake ??= { enabled: false };
+      v.brake ??= { enabled: false }; // absent means no brake (MODEL.md §6)
     }
   }
   c.couplings ??= base.couplings;
@@ -259,8 +255,8 @@ export function normalise(consist) {
   c.brake_system ??= base.brake_system;
   c.brake_system.fill_curves ??= {};
   c.scenario ??= base.scenario;
-  c.scenario.track ??= { gradient: [{ from_m: 0, permille: 0 }] };
-  c.scenario.track.gradient ??= [{ from_m: 0, permille: 0 }];
+  c.scenario.track ??= clone(base.scenario.track);
+  c.scenario.track.gradient ??= clone(base.scenario.track.gradient);
   c.solver ??= base.solver;
   return c;
 }

@@ -2,7 +2,9 @@
 
 import { api, links, wireDownload } from "./api.js";
 import { clear, fmt, fmtDate, h, slug, toast } from "./dom.js";
+import { getPath, parsePath } from "./model.js";
 import { STYLE, plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
+import { ensureSchema, unitOf } from "./schema.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 const POLL_MS = 600;
@@ -414,6 +416,7 @@ export async function mountRun(root, id, { openEditorWith }) {
       api.result(id),
       api.consist(id),
       loadPaperPreset(),
+      ensureSchema(), // the units of the train's fields in the summary
     ]);
     series = await api.series(id, {
       quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
@@ -469,6 +472,19 @@ function loadPaperPreset() {
   return paperPreset;
 }
 
+/** "11 vehicles, 160 km/h, wave 250 m/s": the train's fields with the schema's units. */
+function trainHint(consist) {
+  const withItsUnit = (path) => {
+    const parts = parsePath(path);
+    const unit = unitOf(parts);
+    const value = getPath(consist, parts);
+    return unit ? `${value} ${unit}` : String(value);
+  };
+  const speed = withItsUnit("scenario.initial_speed_kmh");
+  const wave = withItsUnit("brake_system.wave_speed_m_s");
+  return `${consist.vehicles.length} vehicles, ${speed}, wave ${wave}`;
+}
+
 function summaryPanel({ id, run, result, consist, paper }) {
   const s = result.summary || {};
   const worst = servedWorst(run, result);
@@ -512,13 +528,7 @@ function summaryPanel({ id, run, result, consist, paper }) {
       "div",
       { class: "card-head" },
       h("h2", { id: "summary-title" }, "Summary"),
-      h(
-        "span",
-        { class: "hint" },
-        consist
-          ? `${consist.vehicles.length} vehicles, ${consist.scenario.initial_speed_kmh} km/h, wave ${consist.brake_system.wave_speed_m_s} m/s`
-          : "",
-      ),
+      h("span", { class: "hint" }, consist ? trainHint(consist) : ""),
       h("span", { class: "spacer" }),
       downloads,
     ),
