@@ -1,6 +1,5 @@
 """Pydantic models of the API's JSON: the consist (MODEL.md §6), the result (§8), runs."""
 
-from engine.schema import ConsistModel
 from app.schemas.result import ResultModel
 from app.schemas.runs import (
     HealthPublic,
@@ -12,6 +11,7 @@ from app.schemas.runs import (
     ValidationIssue,
     ValidationProblem,
 )
+from engine.schema import ConsistModel
 
 __all__ = [
     "ConsistModel",

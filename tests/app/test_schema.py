@@ -1,8 +1,9 @@
-"""The OpenAPI schema of the consist says what the engine accepts (one source: the engine).
+"""The OpenAPI schema of the consist says what the engine accepts.
 
-The pydantic models only document the body; `engine.parse_consist` validates it. So every
-place the schema allows null must be one where the engine takes null, and every optional
-field the engine wants absent rather than null must not advertise null to clients.
+The models of `engine.schema` both validate the body and document it, so these are checks
+of the contract itself: every place the schema allows null is one where null means
+something (unlimited, not given, the default curve), and every optional field that wants
+absent rather than null advertises no null to clients and is rejected as null by path.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from typing import Any
 import pytest
 
 import engine
-from engine.schema import ConsistModel
 from engine import presets
+from engine.schema import ConsistModel
 
 
 def _brake(**fields: Any) -> Callable[[dict], None]:
@@ -63,6 +64,17 @@ def _nullable(prop: dict) -> bool:
     return any(alt.get("type") == "null" for alt in prop.get("anyOf", []))
 
 
+def test_a_null_name_is_rejected_and_its_default_is_shown():
+    """name has a real default ("unnamed train"): the schema shows it, null is no name."""
+    prop = _models()["ConsistModel"]["properties"]["name"]
+    assert prop["default"] == "unnamed train" and not _nullable(prop)
+    consist = copy.deepcopy(presets.load("paper"))
+    consist["name"] = None
+    with pytest.raises(engine.ConsistError) as rejected:
+        engine.parse_consist(consist)
+    assert [item["path"] for item in rejected.value.to_list()] == ["name"]
+
+
 def test_the_schema_allows_null_exactly_where_the_engine_takes_it():
     nullable = {
         (name, key)
@@ -82,7 +94,6 @@ def test_null_is_accepted_where_the_schema_allows_it(where):
 
 # Optional fields without null in the schema: null is rejected by the engine, by path.
 ABSENT_NOT_NULL = [
-    ("ConsistModel", "name", lambda c: c.update(name=None), "name"),
     ("ConsistModel", "solver", lambda c: c.update(solver=None), "solver"),
     ("ConsistModel", "brake_system", lambda c: c.update(brake_system=None), "brake_system"),
     ("Vehicle", "brake", lambda c: c["vehicles"][1].update(brake=None), "vehicles[1].brake"),
@@ -103,7 +114,7 @@ ABSENT_NOT_NULL = [
 )
 def test_optional_fields_without_null_are_rejected_as_null(model, key, change, path):
     prop = _models()[model]["properties"][key]
-    assert not _nullable(prop) and "default" not in prop, prop
+    assert not _nullable(prop) and prop.get("default") is None, prop
     consist = copy.deepcopy(presets.load("paper"))
     change(consist)
     with pytest.raises(engine.ConsistError) as rejected:

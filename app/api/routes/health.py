@@ -23,7 +23,7 @@ async def health(request: Request, response: Response) -> dict:
     """
     state = request.app.state
     db_ok = await run_in_threadpool(database_ok, state.db_engine)
-    pool = state.manager.executor.info()
+    pool = state.manager.pool_info()
     healthy = db_ok and pool.get("alive", 0) > 0
     if not db_ok:
         response.status_code = status.HTTP_503_SERVICE_UNAVAILABLE
