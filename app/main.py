@@ -20,9 +20,9 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from app import __version__, db
-from app.api.consist_input import ConsistRejected, as_detail
 from app.api.deps import get_client
 from app.api.routes import health, presets, schemas, simulations
+from app.consist_input import ConsistRejected, as_detail
 from app.jobs.executor import Executor
 from app.jobs.factory import make_executor
 from app.jobs.manager import RunManager

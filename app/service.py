@@ -17,7 +17,7 @@ from sqlalchemy.orm import Session
 import engine
 from app import runs
 from app import series as series_view
-from app.api.consist_input import ConsistRejected, as_detail, decode_json, validate
+from app.consist_input import ConsistRejected, as_detail, decode_json, validate
 from app.jobs.manager import RunManager
 from app.models import UNFINISHED, Run
 from app.report import build_report_html

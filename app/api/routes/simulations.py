@@ -10,8 +10,8 @@ from starlette.concurrency import run_in_threadpool
 
 from app import runs, service
 from app import series as series_view
-from app.api.consist_input import decode_json, read_body
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
+from app.consist_input import decode_json, read_body
 from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
