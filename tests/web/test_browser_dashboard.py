@@ -139,7 +139,8 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     assert f"{distance:,.1f} m" in summary.inner_text()
     # (the service's choice of the worst device, engine.result.worst_couplings: the page
     # shows it and chooses nothing itself)
-    worst = api.get(f"/simulations/{run_id}").json()["worst"]
+    worst = result["worst"]
+    assert worst == api.get(f"/simulations/{run_id}").json()["worst"]  # as the list has it
     for which in ("compression", "tension"):
         box = page.locator(f"#fig-worst-{which}").inner_text()
         assert f"{worst[which]['kn']:,.1f} kN" in box
@@ -319,9 +320,9 @@ def test_compare_two_wave_speeds(page, server, api, console, shot):
     lines = plot_data(page, "plot-compare-series")
     assert len(lines) == 2 and all(len(line["x"]) > 100 for line in lines)
     assert "brake_system.wave_speed_m_s" in page.locator("#compare-table").inner_text()
-    # the worst devices are the service's (the run's `worst`), and the series shown by
+    # the worst devices are the service's (the result's `worst`), and the series shown by
     # default is the first run's worst compression device
-    worst = [api.get(f"/simulations/{run_id}").json()["worst"] for run_id in (fast, slow)]
+    worst = [api.get(f"/simulations/{run_id}/result").json()["worst"] for run_id in (fast, slow)]
     for which in ("compression", "tension"):
         cells = page.locator("#compare-table tr", has_text=f"worst {which}").locator("td")
         assert cells.all_inner_texts() == [

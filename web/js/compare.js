@@ -151,7 +151,7 @@ export async function mountCompare(root, ids) {
     runs[k].label = label;
   });
   const nDevices = Math.max(...runs.map((r) => r.result.couplings.length));
-  const worst = servedWorst(runs[0].run, runs[0].result).compression;
+  const worst = servedWorst(runs[0].result).compression;
   const quantity = h(
     "select",
     { id: "compare-quantity", "aria-label": "quantity" },
@@ -217,7 +217,7 @@ export async function mountCompare(root, ids) {
             row("max deceleration", (r) => fmt(r.result.summary.max_deceleration_m_s2, 2, "m/s²")),
             ["compression", "tension"].map((which) =>
               row(`worst ${which}`, (r) => {
-                const w = servedWorst(r.run, r.result)[which];
+                const w = servedWorst(r.result)[which];
                 return w ? `${fmt(w.kn, 1, "kN")} (device ${w.index})` : "—";
               }),
             ),

@@ -31,12 +31,12 @@ function statusBadge(status) {
 }
 
 /**
- * The worst compression and tension as the service chose them (engine.result.worst_couplings,
- * the one home of that rule): {compression: {kn, index, time_s}, tension: ...}, each null
- * for a train without couplings. Served with the result and with the run alike.
+ * The worst compression and tension of a result as the service chose them (its `worst`, by
+ * engine.result.worst_couplings, the one home of that rule): {compression: {kn, index,
+ * time_s}, tension: ...}, each null for a train without couplings.
  */
-export function servedWorst(run, result) {
-  return (result && result.worst) || (run && run.worst) || { compression: null, tension: null };
+export function servedWorst(result) {
+  return (result && result.worst) || { compression: null, tension: null };
 }
 
 // ------------------------------------------------------------------ the list of runs
@@ -487,7 +487,7 @@ function trainHint(consist) {
 
 function summaryPanel({ id, run, result, consist, paper }) {
   const s = result.summary || {};
-  const worst = servedWorst(run, result);
+  const worst = servedWorst(result);
   const between = (w) => {
     const c = (result.couplings || []).find((x) => x.index === w.index);
     return c && c.between ? ` (${c.between.join("–")})` : "";
@@ -672,7 +672,7 @@ function couplingTable(result) {
 }
 
 function renderResults(body, ctx) {
-  const { id, run, result, series, consist, openEditorWith } = ctx;
+  const { id, result, series, consist, openEditorWith } = ctx;
   const s = result.summary || {};
   const t = series.t_s || [];
   const plot = (plotId, label) =>
@@ -685,7 +685,7 @@ function renderResults(body, ctx) {
   const elTens = plot("plot-max-tension", "max tension force per device");
   const elLoop = plot("plot-loop", "force-stroke loop of one device");
   const couplings = result.couplings || [];
-  const worst = servedWorst(run, result).compression;
+  const worst = servedWorst(result).compression;
   const deviceSelect = h(
     "select",
     { id: "loop-device", "aria-label": "device for the force–stroke loop" },
