@@ -114,21 +114,28 @@ def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def time_window_s(phases: dict[str, Any], end_s: float) -> float | None:
-    """The time window the figures open on [s], or None for the whole run.
+def figure_window(phases: dict[str, Any], end_s: float) -> dict[str, Any]:
+    """The time window of a run's figures: ``window_s`` [s] and whether they open on it.
 
     The paper's figures show the braking phases and the rebound after them (0-10 s for its
     train): at least min_s, else all_full_factor x the time all brakes are full, rounded up;
-    the whole run when it is not much longer than that. The same rule and numbers
-    (web/plot-style.json, time_window) as the dashboard's (web/js/runs.js, renderResults),
-    so the report opens where the page does.
+    they open on the whole run when it is not much longer than that (whole_run_factor).
+    The numbers are web/plot-style.json's (time_window). This is the one home of the rule:
+    the report calls it, and the service serves its answer with every result
+    (``figure_window``) for the dashboard, so that the page opens where the report does.
     """
     rule = _STYLE["time_window"]
     all_full = phases.get("all_full_pressure_s")
     finite = isinstance(all_full, int | float) and math.isfinite(all_full)
     scaled = all_full * rule["all_full_factor"] if finite else rule["min_s"]
-    window = max(rule["min_s"], math.ceil(scaled))
-    return float(window) if end_s > rule["whole_run_factor"] * window else None
+    window = float(max(rule["min_s"], math.ceil(scaled)))
+    return {"window_s": window, "opens_on_window": end_s > rule["whole_run_factor"] * window}
+
+
+def time_window_s(phases: dict[str, Any], end_s: float) -> float | None:
+    """The window the report's time figures open on [s], or None for the whole run."""
+    window = figure_window(phases, end_s)
+    return window["window_s"] if window["opens_on_window"] else None
 
 
 def _lines(

@@ -20,7 +20,7 @@ from app import series as series_view
 from app.consist_input import ConsistRejected, as_detail, decode_json, validate
 from app.jobs.manager import RunManager
 from app.models import UNFINISHED, Run
-from app.report import build_report_html
+from app.report import build_report_html, figure_window
 from app.schemas.runs import run_public, worst_forces
 from app.settings import Settings
 from app.storage import split_output
@@ -134,14 +134,16 @@ def cancel_or_delete(*, session: Session, manager: RunManager, run: Run) -> bool
 
 
 def stored_result(*, run: Run, series: bool = False) -> dict[str, Any]:
-    """The result JSON of a succeeded run (MODEL.md §8) and its ``worst`` couplings,
-    chosen as it is served so that runs stored before ``worst`` existed have it too."""
+    """The result JSON of a succeeded run (MODEL.md §8) with its ``worst`` couplings and the
+    figures' ``figure_window``, chosen as it is served so that runs stored before either
+    existed have them too."""
     worst = worst_forces(run.couplings)
     result: dict[str, Any] = {
         "schema_version": 1,
         "summary": run.summary,
         "couplings": run.couplings,
         "worst": worst.model_dump(mode="json") if worst is not None else None,
+        "figure_window": figure_window(run.summary.get("phases") or {}, run.summary["end_time_s"]),
     }
     if series:
         result["series"] = _as_lists(runs.run_series(run))

@@ -11,19 +11,17 @@ import hashlib
 import io
 import json
 from importlib import metadata
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import engine
+from engine.jit_cache import source_digest
 from engine.result import COUPLING_SERIES, VEHICLE_SERIES
 
 SERIES_FORMAT = "npz-v1"
 # the series' layout is the engine's (engine.result); storage keeps it under these names
 COUPLING_QUANTITIES = COUPLING_SERIES
 VEHICLE_QUANTITIES = VEHICLE_SERIES
-_ENGINE_DIR = Path(engine.__file__).resolve().parent
 
 
 @functools.cache
@@ -37,15 +35,7 @@ def _engine_version() -> str:
         version = metadata.version("ltdsim")
     except metadata.PackageNotFoundError:  # running from a source tree without install
         version = "source"
-    digest = hashlib.sha256()
-    for name in engine_sources():
-        digest.update(name.encode() + b"\0" + (_ENGINE_DIR / name).read_bytes())
-    return f"{version}+{digest.hexdigest()[:16]}"
-
-
-def engine_sources() -> list[str]:
-    """The engine package's .py files, relative to it, sorted (what the digest covers)."""
-    return sorted(path.relative_to(_ENGINE_DIR).as_posix() for path in _ENGINE_DIR.rglob("*.py"))
+    return f"{version}+{source_digest()}"
 
 
 def content_hash(consist: dict[str, Any]) -> str:

@@ -15,6 +15,7 @@ JSON Schema, which the service documents and the dashboard reads). The engine im
 nothing from the app or the web.
 """
 
+import engine.jit_cache  # noqa: F401  first: numba picks the cache folder as kernels are defined
 from engine import presets
 from engine.consist import Consist, ConsistError, ConsistIssue, parse_consist
 from engine.result import Result, input_warnings

@@ -84,6 +84,19 @@ class WorstForces(BaseModel):
     tension: WorstForce | None = Field(None, description="worst draw-gear force")
 
 
+class FigureWindow(_Doc):
+    """The time window [0, window_s] that a run's figures offer and may open on."""
+
+    window_s: float = Field(
+        description="the braking phases and the rebound after them: at least 10 s, else "
+        "1.8 x the time all brakes are full, rounded up [s]"
+    )
+    opens_on_window: bool = Field(
+        description="true: the figures open on [0, window_s]; false: on the whole run, "
+        "which is not much longer"
+    )
+
+
 class ResultModel(_Doc):
     """Result of one run (MODEL.md §8), without its series."""
 
@@ -96,4 +109,9 @@ class ResultModel(_Doc):
         None,
         description="worst compression and tension of the run; added by the service to "
         "GET /simulations/{id}/result (not part of the engine's result), null for one vehicle",
+    )
+    figure_window: FigureWindow | None = Field(
+        None,
+        description="the time window of this run's figures; added by the service "
+        "(app.report.figure_window, the one rule the dashboard and the report share)",
     )

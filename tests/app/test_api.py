@@ -15,6 +15,7 @@ import httpx
 import pytest
 
 import engine
+from app.report import figure_window
 from engine import presets
 from engine.result import worst_couplings
 from engine.schema import consist_json_schema
@@ -91,6 +92,13 @@ def test_paper_preset_served_maxima_equal_the_engine(client: httpx.Client) -> No
         "index": tug["index"],
         "time_s": tug["max_tension_time_s"],
     }
+    # The figures' window is served by the report's one rule: all brakes of the paper's train
+    # are full at 5.4 s (MODEL.md §7), 1.8 x 5.4 = 9.72 -> the 10 s floor; its stop near
+    # 32 s is more than 1.3 x 10 s, so the figures open on [0, 10 s].
+    assert served["figure_window"] == figure_window(
+        expected["summary"]["phases"], expected["summary"]["end_time_s"]
+    )
+    assert served["figure_window"] == {"window_s": 10.0, "opens_on_window": True}
 
 
 def test_identical_consist_reuses_the_stored_result(client: httpx.Client) -> None:

@@ -124,11 +124,11 @@ def test_optional_fields_without_null_are_rejected_as_null(model, key, change, p
 
 def test_the_result_models_describe_every_key_the_engine_returns():
     """`/docs` documents the served result: the models' fields are exactly its keys, and
-    ``worst``, the one key the service adds (GET /simulations/{id}/result)."""
+    ``worst`` and ``figure_window``, the keys the service adds (GET .../result)."""
     from app.schemas.result import CouplingMaxima, Phases, ResultModel, SolverInfo, Summary
 
     result = engine.simulate(presets.load("paper"), series=False).to_dict()
-    assert set(ResultModel.model_fields) - {"worst"} == set(result)
+    assert set(ResultModel.model_fields) - {"worst", "figure_window"} == set(result)
     assert set(Summary.model_fields) == set(result["summary"])
     assert set(SolverInfo.model_fields) == set(result["summary"]["solver"])
     assert set(Phases.model_fields) == set(result["summary"]["phases"])

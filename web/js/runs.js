@@ -3,7 +3,7 @@
 import { api, links, wireDownload } from "./api.js";
 import { clear, fmt, fmtDate, h, slug, toast } from "./dom.js";
 import { getPath, parsePath } from "./model.js";
-import { STYLE, plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
+import { plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
 import { ensureSchema, unitOf } from "./schema.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
@@ -698,15 +698,11 @@ function renderResults(body, ctx) {
     ),
   );
   const end = t.length ? t[t.length - 1] : 0;
-  // the paper's figures show the braking phases and the rebound after them (0–10 s for
-  // its train): open on that window, scaled to when the last brake is full (the HTML
-  // report uses the same rule and numbers: app/report.py, time_window_s)
+  // the figures' time window is the service's (result.figure_window, the rule the HTML
+  // report uses too: app/report.py, figure_window)
   const phases = s.phases || {};
-  const allFull = Number(phases.all_full_pressure_s);
-  const tw = STYLE.time_window;
-  const scaled = Number.isFinite(allFull) ? allFull * tw.all_full_factor : tw.min_s;
-  const window = Math.max(tw.min_s, Math.ceil(scaled));
-  const xrange = end > tw.whole_run_factor * window ? [0, window] : undefined;
+  const { window_s: window, opens_on_window: opens } = result.figure_window;
+  const xrange = opens ? [0, window] : undefined;
   const windowButtons = [
     [`0–${window} s`, [0, window]],
     [`0–${2 * window} s`, [0, 2 * window]],

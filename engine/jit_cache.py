@@ -1,0 +1,45 @@
+"""Where the compiled kernels are cached: one folder per digest of the engine's source.
+
+numba's ``cache=True`` checks only the file that defines a kernel: when a function it calls
+changes in another file (``steps.accept_step`` inside ``rodas.rodas_advance``,
+``devices.coupling_force`` inside ``motion.evaluate``), the old machine code is loaded again.
+Keying the cache folder by a digest of every engine source file makes any change of the
+engine compile afresh. Imported by ``engine/__init__.py`` before any kernel is defined,
+since numba picks the folder when a kernel is decorated.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+from pathlib import Path
+
+import numba
+
+_ENGINE_DIR = Path(__file__).resolve().parent
+
+
+def engine_sources() -> list[str]:
+    """The engine package's .py files, relative to it, sorted (what the digest covers)."""
+    return sorted(path.relative_to(_ENGINE_DIR).as_posix() for path in _ENGINE_DIR.rglob("*.py"))
+
+
+@functools.cache
+def source_digest() -> str:
+    """SHA-256 (16 hex digits) of the engine's source files: names and contents."""
+    digest = hashlib.sha256()
+    for name in engine_sources():
+        digest.update(name.encode() + b"\0" + (_ENGINE_DIR / name).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _use_keyed_cache_dir() -> None:
+    # NUMBA_CACHE_DIR (the container sets one outside the read-only site-packages) is kept
+    # as the parent; without it, the package's own __pycache__ (numba's default place)
+    base = numba.config.CACHE_DIR or str(_ENGINE_DIR / "__pycache__")
+    if Path(base).name.startswith("ltdsim-"):  # already keyed (a reload of this module)
+        return
+    numba.config.CACHE_DIR = str(Path(base) / f"ltdsim-{source_digest()}")
+
+
+_use_keyed_cache_dir()
