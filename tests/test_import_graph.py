@@ -1,0 +1,99 @@
+"""Data flows one way (docs/architecture.md): no import circle inside a package, the engine
+imports nothing of the app or the web, and no module of the app reaches into the routes."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module this file imports, at any depth (deferred imports count too)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found: set[str] = set()
+    package = _module_name(path) if path.name == "__init__.py" else _module_name(path.parent)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            found.add(base)
+            found.update(f"{base}.{alias.name}" for alias in node.names)
+    return found
+
+
+def _graph(package: str) -> dict[str, set[str]]:
+    files = sorted((ROOT / package).rglob("*.py"))
+    modules = {_module_name(f): f for f in files}
+    return {
+        name: {dep for dep in _imports(path) if dep in modules and dep != name}
+        for name, path in modules.items()
+    }
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for dep in sorted(graph[node]):
+            if state.get(dep) == 1:
+                return [*stack[stack.index(dep) :], dep]
+            if dep not in state and (found := visit(dep)):
+                return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+@pytest.mark.parametrize("package", ["engine", "app"])
+def test_no_import_circle(package):
+    # a package's __init__ re-exports its modules; the circle that matters is between them
+    graph = {k: v - {package} for k, v in _graph(package).items() if k != package}
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph) or [])
+
+
+def test_the_walk_sees_the_imports():
+    """Guards the two tests around it: the graph holds edges they would otherwise miss."""
+    graph = _graph("engine")
+    assert "engine.steps" in graph["engine.rodas"]
+    assert "engine.schema" in graph["engine.consist"]
+    assert _cycle({"a": {"b"}, "b": {"a"}}) == ["a", "b", "a"]
+
+
+def test_the_engine_imports_nothing_of_the_app_or_the_web():
+    for path in sorted((ROOT / "engine").rglob("*.py")):
+        bad = {m for m in _imports(path) if m.split(".")[0] in ("app", "web")}
+        assert not bad, f"{path.relative_to(ROOT)} imports {sorted(bad)}"
+
+
+def test_only_the_app_assembly_imports_the_routes():
+    """Routes translate HTTP to service calls: the service layer never imports them back."""
+    allowed = {"app.main", "app.api.routes", "app.api"}
+    for path in sorted((ROOT / "app").rglob("*.py")):
+        name = _module_name(path)
+        if name.startswith("app.api") or name in allowed:
+            continue
+        bad = {m for m in _imports(path) if m.startswith("app.api")}
+        assert not bad, f"{name} imports {sorted(bad)}"
