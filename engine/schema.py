@@ -108,16 +108,25 @@ def quantity(
     ge: float | None = None,
     gt: float | None = None,
     le: float | None = None,
+    display: tuple[str, float] | None = None,
 ) -> Any:
-    """A numeric field: bounds, and its unit in the description and as ``x-unit``."""
+    """A numeric field: bounds, and its unit in the description and as ``x-unit``.
+
+    ``display`` is the unit engineers read the field in, as (unit, factor): the page shows
+    ``value * factor`` in that unit (a stiffness of 2.8e6 N/m as 2.8 kN/mm) and writes the
+    JSON's unit back (``x-display``); the JSON itself keeps the unit of its name.
+    """
     shown = f" [{unit}]" if unit != "-" else " [-]"
+    extra: dict[str, Any] = {"x-unit": unit}
+    if display is not None:
+        extra["x-display"] = {"unit": display[0], "factor": display[1]}
     return Field(
         default,
         ge=ge,
         gt=gt,
         le=le,
         description=description + shown,
-        json_schema_extra={"x-unit": unit},
+        json_schema_extra=extra,
     )
 
 
@@ -151,6 +160,7 @@ class Resistance(_Model):
         ge=0,
         le=1e5,
         unit="N",
+        display=("kN", 1e-3),
         description="constant term a; a heavy wagon has 1–3 kN, 100 kN is 10 kN/t at 10 t",
     )
     b_n_per_m_s: float = quantity(
@@ -234,12 +244,16 @@ class Vehicle(_Model):
 # --------------------------------------------------------------------------- couplings
 
 
+_KN_PER_MM = ("kN/mm", 1e-6)  # how drop-hammer and buffer data sheets give stiffness
+
+
 def _elastic(default: Any = ...) -> Any:
     return quantity(
         default,
         ge=1e4,
         le=1e10,
         unit="N/m",
+        display=_KN_PER_MM,
         description="elastic stiffness k_e (buffer) or k_ec (draw gear); 10 kN/m to 10 GN/m "
         "spans every buffer, draft gear and drawbar",
     )
@@ -251,6 +265,7 @@ def _friction(default: Any = ...) -> Any:
         ge=0,
         le=1e10,
         unit="N/m",
+        display=_KN_PER_MM,
         description="friction coefficient k_f or k_fc; at most elastic_n_per_m",
     )
 
@@ -272,6 +287,7 @@ def _solid_stiffness() -> Any:
         ge=1e5,
         le=1e11,
         unit="N/m",
+        display=_KN_PER_MM,
         description="stiffness added past stroke_limit_mm; required with it",
     )
 
@@ -319,7 +335,9 @@ class CouplingDefault(_Model):
 
     buffer: DeviceLaw = Field(description="buffers: work in compression (Δ < 0)")
     draw_gear: DeviceLaw = Field(description="draw gear: works in extension (Δ > 0)")
-    friction_scale_s_per_m: float = quantity(1e4, ge=1e2, le=1e7, unit="s/m", description=_U_WHY)
+    friction_scale_s_per_m: float = quantity(
+        1e4, ge=1e2, le=1e7, unit="s/m", display=("s/mm", 1e-3), description=_U_WHY
+    )
     slack_mm: float = quantity(0.0, ge=0, le=500, unit="mm", description=_SLACK_WHY)
 
 
@@ -329,7 +347,9 @@ class CouplingOverride(_Model):
     index: Integer = Field(ge=1, description="coupling number 1..n-1 (joins vehicle i and i+1)")
     buffer: DeviceLawOverride = Field(None, description="fields of the buffer to change")
     draw_gear: DeviceLawOverride = Field(None, description="fields of the draw gear to change")
-    friction_scale_s_per_m: float = quantity(None, ge=1e2, le=1e7, unit="s/m", description=_U_WHY)
+    friction_scale_s_per_m: float = quantity(
+        None, ge=1e2, le=1e7, unit="s/m", display=("s/mm", 1e-3), description=_U_WHY
+    )
     slack_mm: float = quantity(None, ge=0, le=500, unit="mm", description=_SLACK_WHY)
 
     def merged_over(self, default: dict[str, Any]) -> dict[str, Any]:
