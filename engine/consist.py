@@ -74,9 +74,9 @@ class Brake:
 class Resistance:
     """Davis running resistance R(v) = a + b*v + c*v^2 [N], v in m/s (ext)."""
 
-    a_n: float = 0.0
-    b_n_per_m_s: float = 0.0
-    c_n_per_m2_s2: float = 0.0
+    a_n: float
+    b_n_per_m_s: float
+    c_n_per_m2_s2: float
 
 
 @dataclass(frozen=True)
@@ -126,8 +126,18 @@ class Scenario:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    method: str = "auto"
-    rtol: float = 1e-6
+    method: str
+    rtol: float
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Admissible levels of the plausibility warnings, in SI units."""
+
+    compression_n: float
+    tension_n: float
+    solid_travel_m: float
+    adhesion_coefficient: float
 
 
 @dataclass(frozen=True)
@@ -140,6 +150,7 @@ class Consist:
     brake_system: BrakeSystem
     scenario: Scenario
     solver: SolverOptions
+    limits: Limits
     source: dict[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -241,6 +252,12 @@ def from_model(model: ConsistModel, source: dict[str, Any] | None = None) -> Con
             gradient=tuple(GradientSegment(g.from_m, g.permille) for g in sc.track.gradient),
         ),
         solver=SolverOptions(model.solver.method, model.solver.rtol),
+        limits=Limits(
+            compression_n=model.limits.compression_kn * 1000.0,
+            tension_n=model.limits.tension_kn * 1000.0,
+            solid_travel_m=model.limits.solid_travel_mm / 1000.0,
+            adhesion_coefficient=model.limits.adhesion_coefficient,
+        ),
         source=source if source is not None else model.model_dump(mode="json", exclude_unset=True),
     )
 

@@ -11,6 +11,7 @@ from engine.brakes import BrakeTables, G, brake_tables, cylinder_fractions
 from engine.consist import Consist
 from engine.devices import coupling_energy, coupling_forces
 from engine.motion import BRAKE_REGULARISATION_M_S, Train, speeds
+from engine.plausibility import plausibility
 from engine.steps import (
     P_COMPRESSION,
     P_COMPRESSION_T,
@@ -243,6 +244,8 @@ def build_result(
             f"the train did not come to a standstill within max_duration_s = "
             f"{consist.scenario.max_duration_s:g} s"
         )
+    findings = plausibility(consist, train, peaks=peaks, stats=stats, series=series)
+    warnings.extend(finding["message"] for finding in findings)
     summary = {
         "end_time_s": float(t_end),
         "ended_by": ended_by,
@@ -254,5 +257,6 @@ def build_result(
         "phases": phases,
         "solver": solver,
         "warnings": warnings,
+        "plausibility": findings,
     }
     return Result(summary=summary, couplings=couplings, series=series, energy=energy)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from engine.consist import Consist
-from engine.devices import coupling_force
+from engine.devices import HALF_SLACK, LIM_BUF, LIM_DRAW, coupling_force
 from engine.motion import STANDSTILL_M_S, Train, initial_state, speeds
 
 Progress = Callable[[float], None]
@@ -36,14 +36,24 @@ class SimulationError(RuntimeError):
 
 
 # stats slots: the lead vehicle's stop time [s] (-1 until it stops) and distance [m], the
-# largest deceleration of any vehicle [m/s^2] and its time [s]
-S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T = range(4)
+# largest deceleration of any vehicle [m/s^2], its time [s] and the vehicle (0-based)
+S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T, S_MAX_DECEL_VEHICLE = range(5)
 # counters slots: samples written, accepted steps, rejected steps, evaluations of the
 # right-hand side (reported as ``nfev``)
 C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS = range(4)
 # peaks columns, one row per coupling: largest tension [N] and its time [s] (-1: none yet),
-# largest compression [N] (a magnitude) and its time [s], smallest and largest stroke [m]
-P_TENSION, P_TENSION_T, P_COMPRESSION, P_COMPRESSION_T, P_MIN_STROKE, P_MAX_STROKE = range(6)
+# largest compression [N] (a magnitude) and its time [s], smallest and largest stroke [m],
+# the first time the buffers or the draw gear went past their stroke limit [s] (-1: never)
+(
+    P_TENSION,
+    P_TENSION_T,
+    P_COMPRESSION,
+    P_COMPRESSION_T,
+    P_MIN_STROKE,
+    P_MAX_STROKE,
+    P_SOLID_T,
+) = range(7)
+PEAK_COLUMNS = 7
 
 
 @njit(cache=True)
@@ -127,6 +137,13 @@ def accept_step(
                 peaks[i, P_MIN_STROKE] = y
             if y > peaks[i, P_MAX_STROKE]:
                 peaks[i, P_MAX_STROKE] = y
+            if peaks[i, P_SOLID_T] < 0.0:
+                # travel beyond the free play past the limit of the side that works
+                hs = couplings[i, HALF_SLACK]
+                buffers_solid = -y - hs > couplings[i, LIM_BUF]
+                draw_solid = y - hs > couplings[i, LIM_DRAW]
+                if buffers_solid or draw_solid:
+                    peaks[i, P_SOLID_T] = tq
 
     # the lead vehicle's stop
     iv = 2 * nc
@@ -153,6 +170,7 @@ def accept_step(
             if -a > stats[S_MAX_DECEL]:
                 stats[S_MAX_DECEL] = -a
                 stats[S_MAX_DECEL_T] = t0 + h
+                stats[S_MAX_DECEL_VEHICLE] = i
 
     # samples every dt
     t_keep = t0 + theta_end * h
@@ -204,10 +222,11 @@ class Run:
         self.end_at_standstill = consist.scenario.end == "standstill"
         self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2))
         self.counters = np.zeros(4, dtype=np.int64)
-        self.peaks = np.zeros((nc, 6))
+        self.peaks = np.zeros((nc, PEAK_COLUMNS))
         self.peaks[:, P_TENSION_T] = -1.0
         self.peaks[:, P_COMPRESSION_T] = -1.0
-        self.stats = np.array([-1.0, 0.0, 0.0, 0.0])
+        self.peaks[:, P_SOLID_T] = -1.0
+        self.stats = np.array([-1.0, 0.0, 0.0, 0.0, 0.0])
         self.breaks = train.brakes.breakpoints(self.t_end)
         self.t = 0.0
 

@@ -38,6 +38,26 @@ class SolverInfo(_Doc):
     wall_s: float = Field(0, description="computing time [s]")
 
 
+class PlausibilityFinding(_Doc):
+    """Where a run leaves the physics its model stands for (engine.plausibility)."""
+
+    code: Literal[
+        "past_stroke_limit",
+        "compression_above_limit",
+        "tension_above_limit",
+        "deceleration_above_adhesion",
+        "solid",
+        "brake_holds_at_standstill",
+    ] = Field(description="what was found")
+    message: str = Field(description="the finding in words, with the reason; also in warnings")
+    couplings: list[int] | None = Field(None, description="the couplings concerned (1-based)")
+    vehicle: int | None = Field(None, description="the vehicle concerned (1-based)")
+    time_s: float | None = Field(None, description="when it (first) happened [s]")
+    value: float | None = Field(None, description="the worst value, in unit")
+    limit: float | None = Field(None, description="the limit it is compared with, in unit")
+    unit: str | None = Field(None, description="unit of value and limit")
+
+
 class Summary(_Doc):
     end_time_s: float = Field(description="simulated time at the end [s]")
     ended_by: Literal["standstill", "end"] = Field(
@@ -55,6 +75,11 @@ class Summary(_Doc):
     phases: Phases
     solver: SolverInfo
     warnings: list[str] = Field(default_factory=list)
+    plausibility: list[PlausibilityFinding] = Field(
+        default_factory=list,
+        description="findings where the run leaves the model's physics; absent in runs "
+        "stored before they were checked",
+    )
 
 
 class CouplingMaxima(_Doc):

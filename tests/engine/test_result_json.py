@@ -24,7 +24,7 @@ SUMMARY_KEYS = {
     "solver",
     "warnings",
 }
-SUMMARY_EXTRA = {"ended_by", "max_deceleration_time_s"}  # documented additions
+SUMMARY_EXTRA = {"ended_by", "max_deceleration_time_s", "plausibility"}  # documented additions
 PHASE_KEYS = {"wave_at_last_vehicle_s", "first_full_pressure_s", "all_full_pressure_s"}
 SOLVER_KEYS = {"method", "rtol", "steps", "wall_s"}
 SOLVER_EXTRA = {"rejected_steps", "nfev"}
