@@ -12,7 +12,16 @@ from app.schemas import HealthPublic
 router = APIRouter(tags=["health"])
 
 
-@router.get("/health", response_model=HealthPublic)
+@router.get(
+    "/health",
+    response_model=HealthPublic,
+    responses={
+        503: {
+            "model": HealthPublic,
+            "description": "the database is unreachable: nothing can be stored",
+        }
+    },
+)
 async def health(request: Request, response: Response) -> dict:
     """Service, database and worker-pool status (no API key needed).
 

@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, status
 
 from app.schemas import ConsistModel, PresetSummary
+from app.schemas.errors import error
 from engine import presets
 
 router = APIRouter(prefix="/presets", tags=["presets"])
@@ -28,9 +29,7 @@ def list_presets() -> list[dict[str, Any]]:
     return out
 
 
-@router.get(
-    "/{name}", responses={200: {"model": ConsistModel}, 404: {"description": "no such preset"}}
-)
+@router.get("/{name}", responses={200: {"model": ConsistModel}, 404: error("no such preset")})
 def get_preset(name: str) -> dict[str, Any]:
     """The consist JSON of one preset."""
     try:

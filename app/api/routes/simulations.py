@@ -15,25 +15,71 @@ from app.consist_input import decode_json, read_body
 from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
-from app.schemas.runs import ValidationProblem, ValidationReport, run_public
+from app.schemas.errors import error, invalid
+from app.schemas.runs import ValidationReport, run_public
 
 router = APIRouter(tags=["simulations"])
 
-_CONSIST_BODY = {
+
+def _consist_body(limits: str) -> dict[str, Any]:
+    """The consist as a request body; ``x-service-limits`` names the limits the route
+    applies after the engine's validation ("queue": POST /simulations, "now": POST
+    /simulate), which app.main.openapi_schema states with this instance's numbers."""
+    return {
+        "requestBody": {
+            "required": True,
+            "description": "The consist JSON (MODEL.md §6); validated by the engine.",
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/ConsistModel"}}
+            },
+        },
+        "x-service-limits": limits,
+    }
+
+
+# POST /validate answers 200 to any body, the empty one and non-JSON included (it reports
+# valid: false): declaring the consist schema would tell a client, and a schema-driven
+# tester, that it refuses what it accepts. The example is still the paper's consist.
+_ANY_BODY = {
     "requestBody": {
-        "required": True,
-        "description": "The consist JSON (MODEL.md §6); validated by the engine.",
-        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/ConsistModel"}}},
+        "required": False,
+        "description": "The consist JSON to check (MODEL.md §6, schema at GET "
+        "/api/v1/schemas/consist). Any body is answered 200, an unreadable one with "
+        "valid: false.",
+        "content": {"application/json": {"schema": {}}, "*/*": {"schema": {}}},
     }
 }
 _REJECTED = {
-    413: {"description": "body larger than LTDSIM_MAX_BODY_BYTES"},
-    422: {
-        "model": ValidationProblem,
-        "description": "invalid consist: every offending field by path",
-    },
+    413: error("body larger than LTDSIM_MAX_BODY_BYTES"),
+    422: invalid(
+        "invalid consist (or query parameter), or beyond a service limit "
+        "(LTDSIM_MAX_VEHICLES, ..._SIMULATED_S, ..._SERIES_VALUES): every problem by path"
+    ),
 }
-_NOT_FOUND = {404: {"description": "no such run"}}
+_NOT_FOUND = {404: error("no such run")}
+_NOT_SUCCEEDED = {409: error("the run has not succeeded (yet): its status and error")}
+
+
+def _link(path: str, method: str, description: str) -> dict[str, Any]:
+    """An OpenAPI link from a response carrying a run's ``id`` to the operation on that run
+    (clients and schemathesis's stateful phase follow it)."""
+    ref = path.replace("~", "~0").replace("/", "~1")
+    return {
+        "operationRef": f"#/paths/{ref}/{method}",
+        "parameters": {"run_id": "$response.body#/id"},
+        "description": description,
+    }
+
+
+_RUN = "/api/v1/simulations/{run_id}"
+_RUN_LINKS = {
+    "GetSimulation": _link(_RUN, "get", "the run's status and progress"),
+    "GetResult": _link(f"{_RUN}/result", "get", "its result once it has succeeded"),
+    "GetSeries": _link(f"{_RUN}/series", "get", "its series once it has succeeded"),
+    "GetConsist": _link(f"{_RUN}/consist", "get", "the consist as posted"),
+    "GetReport": _link(f"{_RUN}/report", "get", "its HTML report once it has succeeded"),
+    "DeleteSimulation": _link(_RUN, "delete", "cancel it, or delete it once finished"),
+}
 
 
 def _run_or_404(session: SessionDep, run_id: str) -> Run:
@@ -55,8 +101,18 @@ def _succeeded_or_409(run: Run) -> None:
     "/simulations",
     status_code=status.HTTP_202_ACCEPTED,
     response_model=RunCreated,
-    openapi_extra=_CONSIST_BODY,
-    responses={**_REJECTED, 429: {"description": "too many unfinished runs of this client"}},
+    openapi_extra=_consist_body("queue"),
+    responses={
+        202: {
+            "description": "queued (or, with cached: true, already succeeded)",
+            "headers": {"Location": {"description": "the run's URL", "schema": {"type": "string"}}},
+            "links": _RUN_LINKS,
+        },
+        **_REJECTED,
+        429: error(
+            "too many queued or running runs of this client (LTDSIM_MAX_CONCURRENT_PER_CLIENT)"
+        ),
+    },
 )
 async def create_simulation(
     request: Request,
@@ -91,7 +147,7 @@ async def create_simulation(
 @router.post(
     "/validate",
     response_model=ValidationReport,
-    openapi_extra=_CONSIST_BODY,
+    openapi_extra=_ANY_BODY,
     responses={413: _REJECTED[413]},
 )
 async def validate_consist(
@@ -124,7 +180,11 @@ def list_simulations(
     }
 
 
-@router.get("/simulations/{run_id}", response_model=RunPublic, responses=_NOT_FOUND)
+@router.get(
+    "/simulations/{run_id}",
+    response_model=RunPublic,
+    responses={200: {"links": _RUN_LINKS}, **_NOT_FOUND},
+)
 def get_simulation(run_id: str, session: SessionDep, _client: ClientDep) -> dict[str, Any]:
     """A run's status, progress (0..1 while running), error and timestamps."""
     return run_public(_run_or_404(session, run_id))
@@ -133,7 +193,11 @@ def get_simulation(run_id: str, session: SessionDep, _client: ClientDep) -> dict
 @router.delete(
     "/simulations/{run_id}",
     response_model=RunPublic,
-    responses={**_NOT_FOUND, 204: {"description": "the finished run was deleted"}},
+    responses={
+        200: {"description": "the queued or running run was cancelled"},
+        204: {"description": "the finished run was deleted"},
+        **_NOT_FOUND,
+    },
 )
 def delete_simulation(
     run_id: str, session: SessionDep, manager: ManagerDep, _client: ClientDep
@@ -156,11 +220,7 @@ def get_simulation_consist(run_id: str, session: SessionDep, _client: ClientDep)
 
 @router.get(
     "/simulations/{run_id}/result",
-    responses={
-        **_NOT_FOUND,
-        200: {"model": ResultModel},
-        409: {"description": "not succeeded (yet)"},
-    },
+    responses={200: {"model": ResultModel}, **_NOT_FOUND, **_NOT_SUCCEEDED},
 )
 def get_simulation_result(
     run_id: str,
@@ -180,9 +240,13 @@ def get_simulation_result(
     response_model=SeriesPublic,
     response_model_exclude_none=True,
     responses={
+        200: {
+            "content": {"text/csv": {"schema": {"type": "string"}}},
+            "description": "JSON, or CSV with format=csv",
+        },
         **_NOT_FOUND,
-        409: {"description": "not succeeded (yet)"},
-        200: {"content": {"text/csv": {}}, "description": "JSON, or CSV with format=csv"},
+        409: error("the run has not succeeded (yet), or has no stored series"),
+        422: invalid("a query parameter is invalid, e.g. a coupling the train does not have"),
     },
 )
 def get_simulation_series(
@@ -244,7 +308,10 @@ def get_simulation_series(
 @router.get(
     "/simulations/{run_id}/report",
     response_class=HTMLResponse,
-    responses={**_NOT_FOUND, 409: {"description": "not succeeded (yet)"}},
+    responses={
+        **_NOT_FOUND,
+        409: error("the run has not succeeded (yet), or has no stored series"),
+    },
 )
 def get_simulation_report(run_id: str, session: SessionDep, _client: ClientDep) -> HTMLResponse:
     """A self-contained HTML report of a succeeded run (app.report)."""
@@ -258,12 +325,12 @@ def get_simulation_report(run_id: str, session: SessionDep, _client: ClientDep) 
 
 @router.post(
     "/simulate",
-    openapi_extra=_CONSIST_BODY,
+    openapi_extra=_consist_body("now"),
     responses={
-        **_REJECTED,
         200: {"model": ResultModel},
-        500: {"description": "the solver failed"},
-        504: {"description": "longer than LTDSIM_RUN_TIMEOUT_S"},
+        **_REJECTED,
+        500: error("the solver failed, or its worker died"),
+        504: error("the run took longer than LTDSIM_RUN_TIMEOUT_S"),
     },
 )
 async def simulate_now(
@@ -283,7 +350,12 @@ async def simulate_now(
     try:
         return await service.simulate_now(manager=manager, consist=consist, series=series)
     except RunInvalid as exc:
-        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, exc.reason) from None
+        # The engine refused the consist only as it built the train: still a 422, in the
+        # shape every 422 has (the spec declares one model for them all).
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            [{"loc": ["body"], "path": "", "msg": exc.reason}],
+        ) from None
     except RunTimeout as exc:
         raise HTTPException(status.HTTP_504_GATEWAY_TIMEOUT, exc.reason) from None
     except RunFailed as exc:

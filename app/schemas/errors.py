@@ -1,0 +1,31 @@
+"""The bodies of the service's error answers, for the OpenAPI reference and its tests.
+
+Two shapes, and only these: a request the service cannot read or accept field by field
+answers 422 with ``ValidationProblem`` (``app.consist_input`` and the RequestValidationError
+handler of ``app.main`` make it); every other refusal is an ``HTTPException`` whose body
+FastAPI writes as ``{"detail": "text"}`` (``ErrorMessage``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, Field
+
+from app.schemas.runs import ValidationProblem
+
+
+class ErrorMessage(BaseModel):
+    """Why the request was refused, in words (401, 403, 404, 409, 413, 429, 500, 503, 504)."""
+
+    detail: str = Field(description="what went wrong and, where there is one, what to do")
+
+
+def error(description: str) -> dict[str, Any]:
+    """A ``responses`` entry of a refusal with an ``ErrorMessage`` body."""
+    return {"model": ErrorMessage, "description": description}
+
+
+def invalid(description: str) -> dict[str, Any]:
+    """A ``responses`` entry of a 422 with a ``ValidationProblem`` body."""
+    return {"model": ValidationProblem, "description": description}
