@@ -1,7 +1,7 @@
 // The consist JSON (MODEL.md §6) as the editor sees it: paths, labels, new trains and rows.
 // Defaults, bounds, units and choices are the served schema's (schema.js), never copied here.
 
-import { example, instance, schemaLoaded, withUnit } from "./schema.js";
+import { example, instance, schemaLoaded, withShownUnit, withUnit } from "./schema.js";
 
 // Paths name a field of the consist JSON: `vehicles[3].brake.mass_t`. Keys that are plain
 // identifiers are written as the engine's format_path writes them (so a 422 "path" matches
@@ -93,23 +93,25 @@ const FIELD_LABELS = {
 
 /**
  * A path as a person reads it, numbered as the tables are (from 1):
- * vehicles[3].mass_t -> "Vehicle 4 (coach 3) · mass [t]".
+ * vehicles[3].mass_t -> "Vehicle 4 (coach 3) · mass [t]". With `shown` the unit is the one
+ * the editor shows the field in ("elastic k [kN/mm]"), else the JSON's ("[N/m]").
  */
-export function describePath(parts, consist) {
+export function describePath(parts, consist, { shown = false } = {}) {
   const words = [];
   let k = 0;
   const at = (j) => parts[j];
   // the unit of the field at parts[0..end), from the schema ("" for a path it does not know)
   const labelled = (label, end) => {
     if (!schemaLoaded()) return label;
-    return withUnit(label, parts.slice(0, end));
+    return (shown ? withShownUnit : withUnit)(label, parts.slice(0, end));
   };
   while (k < parts.length) {
     const part = at(k);
     const next = at(k + 1);
     if (part === "vehicles" && typeof next === "number") {
       const v = consist && consist.vehicles && consist.vehicles[next];
-      words.push(`Vehicle ${next + 1}${v && v.name ? ` (${v.name})` : ""}`);
+      const name = v && typeof v.name === "string" ? v.name.trim() : "";
+      words.push(`Vehicle ${next + 1}${name ? ` (${name})` : ""}`);
       k += 2;
     } else if (part === "couplings" && at(k + 1) === "overrides" && typeof at(k + 2) === "number") {
       const ov = consist && consist.couplings && (consist.couplings.overrides || [])[at(k + 2)];
@@ -278,6 +280,22 @@ export function nextName(name, taken) {
   return `${name} (${k})`;
 }
 
+/** `times` copies of one vehicle: the first keeps its name where it is free, the others (and
+ * a taken one) count on from it ("wagon 1" in a train of wagons 1…100 -> "wagon 101"). */
+export function namedCopies(vehicle, allVehicles, times) {
+  const taken = new Set(allVehicles.map((v) => v.name));
+  const out = [];
+  let name = vehicle.name;
+  for (let r = 0; r < times; r += 1) {
+    if (taken.has(name)) name = nextName(name, taken);
+    const copy = clone(vehicle);
+    copy.name = name;
+    taken.add(name);
+    out.push(copy);
+  }
+  return out;
+}
+
 /** Copies of the given vehicles, renamed so that numbered names keep counting up. */
 export function copiesOf(vehicles, allVehicles, times) {
   const taken = new Set(allVehicles.map((v) => v.name));
@@ -306,4 +324,89 @@ export function trainStats(consist) {
     mass_t: mass,
     length_m: length,
   };
+}
+
+// ------------------------------------------------------------------ bulk edits of vehicles
+
+/** How a vehicle's brake force is given: "force" (max_force_kn) or "mu" (adhesion μ). */
+export function brakeMode(vehicle) {
+  const b = (vehicle && vehicle.brake) || {};
+  return b.max_force_kn !== undefined && b.max_force_kn !== null ? "force" : "mu";
+}
+
+/**
+ * Set one field of a vehicle as the table does (key is a path below the vehicle: "mass_t",
+ * "brake.adhesion_coefficient"); `undefined` removes it. The brake force has one of two
+ * forms (the engine takes exactly one), so setting μ drops the max force and the other way.
+ */
+export function setVehicleField(vehicle, key, value) {
+  const parts = parsePath(key);
+  if (value !== undefined && parts[0] === "brake") {
+    vehicle.brake ??= { enabled: false };
+    if (key === "brake.adhesion_coefficient") delete vehicle.brake.max_force_kn;
+    if (key === "brake.max_force_kn") delete vehicle.brake.adhesion_coefficient;
+  }
+  setPath(vehicle, parts, value);
+}
+
+// ------------------------------------------------------------------ vehicle templates
+
+/**
+ * The vehicle templates of "Insert N copies of …", the one list of them in the page. Each is
+ * the first vehicle of `kind` in a train the service serves (the schema's example, the
+ * paper's train, or a preset, GET /api/v1/presets/{name}), so that it carries the service's
+ * numbers; `change` is what the page alters of it, with the reason in `note`. Should the
+ * service serve templates, this list and loadTemplates are what to replace.
+ */
+export const VEHICLE_TEMPLATES = [
+  { id: "loaded-wagon", label: "loaded wagon", preset: "freight-100", kind: "wagon" },
+  {
+    id: "empty-wagon",
+    label: "empty wagon",
+    preset: "freight-100",
+    kind: "wagon",
+    // no shipped train has an empty wagon: the loaded one at a typical tare mass
+    change: { name: "empty wagon 1", mass_t: 25 },
+    note: "the loaded wagon at 25 t, a typical four-axle wagon's tare mass (an assumption of the page)",
+  },
+  { id: "locomotive", label: "locomotive (paper)", kind: "locomotive" },
+  {
+    id: "freight-locomotive",
+    label: "freight locomotive",
+    preset: "freight-100",
+    kind: "locomotive",
+  },
+  { id: "coach", label: "coach (paper)", kind: "coach" },
+];
+
+/**
+ * The templates with their vehicles: [{id, label, title, vehicle}], in the list's order;
+ * `preset(name)` fetches a preset's consist. A template whose train is missing is left out.
+ */
+export async function loadTemplates(preset) {
+  const trains = new Map();
+  const trainOf = (name) => {
+    if (!name) return Promise.resolve(sampleTrain());
+    if (!trains.has(name))
+      trains.set(
+        name,
+        preset(name).catch(() => null),
+      );
+    return trains.get(name);
+  };
+  const out = [];
+  for (const t of VEHICLE_TEMPLATES) {
+    const train = await trainOf(t.preset);
+    const found = ((train && train.vehicles) || []).find((v) => v && v.kind === t.kind);
+    if (!found) continue;
+    const vehicle = { ...clone(found), ...clone(t.change || {}) };
+    const source = t.preset ? `preset ${t.preset}` : "the schema's example (the paper's train)";
+    out.push({
+      id: t.id,
+      label: t.label,
+      title: [`from ${source}`, t.note].filter(Boolean).join("; "),
+      vehicle,
+    });
+  }
+  return out;
 }
