@@ -166,7 +166,7 @@ def test_paper_preset_run_shows_the_api_maxima(page, server, api, console, shot)
     console.assert_clean()
 
 
-def test_invalid_mass_shows_the_api_message_next_to_the_field(page, server, api, console, shot):
+def test_invalid_mass_shows_the_message_next_to_the_field(page, server, api, console, shot):
     stored = api.get("/simulations").json()["total"]
     open_editor(page, server.base_url)
     load_preset(page, "paper")
@@ -179,16 +179,18 @@ def test_invalid_mass_shows_the_api_message_next_to_the_field(page, server, api,
     bad = presets.load("paper")
     bad["vehicles"][3]["mass_t"] = -5
     response = api.post("/simulations", json=bad)
-    assert response.status_code == 422
-    (item,) = [d for d in response.json()["detail"] if d["path"] == "vehicles[3].mass_t"]
-    # numbered as the table is (row 4), named, with the field's label; the raw path on hover
-    assert message.inner_text() == f"Vehicle 4 (coach 3) · mass [t]: {item['msg']}"
+    assert response.status_code == 422  # the service rejects it too, in its own words
+    assert [d["path"] for d in response.json()["detail"]] == ["vehicles[3].mass_t"]
+    # numbered as the table is (row 4), named, with the field's label, in the page's plain
+    # words (what to type, in the field's unit); the raw path on hover
+    text = "Vehicle 4 (coach 3) · mass [t]: enter a number from 1 to 1000 t"
+    assert message.inner_text() == text
     assert message.get_attribute("title") == "vehicles[3].mass_t"
     # next to the field: right after the input, which is marked invalid
     assert mass.evaluate("el => el.nextElementSibling.dataset.errorFor") == "vehicles[3].mass_t"
     assert mass.get_attribute("aria-invalid") == "true"
     summary = page.locator("#editor-errors")
-    assert f"Vehicle 4 (coach 3) · mass [t]: {item['msg']}" in summary.inner_text()
+    assert text in summary.inner_text()
     assert "vehicles[3]" not in summary.inner_text()
     assert summary.locator("button").get_attribute("title") == "vehicles[3].mass_t"
     assert "#/editor" in page.url  # nothing was submitted
@@ -208,16 +210,17 @@ def test_draft_is_checked_while_editing(page, server, api, console):
     stored = api.get("/simulations").json()["total"]
     open_editor(page, server.base_url)
     load_preset(page, "paper")
-    mass = field(page, "vehicles[3].mass_t")
-    mass.fill("-5")
-    message = page.locator('[data-error-for="vehicles[3].mass_t"]')
+    # a brake valve vehicle past the train's end: a rule between fields, the service's
+    valve = field(page, "brake_system.valve_vehicle")
+    valve.fill("99")
+    message = page.locator('[data-error-for="brake_system.valve_vehicle"]')
     message.wait_for()
     bad = presets.load("paper")
-    bad["vehicles"][3]["mass_t"] = -5
+    bad["brake_system"]["valve_vehicle"] = 99
     (item,) = api.post("/validate", json=bad).json()["detail"]
-    assert message.inner_text() == f"Vehicle 4 (coach 3) · mass [t]: {item['msg']}"
-    assert mass.get_attribute("aria-invalid") == "true"
-    mass.fill("47")
+    assert message.inner_text() == f"Brake system · brake valve vehicle: {item['msg']}"
+    assert valve.get_attribute("aria-invalid") == "true"
+    valve.fill("1")
     message.wait_for(state="detached")
     assert page.locator("#editor-errors").is_hidden()
 
@@ -487,10 +490,10 @@ def test_editor_operations_export_and_import(page, server, api, console, shot, t
     open_editor(page, server.base_url)
     load_preset(page, "paper")
 
-    # repeat the last coach 3 times: numbered names keep counting
+    # three copies of the last coach: numbered names keep counting
     page.check('[data-select="10"]')
-    page.fill("#repeat-times", "3")
-    page.click("#repeat-selected")
+    page.fill("#insert-count", "3")
+    page.click("#insert-copies")
     assert vehicle_names(page)[-4:] == ["coach 10", "coach 11", "coach 12", "coach 13"]
     # duplicate, move and remove, by keyboard where it matters
     page.click('[data-action="Duplicate"][data-index="0"]')
@@ -508,7 +511,7 @@ def test_editor_operations_export_and_import(page, server, api, console, shot, t
     # both messages land next to their fields
     page.click("#add-override")
     field(page, "couplings.overrides[0].index").fill("99")
-    field(page, "couplings.overrides[0].buffer.elastic_n_per_m").fill("3e6")
+    field(page, "couplings.overrides[0].buffer.elastic_n_per_m").fill("3")  # kN/mm
     page.click("#add-gradient")
     field(page, "scenario.track.gradient[1].from_m").fill("0")
     page.click("#run-button")
@@ -635,9 +638,9 @@ def test_keyboard_focus_follows_row_operations(page, server, console):
     page.keyboard.press("Enter")
     assert active_path(page) == f"vehicles[{last - 1}].name"  # the new last row
     page.check('[data-select="1"]')
-    page.fill("#repeat-times", "2")
-    assert page.get_by_role("button", name="Repeat the selected vehicles 2 times").count() == 1
-    page.focus("#repeat-selected")
+    page.fill("#insert-count", "2")
+    assert page.get_by_role("button", name="Insert 2 copies of the selected vehicles").count() == 1
+    page.focus("#insert-copies")
     page.keyboard.press("Enter")
     assert active_path(page) == "vehicles[2].name"  # the first copy
     page.locator('[data-add-point="P"]').focus()

@@ -114,7 +114,8 @@ def empty_train(page: Any, base_url: str) -> None:
 
 def test_a_new_train_shows_the_schemas_defaults_and_bounds(page, server, api, console):
     """Field by field: a field with a default shows it; one without (mass, stiffness, ...)
-    shows the schema example's value; every number input has the schema's bounds."""
+    shows the schema example's value; every number input has the schema's bounds. A field
+    with "x-display" shows both in its display unit (value × factor: 2.8e6 N/m as 2.8)."""
     schema = served_schema(api)
     sample = schema["examples"][0]
     locomotive = next(v for v in sample["vehicles"] if v["kind"] == "locomotive")
@@ -122,6 +123,7 @@ def test_a_new_train_shows_the_schemas_defaults_and_bounds(page, server, api, co
     fields = shown_fields(page)
     assert len(fields) > 25
     checked_defaults = 0
+    scaled = 0
     for shown in fields:
         parts = parse_path(shown["path"])
         node = node_at(schema, parts)
@@ -140,11 +142,16 @@ def test_a_new_train_shows_the_schemas_defaults_and_bounds(page, server, api, co
         if shown["type"] == "checkbox":
             assert shown["checked"] == expected, where
         elif shown["type"] == "number":
-            assert (float(shown["value"]) if shown["value"] else None) == expected, where
+            factor = node.get("x-display", {}).get("factor", 1)
+            scaled += factor != 1
+            value = float(shown["value"]) if shown["value"] else None
+            assert value == (None if expected is None else pytest.approx(expected * factor)), where
             low = node.get("minimum", node.get("exclusiveMinimum"))
             high = node.get("maximum", node.get("exclusiveMaximum"))
             bounds = [None if b is None else float(b) for b in (shown["min"], shown["max"])]
-            assert bounds == [low, high], where
+            assert bounds == [
+                None if b is None else pytest.approx(b * factor) for b in (low, high)
+            ], where
             assert shown["step"] == ("1" if node["type"] == "integer" else "any"), where
             assert node.get("description", "") in shown["title"], where
         else:
@@ -152,6 +159,7 @@ def test_a_new_train_shows_the_schemas_defaults_and_bounds(page, server, api, co
             if shown["options"] is not None and "enum" in node:
                 assert shown["options"] == node["enum"], where
     assert checked_defaults >= 10  # wave speed, rtol, friction scale, max duration, ...
+    assert scaled >= 5  # the stiffnesses (kN/mm) and the friction scale (s/mm)
     console.assert_clean()
 
 
@@ -169,6 +177,11 @@ def test_the_editor_follows_a_changed_schema(page, server, api, console):
     defs["Scenario"]["properties"]["initial_speed_kmh"]["x-unit"] = "mph"
     defs["Solver"]["properties"]["method"]["enum"] = ["auto", "compiled"]
     defs["Vehicle"]["properties"]["kind"]["enum"] = ["locomotive", "coach", "wagon", "railcar"]
+    defs["DeviceLaw"]["properties"]["elastic_n_per_m"]["x-display"] = {
+        "unit": "MN/m",
+        "factor": 1e-6,
+    }
+    del defs["CouplingDefault"]["properties"]["friction_scale_s_per_m"]["x-display"]
     changed["x-constants"]["g_m_s2"] = 10.0
     requests: list[str] = []
 
@@ -200,6 +213,16 @@ def test_the_editor_follows_a_changed_schema(page, server, api, console):
         '[data-path="vehicles[0].kind"] option', "els => els.map(e => e.value)"
     )
     assert kinds == ["locomotive", "coach", "wagon", "railcar"]
+    # the display unit is the schema's, per field: MN/m here, and s/m where it has none
+    device_headers = page.locator("#coupling-default thead th").all_inner_texts()
+    assert "elastic k [MN/m]" in device_headers and "friction k_f [kN/mm]" in device_headers
+    elastic = real["examples"][0]["couplings"]["default"]["buffer"]["elastic_n_per_m"]
+    shown = field(page, "couplings.default.buffer.elastic_n_per_m").input_value()
+    assert float(shown) == pytest.approx(elastic * 1e-6)
+    scale = field(page, "couplings.default.friction_scale_s_per_m")
+    default_scale = real["$defs"]["CouplingDefault"]["properties"]["friction_scale_s_per_m"]
+    assert float(scale.input_value()) == default_scale["default"]
+    assert page.locator("label.field", has=scale).inner_text().startswith("Friction scale u [s/m]")
 
     # a new row: the schema's bounds, the example's coach for the values without a default
     page.click("#add-vehicle")

@@ -3,9 +3,10 @@
 // detail item {"path": "vehicles[3].mass_t", "msg": ...} lands next to the field it names.
 
 import { api, ApiError } from "./api.js";
-import { parseFillCurveCsv, fillCurveToCsv } from "./csv.js";
+import { parseFillCurveCsv, fillCurveToCsv, parseNumber, splitColumn } from "./csv.js";
 import { clear, h, saveJson, slug, toast, fmt } from "./dom.js";
 import {
+  brakeMode,
   clone,
   copiesOf,
   describePath,
@@ -13,16 +14,33 @@ import {
   emptyConsist,
   formatPath,
   getPath,
+  loadTemplates,
+  namedCopies,
   newFillCurve,
   newGradientSegment,
   newVehicle,
   normalise,
   parsePath,
   setPath,
+  setVehicleField,
   trainStats,
 } from "./model.js";
 import { plotFillCurves, plotGradient } from "./plots.js";
-import { choicesOf, constant, example, fieldInfo, rangeText, unitOf, withUnit } from "./schema.js";
+import {
+  checkNumber,
+  choicesOf,
+  clean,
+  constant,
+  example,
+  fieldInfo,
+  fromShown,
+  numberPrompt,
+  rangeText,
+  shownBounds,
+  shownUnitOf,
+  toShown,
+  withShownUnit,
+} from "./schema.js";
 
 const DRAFT_KEY = "ltdsim.draft";
 const LOADED_KEY = "ltdsim.loaded"; // the draft's last loaded or saved state
@@ -30,8 +48,17 @@ const LOADED_KEY = "ltdsim.loaded"; // the draft's last loaded or saved state
 const state = {
   consist: null,
   errors: [], // [{path, msg}]
+  ownErrors: new Map(), // path -> the page's own message on what was typed there
   warnings: [], // what a run of the draft will warn of (POST /validate)
   selected: new Set(), // vehicle indices
+  anchor: null, // the vehicle a Shift+click range starts from (the last one clicked)
+  bulkField: "mass_t", // the vehicle field of Set / Fill down, below the vehicle
+  pasteField: "mass_t", // the vehicle field a pasted column goes into
+  insertSource: "selected", // "selected" or a template's id
+  templates: [], // [{id, label, title, vehicle}] (model.js loadTemplates)
+  presetChoice: null, // the preset "Start from" shows (the one last chosen or loaded)
+  pasteOpen: false, // "Paste a column" unfolded
+  pasteText: "", // the text in its box, kept over re-renders
   showResistance: false,
   csvNotes: {}, // curve name -> {notes, errors}
   csvText: {}, // curve name -> text in its paste box (kept over re-renders and failed reads)
@@ -82,6 +109,8 @@ export function setConsist(consist) {
   state.consist = normalise(consist);
   markLoaded();
   state.selected.clear();
+  state.anchor = null;
+  state.ownErrors.clear();
   state.csvNotes = {};
   state.csvText = {};
   state.errors = [];
@@ -181,7 +210,7 @@ function vehicleNameInput(k) {
 
 // ------------------------------------------------------------------ inputs bound to paths
 
-function readValue(el, kind) {
+function readValue(el, kind, parts) {
   if (kind === "bool") return el.checked;
   const raw = el.value.trim();
   switch (kind) {
@@ -190,9 +219,11 @@ function readValue(el, kind) {
     case "num":
     case "num?":
     case "int":
-      return raw === "" ? null : Number(raw); // a number input's value is a number or ""
+      // a number input's value is a number or "" (and "" for text that is not one); typed in
+      // the field's shown unit, kept in the JSON's
+      return raw === "" ? null : fromShown(Number(raw), parts);
     case "inherit":
-      return raw === "" ? undefined : Number(raw);
+      return raw === "" ? undefined : fromShown(Number(raw), parts);
     case "select?":
       return raw === "" ? undefined : el.value;
     case "select-null":
@@ -204,6 +235,25 @@ function readValue(el, kind) {
 
 function showValue(value) {
   return value === null || value === undefined ? "" : String(value);
+}
+
+/** A JSON value as the field at `parts` shows it: in its shown unit, without float noise. */
+function showNumber(value, parts) {
+  return typeof value === "number" ? String(clean(toShown(value, parts))) : showValue(value);
+}
+
+/**
+ * The page's own word on what was typed into `el`, before the service's: "enter a number
+ * from 1 to 1000 t", in the unit the field shows; null when it reads well. A blank field of
+ * `num?` (none) or `inherit` (as the default) is fine; the bounds are the schema's.
+ */
+function ownCheck(el, kind, parts) {
+  if (kind === "text") return el.value.trim() ? null : "enter a name";
+  if (!["num", "num?", "int", "inherit"].includes(kind)) return null;
+  if (el.validity && el.validity.badInput) return numberPrompt(parts);
+  const raw = el.value.trim();
+  const optional = kind === "num?" || kind === "inherit";
+  return checkNumber(raw === "" ? null : Number(raw), parts, { empty: raw === "", optional });
 }
 
 /**
@@ -227,18 +277,19 @@ function field(path, kind, opts = {}) {
     el = h("input", { type: "checkbox", checked: value === undefined ? !!absent : !!value });
     el.dataset.path = path;
   } else {
-    // a number's input has the schema's bounds as min and max, so the browser marks a value
-    // out of range as it is typed (:out-of-range); the service's message follows next to the
-    // field. Integers step by 1, other numbers by any amount (2.8e6 and 1e-6 are typed as is).
+    // a number's input has the schema's bounds (in the unit it shows) as min and max, so the
+    // browser marks a value out of range as it is typed (:out-of-range); the page's own
+    // message follows next to the field. Integers step by 1, other numbers by any amount.
     const info = kind === "text" ? null : fieldInfo(parts);
+    const bounds = info ? shownBounds(parts) : {};
     el = h("input", {
       type: info ? "number" : "text",
       placeholder: opts.placeholder,
-      value: showValue(value),
+      value: info ? showNumber(value, parts) : showValue(value),
       size: opts.size,
       class: opts.class,
-      min: info ? info.min : undefined,
-      max: info ? info.max : undefined,
+      min: bounds.min,
+      max: bounds.max,
       step: info ? (info.type === "integer" ? 1 : "any") : undefined,
     });
     el.dataset.path = path;
@@ -252,9 +303,11 @@ function field(path, kind, opts = {}) {
   if (opts.id) el.id = opts.id;
   if (opts.disabled) el.disabled = true;
   const commit = () => {
-    const v = readValue(el, kind);
+    const v = readValue(el, kind, parts);
     setPath(state.consist, parts, v);
     clearError(path);
+    const own = ownCheck(el, kind, parts);
+    if (own) showOwnError(path, own);
     if (opts.after) opts.after(v);
     changed({ structural: !!opts.structural });
   };
@@ -267,19 +320,21 @@ function fieldHint(parts) {
   const info = fieldInfo(parts);
   if (!info) return "";
   const range = rangeText(parts);
-  return [info.description, range ? `accepted: ${range}` : ""].filter(Boolean).join(" — ");
+  const shown =
+    info.display.factor !== 1 ? `shown in ${info.display.unit}, kept in ${info.unit}` : "";
+  return [info.description, range ? `accepted: ${range}` : "", shown].filter(Boolean).join(" — ");
 }
 
-/** A table header cell for the field at `path`: its label with the schema's unit, and the
- * field's description as the tooltip. */
+/** A table header cell for the field at `path`: its label with the unit it is shown in, and
+ * the field's description as the tooltip. */
 function headerFor(label, path) {
   const parts = parsePath(path);
-  return h("th", { title: fieldHint(parts) || undefined }, withUnit(label, parts));
+  return h("th", { title: fieldHint(parts) || undefined }, withShownUnit(label, parts));
 }
 
-/** "Initial speed" -> "Initial speed [km/h]": a label with the unit of the field at `path`. */
+/** "Initial speed" -> "Initial speed [km/h]": a label with the shown unit of the field. */
 function labelFor(label, path) {
-  return withUnit(label, parsePath(path));
+  return withShownUnit(label, parsePath(path));
 }
 
 /** The select options of an enum field, from the schema; `names` may give display text. */
@@ -318,6 +373,7 @@ function labelled(text, input, hint) {
 
 function clearError(path) {
   state.errors = state.errors.filter((e) => e.path !== path);
+  state.ownErrors.delete(path);
   const root = state.root;
   if (!root) return;
   for (const msg of root.querySelectorAll(".field-error")) {
@@ -344,20 +400,50 @@ function targetFor(path) {
   return null;
 }
 
+/** A message item for `path`; labelled in the units the editor shows. */
+function errorItem(path, apiPath, msg, own = false) {
+  const label = describePath(parsePath(path), state.consist, { shown: true });
+  return { path, apiPath, label, msg, own };
+}
+
+/**
+ * The service's problems with the draft, next to their fields. Where the page has its own
+ * word on a field (what was typed there is no number, or out of range), that one is shown
+ * instead: it is in plain words and in the unit the field shows (kN/mm where the service
+ * speaks of N/m), and it names what to type.
+ */
 function showErrors(detail) {
-  state.errors = detail.map((d) => {
-    const path = detailPath(d);
-    return {
-      path, // as data-path spells it
-      apiPath: typeof d.path === "string" ? d.path : path, // as the service spelled it
-      label: describePath(parsePath(path), state.consist),
-      msg: d.msg || String(d),
-    };
+  const served = detail.map((d) => {
+    const path = detailPath(d); // as data-path spells it
+    return errorItem(path, typeof d.path === "string" ? d.path : path, d.msg || String(d));
   });
+  state.errors = served.map((e) =>
+    state.ownErrors.has(e.path) ? { ...e, msg: state.ownErrors.get(e.path), own: true } : e,
+  );
+  for (const [path, msg] of state.ownErrors) {
+    if (!served.some((e) => e.path === path)) state.errors.push(errorItem(path, path, msg, true));
+  }
   if (state.root) {
     applyErrors();
     renderErrorSummary();
   }
+}
+
+/** The page's own message on a field, at once (the service's check follows). */
+function showOwnError(path, msg) {
+  state.ownErrors.set(path, msg);
+  state.errors = state.errors.filter((e) => e.path !== path);
+  state.errors.push(errorItem(path, path, msg, true));
+  if (state.root) {
+    applyErrors();
+    renderErrorSummary();
+  }
+}
+
+/** Forget every message: after an edit that renumbers rows, paths name other fields. */
+function dropErrors() {
+  state.errors = [];
+  state.ownErrors.clear();
 }
 
 function applyErrors() {
@@ -440,7 +526,15 @@ function toolbar() {
       h("option", { value: p.name }, p.title ? `${p.name} — ${p.title}` : p.name),
     ),
   );
-  if (state.presets.some((p) => p.name === "paper")) presetSelect.value = "paper";
+  // the preset last chosen or loaded stays chosen over re-renders; else the one whose train
+  // is on screen (a reloaded draft), else the paper's
+  const named = (name) => (state.presets.some((p) => p.name === name) ? name : null);
+  const onScreen = state.presets.find((p) => p.title && p.title === state.consist.name);
+  const chosen = named(state.presetChoice) || (onScreen && onScreen.name) || named("paper");
+  if (chosen) presetSelect.value = chosen;
+  presetSelect.addEventListener("change", () => {
+    state.presetChoice = presetSelect.value;
+  });
   const importInput = h("input", {
     type: "file",
     id: "import-json",
@@ -515,7 +609,14 @@ function toolbar() {
       h("span", { class: "spacer" }),
       h(
         "button",
-        { type: "button", class: "primary", id: "run-button", onclick: runConsist },
+        {
+          type: "button",
+          class: "primary",
+          id: "run-button",
+          title: `Run simulation (${RUN_KEYS})`,
+          "aria-keyshortcuts": "Control+Enter Meta+Enter",
+          onclick: runConsist,
+        },
         "Run simulation ▶",
       ),
     ),
@@ -525,8 +626,54 @@ function toolbar() {
       labelled("Name", field("name", "text", { size: 60, id: "consist-name" })),
       h("span", { id: "train-stats", class: "stats" }),
     ),
+    helpText(),
     h("div", { id: "editor-errors", class: "error-summary", role: "alert", hidden: true }),
     h("div", { id: "editor-warnings", class: "warnings", role: "status", hidden: true }),
+  );
+}
+
+const RUN_KEYS = "Ctrl+Enter or ⌘+Enter";
+
+/** The editor's help: the keyboard and the bulk tools of the vehicle table. */
+function helpText() {
+  const item = (keys, what) => h("li", {}, h("kbd", {}, keys), " ", what);
+  return h(
+    "details",
+    { class: "help", id: "editor-help" },
+    h("summary", {}, "Keyboard and bulk editing"),
+    h(
+      "ul",
+      {},
+      item(RUN_KEYS, "runs the simulation, from any field of the editor."),
+      item("Click", "a vehicle's # to select that vehicle alone;"),
+      item("Shift+click", "to select every vehicle from the one clicked last to this one;"),
+      item("Ctrl+click", "(⌘+click, or its tick box) to add it to the selection or take it out."),
+      h(
+        "li",
+        {},
+        "With vehicles selected: ",
+        h("strong", {}, "Set"),
+        " gives a field one value in all of them, ",
+        h("strong", {}, "Fill down"),
+        " copies the first selected vehicle's value to the others, ",
+        h("strong", {}, "Insert"),
+        " adds N copies of them (or of a template) after the last one.",
+      ),
+      h(
+        "li",
+        {},
+        "Paste a column copied from a spreadsheet straight into a cell: its values go down " +
+          "the column from that vehicle on (also under ",
+        h("strong", {}, "Paste a column"),
+        "). A decimal comma (80,5) is read as a decimal point.",
+      ),
+      h(
+        "li",
+        {},
+        "Values are typed in the unit the header shows (stiffness in kN/mm, say); the train's " +
+          "JSON keeps its own unit (N/m).",
+      ),
+    ),
   );
 }
 
@@ -558,7 +705,7 @@ function curveNames() {
 function vehicleRow(v, k) {
   const p = `vehicles[${k}]`;
   const brake = v.brake || {};
-  const byForce = brake.max_force_kn !== undefined && brake.max_force_kn !== null;
+  const byForce = brakeMode(v) === "force";
   const valuePath = byForce ? `${p}.brake.max_force_kn` : `${p}.brake.adhesion_coefficient`;
   const defaultCurve = state.consist.brake_system.default_fill_curve;
   const mode = h(
@@ -593,12 +740,26 @@ function vehicleRow(v, k) {
     checked: state.selected.has(k),
     "aria-label": `select vehicle ${k + 1}`,
     dataset: { select: k },
-    onchange: (e) => {
-      if (e.target.checked) state.selected.add(k);
-      else state.selected.delete(k);
-      updateSelectionButtons();
-    },
+    // the tick box toggles its vehicle; with Shift, every vehicle from the one clicked last
+    // to this one takes its new state
+    onclick: (e) => pickRows(k, e.shiftKey ? "range-set" : "toggle", e.target.checked),
   });
+  const rowHead = h(
+    "button",
+    {
+      type: "button",
+      class: "row-head",
+      title:
+        "Click: select this vehicle alone · Shift+click: the vehicles from the one clicked last " +
+        "to this one · Ctrl+click or ⌘+click: add it to the selection or take it out",
+      "aria-label": `vehicle ${k + 1}: select it alone`,
+      dataset: { rowHead: k },
+      // a Shift+click would also select the page's text since the last click
+      onmousedown: (e) => e.shiftKey && e.preventDefault(),
+      onclick: (e) => pickRows(k, clickMode(e)),
+    },
+    String(k + 1),
+  );
   const act = (label, text, fn, disabled) =>
     h(
       "button",
@@ -615,9 +776,9 @@ function vehicleRow(v, k) {
     );
   return h(
     "tr",
-    {},
+    { class: state.selected.has(k) ? "selected" : undefined, dataset: { row: k } },
     h("td", {}, selectBox),
-    h("td", { class: "num", dataset: { path: p } }, String(k + 1)),
+    h("td", { class: "num", dataset: { path: p } }, rowHead),
     h("td", {}, field(`${p}.name`, "text", { label: `vehicle ${k + 1} name`, size: 14 })),
     h(
       "td",
@@ -677,19 +838,18 @@ function vehicleRow(v, k) {
       }),
     ),
     state.showResistance
-      ? ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"].map((key) =>
-          h(
+      ? RESISTANCE_KEYS.map((key) => {
+          const path = `${p}.resistance.${key}`;
+          return h(
             "td",
             {},
-            field(`${p}.resistance.${key}`, "inherit", {
-              label: `vehicle ${k + 1} resistance ${key}`,
+            field(path, "inherit", {
+              label: labelFor(`vehicle ${k + 1} resistance ${key}`, path),
               class: "w-num",
-              placeholder: showValue(
-                (fieldInfo(parsePath(`${p}.resistance.${key}`)) || {}).default,
-              ),
+              placeholder: showNumber((fieldInfo(parsePath(path)) || {}).default, parsePath(path)),
             }),
-          ),
-        )
+          );
+        })
       : null,
     h(
       "td",
@@ -704,11 +864,17 @@ function vehicleRow(v, k) {
   );
 }
 
-/** Insert vehicles at row `at`; the keyboard moves to the first new row unless `keepFocus`. */
-function insertVehicles(at, vehicles, { keepFocus = false } = {}) {
+const RESISTANCE_KEYS = ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"];
+
+/**
+ * Insert vehicles at row `at`; the keyboard moves to the first new row unless `keepFocus`.
+ * With `select`, the new rows are the selection (to set their mass next, say).
+ */
+function insertVehicles(at, vehicles, { keepFocus = false, select = false } = {}) {
   state.consist.vehicles.splice(at, 0, ...vehicles);
-  state.selected.clear();
-  state.errors = [];
+  state.selected = new Set(select ? vehicles.map((_, j) => at + j) : []);
+  state.anchor = select ? at : null;
+  dropErrors();
   changed({ structural: true, focus: keepFocus ? null : vehicleNameInput(at) });
 }
 
@@ -718,7 +884,8 @@ function moveVehicle(k, delta) {
   if (j < 0 || j >= vs.length) return;
   [vs[k], vs[j]] = [vs[j], vs[k]];
   state.selected.clear();
-  state.errors = [];
+  state.anchor = null;
+  dropErrors();
   changed({ structural: true });
   // keep the keyboard on the moved vehicle's button
   const btn = state.root.querySelector(
@@ -735,66 +902,639 @@ function removeVehicles(indices) {
   }
   state.consist.vehicles = state.consist.vehicles.filter((_, k) => !drop.has(k));
   state.selected.clear();
-  state.errors = [];
+  state.anchor = null;
+  dropErrors();
   // the keyboard goes to the row that took the first removed row's place
   changed({ structural: true, focus: vehicleNameInput(Math.min(...drop)) });
 }
 
-function updateSelectionButtons() {
-  const none = state.selected.size === 0;
-  for (const id of ["repeat-selected", "remove-selected"]) {
-    const b = state.root.querySelector(`#${id}`);
-    if (b) b.disabled = none;
-  }
-  const count = state.root.querySelector("#selection-count");
-  if (count) count.textContent = none ? "no vehicle selected" : `${state.selected.size} selected`;
+// ------------------------------------------------------------------ selecting vehicles
+
+/** What a click on a vehicle's # does, from its modifier keys (as in a file manager). */
+function clickMode(event) {
+  const add = event.ctrlKey || event.metaKey;
+  if (event.shiftKey) return add ? "range-add" : "range";
+  return add ? "toggle" : "only";
 }
 
-function vehiclesCard() {
+/**
+ * Change the selection at vehicle k. only: k alone; toggle: k in or out (to `checked` when
+ * given); range: the vehicles from the anchor (the one clicked last) to k; range-add: those
+ * as well; range-set: those ticked or unticked as `checked`. A range keeps its anchor.
+ */
+function pickRows(k, how, checked) {
+  const sel = state.selected;
+  const from = state.anchor ?? k;
+  const span = [];
+  for (let j = Math.min(from, k); j <= Math.max(from, k); j += 1) span.push(j);
+  if (how === "only") {
+    sel.clear();
+    sel.add(k);
+  } else if (how === "toggle") {
+    if (checked ?? !sel.has(k)) sel.add(k);
+    else sel.delete(k);
+  } else if (how === "range") {
+    sel.clear();
+    for (const j of span) sel.add(j);
+  } else if (how === "range-add") {
+    for (const j of span) sel.add(j);
+  } else if (how === "range-set") {
+    for (const j of span) {
+      if (checked) sel.add(j);
+      else sel.delete(j);
+    }
+  }
+  if (how === "only" || how === "toggle") state.anchor = k;
+  showSelection();
+}
+
+/** The selected vehicles' indices, front to rear. */
+function selectedRows() {
+  return [...state.selected].sort((a, b) => a - b);
+}
+
+/** "2–101", "3, 5–7": the selected vehicles' numbers, as a person reads them (a few runs). */
+function rowsText(rows) {
+  const runs = [];
+  for (const k of rows) {
+    const last = runs[runs.length - 1];
+    if (last && k === last[1] + 1) last[1] = k;
+    else runs.push([k, k]);
+  }
+  const text = runs.map(([a, b]) => (a === b ? `${a + 1}` : `${a + 1}–${b + 1}`));
+  return text.length > 4 ? `${text.slice(0, 3).join(", ")}, …` : text.join(", ");
+}
+
+/** Show the selection without drawing the table anew (cheap for hundreds of rows). */
+function showSelection() {
+  const root = state.root;
+  if (!root) return;
+  for (const tr of root.querySelectorAll("#vehicles-table tbody tr")) {
+    const on = state.selected.has(Number(tr.dataset.row));
+    tr.classList.toggle("selected", on);
+    const box = tr.querySelector("[data-select]");
+    if (box) box.checked = on;
+  }
+  const all = root.querySelector("#select-all");
+  if (all) {
+    const n = state.selected.size;
+    const total = state.consist.vehicles.length;
+    all.checked = n > 0 && n === total;
+    all.indeterminate = n > 0 && n < total;
+  }
+  updateSelectionButtons();
+}
+
+function updateSelectionButtons() {
+  const root = state.root;
+  const rows = selectedRows();
+  const n = rows.length;
+  const disable = (id, off) => {
+    const b = root.querySelector(`#${id}`);
+    if (b) b.disabled = off;
+  };
+  disable("remove-selected", n === 0);
+  disable("bulk-set", n === 0);
+  disable("fill-down", n < 2);
+  disable("insert-copies", state.insertSource === "selected" && n === 0);
+  const count = root.querySelector("#selection-count");
+  if (count) count.textContent = n ? `${n} selected: ${rowsText(rows)}` : "no vehicle selected";
+  const where = root.querySelector("#insert-where");
+  if (where) where.textContent = n ? `after vehicle ${rows[n - 1] + 1}` : "at the end";
+  const insert = root.querySelector("#insert-copies");
+  if (insert) {
+    const times = insertCount();
+    insert.setAttribute("aria-label", `Insert ${times} ${copies(times)} of ${insertSourceLabel()}`);
+  }
+}
+
+// ------------------------------------------------------------------ bulk edits
+
+// the vehicle fields that Set, Fill down and Paste a column change (paths below a vehicle)
+const BULK_FIELDS = [
+  ["mass_t", "mass"],
+  ["length_m", "length"],
+  ["kind", "kind"],
+  ["brake.enabled", "brake on"],
+  ["brake.adhesion_coefficient", "adhesion μ"],
+  ["brake.max_force_kn", "max brake force"],
+  ["brake.fill_curve", "fill curve"],
+  ["resistance.a_n", "resistance a"],
+  ["resistance.b_n_per_m_s", "resistance b"],
+  ["resistance.c_n_per_m2_s2", "resistance c"],
+];
+const PASTE_FIELDS = [["name", "name"], ...BULK_FIELDS];
+
+/** The schema path of a vehicle field: "mass_t" -> ["vehicles", 0, "mass_t"]. */
+function vehicleParts(key) {
+  return ["vehicles", 0, ...parsePath(key)];
+}
+
+/** "mass [t]", "resistance a [kN]": a vehicle field's name with the unit it is shown in. */
+function bulkLabel(key) {
+  const known = PASTE_FIELDS.find(([k]) => k === key);
+  return withShownUnit(known ? known[1] : key, vehicleParts(key));
+}
+
+const YES = ["true", "yes", "on", "1", "x"];
+const NO = ["false", "no", "off", "0", ""];
+
+/**
+ * A cell's text (typed, chosen or pasted) as the value of vehicle field `key`: {value} in the
+ * JSON's unit (undefined: the field removed, the default applies), or {error} in plain words.
+ * Numbers are in the field's shown unit and may have a decimal comma.
+ */
+function cellValue(key, text) {
+  const parts = vehicleParts(key);
+  const t = String(text ?? "").trim();
+  if (key === "name") return t ? { value: t } : { error: "enter a name" };
+  if (key === "kind") {
+    const kinds = choicesOf(parts);
+    const kind = kinds.find((c) => c.toLowerCase() === t.toLowerCase());
+    return kind ? { value: kind } : { error: `enter one of ${kinds.join(", ")}` };
+  }
+  if (key === "brake.enabled") {
+    if (YES.includes(t.toLowerCase())) return { value: true };
+    if (NO.includes(t.toLowerCase())) return { value: false };
+    return { error: "enter yes or no" };
+  }
+  if (key === "brake.fill_curve") {
+    if (t === "") return { value: undefined };
+    const names = curveNames();
+    return names.includes(t)
+      ? { value: t }
+      : { error: `enter a fill curve's name (${names.join(", ")}), or nothing for the default` };
+  }
+  // resistance terms have a default: an empty cell means it; the other numbers are needed
+  const optional = (fieldInfo(parts) || {}).hasDefault;
+  if (t === "") return optional ? { value: undefined } : { error: numberPrompt(parts) };
+  const shown = parseNumber(t);
+  const bad = checkNumber(shown, parts);
+  return bad ? { error: bad } : { value: fromShown(shown, parts) };
+}
+
+/** Drop the messages on field `key` of vehicles `rows` (and on their brake, for its form). */
+function forgetErrors(rows, key) {
+  const heads = rows.map((k) => `vehicles[${k}].${parsePath(key)[0]}`);
+  const hit = (path) => heads.some((head) => path === head || path.startsWith(`${head}.`));
+  state.errors = state.errors.filter((e) => !hit(e.path));
+  for (const path of [...state.ownErrors.keys()]) if (hit(path)) state.ownErrors.delete(path);
+}
+
+/** A message by the bulk tools (`id` names its box); "" empties it. */
+function bulkMessage(id, text) {
+  const el = state.root && state.root.querySelector(`#${id}`);
+  if (!el) return;
+  el.textContent = text;
+  el.hidden = !text;
+}
+
+/** The value a bulk tool writes, as a person reads it: "60", "on", "the default". */
+function valueText(key, value) {
+  if (value === undefined) return "the default";
+  if (typeof value === "boolean") return value ? "on" : "off";
+  return typeof value === "number" ? String(toShown(value, vehicleParts(key))) : String(value);
+}
+
+/** Set: field `key` of every selected vehicle to the value typed (or chosen) in `text`. */
+function setSelected(key, text) {
+  const rows = selectedRows();
+  if (!rows.length) return;
+  const got = cellValue(key, text);
+  if (got.error) {
+    bulkMessage("bulk-message", `${bulkLabel(key)}: ${got.error}`);
+    return;
+  }
+  bulkMessage("bulk-message", "");
   const vs = state.consist.vehicles;
-  const timesInput = h("input", {
+  for (const k of rows) setVehicleField(vs[k], key, got.value);
+  forgetErrors(rows, key);
+  changed({ structural: true });
+  toast(`${bulkLabel(key)} set to ${valueText(key, got.value)} for ${rows.length} vehicle(s)`);
+}
+
+/** Fill down: the first selected vehicle's `key` into the other selected vehicles. */
+function fillDown(key) {
+  const rows = selectedRows();
+  if (rows.length < 2) return;
+  const vs = state.consist.vehicles;
+  const [first, ...rest] = rows;
+  const source = vs[first];
+  const forms = { "brake.adhesion_coefficient": "mu", "brake.max_force_kn": "force" };
+  if (forms[key] && brakeMode(source) !== forms[key]) {
+    const has = brakeMode(source) === "mu" ? "an adhesion μ" : "a max brake force";
+    bulkMessage("bulk-message", `vehicle ${first + 1} has ${has}: fill down that field instead`);
+    return;
+  }
+  bulkMessage("bulk-message", "");
+  const value = getPath(source, parsePath(key));
+  for (const k of rest) setVehicleField(vs[k], key, value === undefined ? value : clone(value));
+  forgetErrors(rest, key);
+  changed({ structural: true });
+  toast(
+    `${bulkLabel(key)} of vehicle ${first + 1} (${valueText(key, value)}) filled down into ` +
+      `${rest.length} vehicle(s)`,
+  );
+}
+
+/**
+ * Paste a column: `cells` into field `key` of the vehicles from row `from` down. All or
+ * nothing: a cell that is not a value of the field, or more cells than rows, changes nothing
+ * and says why (in `messageId`'s box and a toast). The pasted rows are selected after.
+ */
+function pasteColumn(key, from, cells, { focus = null, messageId = "paste-message" } = {}) {
+  const vs = state.consist.vehicles;
+  const fail = (text) => {
+    bulkMessage(messageId, text);
+    toast(text, "error");
+    return false;
+  };
+  if (!cells.length) return fail("nothing to paste: copy a column of cells first");
+  if (from < 0 || from >= vs.length)
+    return fail(`enter a vehicle number from 1 to ${vs.length} to start at`);
+  const room = vs.length - from;
+  if (cells.length > room) {
+    return fail(
+      `${cells.length} values from vehicle ${from + 1} on, but the train ends at vehicle ` +
+        `${vs.length} (${room} row(s)); nothing was changed`,
+    );
+  }
+  const values = [];
+  const bad = [];
+  cells.forEach((cell, j) => {
+    const got = cellValue(key, cell);
+    if (got.error) bad.push(`vehicle ${from + j + 1} ("${cell}"): ${got.error}`);
+    else values.push(got.value);
+  });
+  if (bad.length) {
+    const more = bad.length > 3 ? `; ${bad.length - 3} more` : "";
+    return fail(`${bulkLabel(key)}: ${bad.slice(0, 3).join("; ")}${more}. Nothing was changed`);
+  }
+  const rows = values.map((_, j) => from + j);
+  values.forEach((value, j) => setVehicleField(vs[from + j], key, value));
+  forgetErrors(rows, key);
+  bulkMessage(messageId, "");
+  state.selected = new Set(rows);
+  state.anchor = from;
+  changed({ structural: true, focus });
+  toast(`Pasted ${values.length} value(s) into ${bulkLabel(key)}: vehicles ${rowsText(rows)}`);
+  return true;
+}
+
+/** A column pasted straight into a vehicle table cell goes down that column from its row;
+ * a single value is the input's own paste. */
+function pasteIntoCell(event) {
+  const el = event.target;
+  const path = el && el.dataset ? el.dataset.path : null;
+  if (!path || !event.clipboardData) return;
+  const parts = parsePath(path);
+  if (parts[0] !== "vehicles" || typeof parts[1] !== "number") return;
+  const key = formatPath(parts.slice(2));
+  if (!PASTE_FIELDS.some(([k]) => k === key)) return;
+  const cells = splitColumn(event.clipboardData.getData("text/plain"));
+  if (cells.length < 2) return;
+  event.preventDefault();
+  pasteColumn(key, parts[1], cells, {
+    focus: (root) => inputAt(root, path),
+    messageId: "bulk-message",
+  });
+}
+
+// ------------------------------------------------------------------ inserting copies
+
+function insertCount() {
+  const el = state.root && state.root.querySelector("#insert-count");
+  return Math.max(1, Math.floor(Number(el && el.value) || 1));
+}
+
+const copies = (n) => (n === 1 ? "copy" : "copies");
+
+function insertSourceLabel() {
+  const t = state.templates.find((x) => x.id === state.insertSource);
+  return t ? `a ${t.label}` : "the selected vehicles";
+}
+
+/** Insert N copies of the selected vehicles (as a block) or of a template, after the last
+ * selected vehicle (at the end when none is); the copies are selected after. */
+function insertCopies() {
+  const vs = state.consist.vehicles;
+  const rows = selectedRows();
+  const times = insertCount();
+  let add;
+  if (state.insertSource === "selected") {
+    if (!rows.length) return;
+    add = copiesOf(
+      rows.map((k) => vs[k]),
+      vs,
+      times,
+    );
+  } else {
+    const template = state.templates.find((t) => t.id === state.insertSource);
+    if (!template) return;
+    add = namedCopies(template.vehicle, vs, times);
+  }
+  const at = rows.length ? rows[rows.length - 1] + 1 : vs.length;
+  insertVehicles(at, add, { select: true });
+  toast(`Inserted ${add.length} vehicle(s) after vehicle ${at}`);
+}
+
+/** The value box of Set: a list for a field with choices, else text (a decimal comma reads). */
+function bulkValueInput(key) {
+  const parts = vehicleParts(key);
+  const label = `new ${bulkLabel(key)} of the selected vehicles`;
+  const pick = (options) =>
+    h(
+      "select",
+      { id: "bulk-value", "aria-label": label },
+      options.map(([value, text]) => h("option", { value }, text)),
+    );
+  if (key === "kind") return pick(choices("vehicles[0].kind"));
+  if (key === "brake.enabled")
+    return pick([
+      ["true", "on"],
+      ["false", "off"],
+    ]);
+  if (key === "brake.fill_curve") {
+    const d = state.consist.brake_system.default_fill_curve;
+    return pick([["", `default${d ? ` (${d})` : ""}`], ...curveNames().map((n) => [n, n])]);
+  }
+  return h("input", {
+    type: "text",
+    id: "bulk-value",
+    inputmode: "decimal",
+    class: "w-num",
+    "aria-label": label,
+    placeholder: shownUnitOf(parts),
+    title: fieldHint(parts),
+    onkeydown: (e) => {
+      if (e.key === "Enter" && !e.ctrlKey && !e.metaKey) {
+        e.preventDefault();
+        setSelected(state.bulkField, e.target.value);
+      }
+    },
+  });
+}
+
+function fieldSelect(id, chosen, fields, label, onPick) {
+  const el = h(
+    "select",
+    { id, "aria-label": label },
+    fields.map(([key]) => h("option", { value: key, selected: key === chosen }, bulkLabel(key))),
+  );
+  el.addEventListener("change", () => onPick(el.value));
+  return el;
+}
+
+/** The bulk tools above the vehicle table: select, Set, Fill down, Insert, Paste a column. */
+function bulkTools() {
+  const vs = state.consist.vehicles;
+  const kinds = [...new Set(vs.map((v) => v.kind).filter(Boolean))];
+  const byKind = h(
+    "select",
+    { id: "select-kind", "aria-label": "select the vehicles of a kind" },
+    h("option", { value: "" }, "by kind…"),
+    kinds.map((kind) => h("option", { value: kind }, `every ${kind}`)),
+  );
+  byKind.addEventListener("change", () => {
+    state.selected = new Set(vs.flatMap((v, k) => (v.kind === byKind.value ? [k] : [])));
+    state.anchor = null;
+    byKind.value = "";
+    showSelection();
+  });
+  const selectAll = (on) => () => {
+    state.selected = new Set(on ? vs.map((_, k) => k) : []);
+    state.anchor = null;
+    showSelection();
+  };
+  let valueInput = bulkValueInput(state.bulkField);
+  const bulkField = fieldSelect(
+    "bulk-field",
+    state.bulkField,
+    BULK_FIELDS,
+    "field to set or fill down",
+    (key) => {
+      state.bulkField = key;
+      const next = bulkValueInput(key);
+      valueInput.replaceWith(next);
+      valueInput = next;
+      bulkMessage("bulk-message", "");
+    },
+  );
+  const countInput = h("input", {
     type: "number",
-    id: "repeat-times",
+    id: "insert-count",
     min: 1,
     step: 1,
     value: 1,
     class: "w-int",
-    "aria-label": "repeat the selected vehicles how many times",
-    oninput: () => {
-      repeatButton.setAttribute(
-        "aria-label",
-        `Repeat the selected vehicles ${repeatTimes()} times`,
-      );
+    "aria-label": "how many copies to insert",
+    oninput: updateSelectionButtons,
+  });
+  const source = h(
+    "select",
+    { id: "insert-source", "aria-label": "what to insert copies of" },
+    h("option", { value: "selected" }, "the selected vehicles"),
+    state.templates.length
+      ? h(
+          "optgroup",
+          { label: "templates" },
+          state.templates.map((t) => h("option", { value: t.id, title: t.title }, templateText(t))),
+        )
+      : null,
+  );
+  source.value = state.templates.some((t) => t.id === state.insertSource)
+    ? state.insertSource
+    : "selected";
+  source.addEventListener("change", () => {
+    state.insertSource = source.value;
+    updateSelectionButtons();
+  });
+  return h(
+    "div",
+    { class: "bulk-tools" },
+    h(
+      "div",
+      { class: "toolbar" },
+      h("span", { class: "inline" }, "Select"),
+      h("button", { type: "button", id: "select-all-button", onclick: selectAll(true) }, "All"),
+      h("button", { type: "button", id: "select-none", onclick: selectAll(false) }, "None"),
+      byKind,
+      h("span", { id: "selection-count", class: "hint", "aria-live": "polite" }),
+      h("span", { class: "sep" }),
+      h(
+        "button",
+        {
+          type: "button",
+          id: "remove-selected",
+          onclick: () => removeVehicles([...state.selected]),
+        },
+        "Remove selected",
+      ),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "bulk-field" }, "In the selected vehicles"),
+      bulkField,
+      valueInput,
+      h(
+        "button",
+        {
+          type: "button",
+          id: "bulk-set",
+          onclick: () =>
+            setSelected(state.bulkField, state.root.querySelector("#bulk-value").value),
+        },
+        "Set",
+      ),
+      h(
+        "button",
+        {
+          type: "button",
+          id: "fill-down",
+          title: "copy the first selected vehicle's value into the other selected vehicles",
+          onclick: () => fillDown(state.bulkField),
+        },
+        "Fill down",
+      ),
+      h("span", { id: "bulk-message", class: "error-text small", role: "alert", hidden: true }),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "insert-count" }, "Insert"),
+      countInput,
+      h("span", { class: "inline" }, "copies of"),
+      source,
+      h("button", { type: "button", id: "insert-copies", onclick: insertCopies }, "Insert"),
+      h("span", { id: "insert-where", class: "hint" }),
+    ),
+    pasteBox(),
+  );
+}
+
+/** "loaded wagon — 80 t, 15 m": a template as the list of templates shows it. */
+function templateText(t) {
+  const v = t.vehicle;
+  const unit = (key) => shownUnitOf(vehicleParts(key));
+  return `${t.label} — ${v.mass_t} ${unit("mass_t")}, ${v.length_m} ${unit("length_m")}`;
+}
+
+/** Paste a column: cells from a spreadsheet into one field, from a vehicle down. */
+function pasteBox() {
+  const text = h("textarea", {
+    id: "paste-text",
+    rows: 3,
+    cols: 18,
+    placeholder: "one value a line (or tab)",
+    "aria-label": "the column to paste",
+    oninput: (e) => {
+      state.pasteText = e.target.value;
     },
   });
-  const repeatTimes = () => Math.max(1, Math.floor(Number(timesInput.value) || 1));
-  const repeatButton = h(
-    "button",
-    {
-      type: "button",
-      id: "repeat-selected",
-      "aria-label": "Repeat the selected vehicles 1 times",
-      onclick: () => {
-        const times = repeatTimes();
-        const picked = [...state.selected].sort((a, b) => a - b);
-        const block = picked.map((k) => vs[k]);
-        insertVehicles(picked[picked.length - 1] + 1, copiesOf(block, vs, times));
-        toast(`Added ${block.length * times} vehicle(s)`);
-      },
-    },
-    "Repeat",
+  text.value = state.pasteText || "";
+  const first = selectedRows()[0];
+  const start = h("input", {
+    type: "number",
+    id: "paste-start",
+    min: 1,
+    max: state.consist.vehicles.length,
+    step: 1,
+    value: first === undefined ? 1 : first + 1,
+    class: "w-int",
+    "aria-label": "the first vehicle to paste into",
+  });
+  const details = h(
+    "details",
+    { id: "paste-box", class: "paste-box", open: !!state.pasteOpen },
+    h("summary", {}, "Paste a column"),
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "paste-field" }, "Into"),
+      fieldSelect("paste-field", state.pasteField, PASTE_FIELDS, "field to paste into", (key) => {
+        state.pasteField = key;
+      }),
+      h("label", { class: "inline", for: "paste-start" }, "from vehicle"),
+      start,
+      text,
+      h(
+        "button",
+        {
+          type: "button",
+          id: "paste-column",
+          onclick: () => {
+            // a paste that is read empties the box (the editor is drawn anew by then); one
+            // that is not leaves the text in it, to be corrected
+            const kept = state.pasteText;
+            state.pasteText = "";
+            const from = Math.floor(Number(start.value)) - 1;
+            if (!pasteColumn(state.pasteField, from, splitColumn(text.value))) {
+              state.pasteText = kept;
+            }
+          },
+        },
+        "Paste",
+      ),
+      h("span", { class: "hint" }, "cells as a spreadsheet copies them; 80,5 reads as 80.5"),
+    ),
+    h("div", { id: "paste-message", class: "error-text small", role: "alert", hidden: true }),
   );
+  details.addEventListener("toggle", () => {
+    state.pasteOpen = details.open;
+  });
+  return details;
+}
+
+function vehiclesCard() {
+  const vs = state.consist.vehicles;
   const selectAll = h("input", {
     type: "checkbox",
+    id: "select-all",
     "aria-label": "select all vehicles",
     checked: vs.length > 0 && state.selected.size === vs.length,
-    onchange: (e) => {
+    onclick: (e) => {
       state.selected = new Set(e.target.checked ? vs.map((_, k) => k) : []);
-      for (const box of state.root.querySelectorAll("[data-select]"))
-        box.checked = e.target.checked;
-      updateSelectionButtons();
+      state.anchor = null;
+      showSelection();
     },
   });
+  const table = h(
+    "table",
+    { class: "grid", id: "vehicles-table" },
+    h(
+      "thead",
+      {},
+      h(
+        "tr",
+        {},
+        h("th", {}, selectAll),
+        h("th", {}, "#"),
+        h("th", {}, "Name"),
+        h("th", {}, "Kind"),
+        headerFor("Mass", "vehicles[0].mass_t"),
+        headerFor("Length", "vehicles[0].length_m"),
+        h("th", {}, "Brake"),
+        h("th", {}, "Brake force from"),
+        h("th", {}, `μ / ${shownUnitOf(parsePath("vehicles[0].brake.max_force_kn"))}`),
+        h("th", {}, "Fill curve"),
+        state.showResistance
+          ? [
+              headerFor("a", "vehicles[0].resistance.a_n"),
+              headerFor("b", "vehicles[0].resistance.b_n_per_m_s"),
+              headerFor("c", "vehicles[0].resistance.c_n_per_m2_s2"),
+            ]
+          : null,
+        h("th", {}, ""),
+      ),
+    ),
+    h(
+      "tbody",
+      {},
+      vs.map((v, k) => vehicleRow(v, k)),
+    ),
+  );
+  table.addEventListener("paste", pasteIntoCell);
   const card = h(
     "section",
     { class: "card", id: "vehicles-card", "aria-labelledby": "vehicles-title" },
@@ -804,44 +1544,17 @@ function vehiclesCard() {
       h("h2", { id: "vehicles-title" }, "Vehicles"),
       h("span", { class: "hint" }, "numbered from the front; coupling i joins vehicle i and i+1"),
     ),
+    bulkTools(),
+    // as tall as the window (less the top bar), so that a long train is read a screen at a
+    // time under its sticky header; it keeps its scroll position over re-renders
     h(
       "div",
-      { class: "table-scroll tall", dataset: { path: "vehicles" } },
-      h(
-        "table",
-        { class: "grid", id: "vehicles-table" },
-        h(
-          "thead",
-          {},
-          h(
-            "tr",
-            {},
-            h("th", {}, selectAll),
-            h("th", {}, "#"),
-            h("th", {}, "Name"),
-            h("th", {}, "Kind"),
-            headerFor("Mass", "vehicles[0].mass_t"),
-            headerFor("Length", "vehicles[0].length_m"),
-            h("th", {}, "Brake"),
-            h("th", {}, "Brake force from"),
-            h("th", {}, `μ / ${unitOf(parsePath("vehicles[0].brake.max_force_kn"))}`),
-            h("th", {}, "Fill curve"),
-            state.showResistance
-              ? [
-                  headerFor("a", "vehicles[0].resistance.a_n"),
-                  headerFor("b", "vehicles[0].resistance.b_n_per_m_s"),
-                  headerFor("c", "vehicles[0].resistance.c_n_per_m2_s2"),
-                ]
-              : null,
-            h("th", {}, ""),
-          ),
-        ),
-        h(
-          "tbody",
-          {},
-          vs.map((v, k) => vehicleRow(v, k)),
-        ),
-      ),
+      {
+        class: "table-scroll vehicles",
+        id: "vehicles-scroll",
+        dataset: { path: "vehicles", keepScroll: "" },
+      },
+      table,
     ),
     h(
       "div",
@@ -859,21 +1572,6 @@ function vehiclesCard() {
           },
         },
         "Add vehicle",
-      ),
-      h("span", { class: "sep" }),
-      h("span", { id: "selection-count", class: "hint" }),
-      h("label", { class: "inline", for: "repeat-times" }, "Repeat selected"),
-      timesInput,
-      h("span", { class: "inline" }, "times"),
-      repeatButton,
-      h(
-        "button",
-        {
-          type: "button",
-          id: "remove-selected",
-          onclick: () => removeVehicles([...state.selected]),
-        },
-        "Remove selected",
       ),
       h("span", { class: "spacer" }),
       h(
@@ -895,7 +1593,7 @@ function vehiclesCard() {
   return card;
 }
 
-// a device's fields; their units are the schema's (withUnit)
+// a device's fields; their units are the schema's (withShownUnit)
 const DEVICE_FIELDS = [
   ["elastic_n_per_m", "elastic k", "num"],
   ["friction_n_per_m", "friction k_f", "num"],
@@ -985,7 +1683,8 @@ function couplingsCard() {
                 field(`couplings.overrides[${k}].${key}`, "inherit", {
                   label: labelFor(`override ${k + 1} ${label}`, overridePath(key)),
                   class: "w-big",
-                  placeholder: showValue(getPath(d, parsePath(key))) || "—",
+                  placeholder:
+                    showNumber(getPath(d, parsePath(key)), parsePath(overridePath(key))) || "—",
                 }),
               ),
             ),
@@ -994,7 +1693,7 @@ function couplingsCard() {
               {},
               removeButton(`remove override ${k + 1}`, () => {
                 overrides.splice(k, 1);
-                state.errors = [];
+                dropErrors();
                 const next = `couplings.overrides[${Math.min(k, overrides.length - 1)}].index`;
                 changed({
                   structural: true,
@@ -1311,10 +2010,12 @@ function curveCard(name, position) {
   );
 }
 
-/** "paper: 250": the field's value in the schema's example, the seed paper's train. */
+/** "paper: 250": the field's value in the schema's example, the seed paper's train, in the
+ * unit the field shows. */
 function paperHint(path) {
-  const value = getPath(example(), parsePath(path));
-  return value === undefined || value === null ? "" : `paper: ${value}`;
+  const parts = parsePath(path);
+  const value = getPath(example(), parts);
+  return value === undefined || value === null ? "" : `paper: ${showNumber(value, parts)}`;
 }
 
 function refreshFillPreview() {
@@ -1571,6 +2272,7 @@ function refreshGradientPreview() {
 // ------------------------------------------------------------------ actions
 
 async function loadPreset(name) {
+  state.presetChoice = name;
   try {
     setConsist(await api.preset(name));
     toast(`Loaded preset ${name}`);
@@ -1631,8 +2333,18 @@ function render({ focus = null } = {}) {
   const focusPath = focused && focused.dataset ? focused.dataset.path : null;
   const focusId = focused && focused.id;
   const scroll = window.scrollY;
+  // boxes that scroll on their own (the vehicle table) stay where they were
+  const boxScroll = [...root.querySelectorAll("[data-keep-scroll]")].map((el) => [
+    el.id,
+    el.scrollTop,
+    el.scrollLeft,
+  ]);
   clear(root);
   root.append(toolbar(), vehiclesCard(), couplingsCard(), brakeCard(), scenarioCard());
+  for (const [id, top, left] of boxScroll) {
+    const el = id && root.querySelector(`#${CSS.escape(id)}`);
+    if (el) Object.assign(el, { scrollTop: top, scrollLeft: left });
+  }
   updateStats();
   updateSelectionButtons();
   applyErrors();
@@ -1646,10 +2358,23 @@ function render({ focus = null } = {}) {
     (focusId && root.querySelector(`#${CSS.escape(focusId)}`));
   if (again && again.focus) again.focus({ preventScroll: true });
   window.scrollTo(0, scroll);
+  // a row the keyboard was sent to (a new copy, say) is brought into view, as little as needed
+  if (focus && again && again.scrollIntoView) again.scrollIntoView({ block: "nearest" });
+}
+
+/** Ctrl+Enter (⌘+Enter) runs the train, from any field, while the editor is on screen. */
+function runShortcut(event) {
+  if (event.key !== "Enter" || !(event.ctrlKey || event.metaKey)) return;
+  if (!state.root || state.root.hidden || !state.root.isConnected) return;
+  const button = state.root.querySelector("#run-button");
+  if (!button || button.disabled) return;
+  event.preventDefault();
+  runConsist();
 }
 
 /** Mount the editor into `root`; `submitted(run)` is called after a successful POST. */
 export async function mountEditor(root, { submitted }) {
+  if (!state.root) document.addEventListener("keydown", runShortcut);
   state.root = root;
   onSubmitted = submitted;
   try {
@@ -1679,6 +2404,15 @@ export async function mountEditor(root, { submitted }) {
   }
   render();
   scheduleCheck();
+  if (!state.templates.length) {
+    // the templates come from trains the service serves; the list fills in when they arrive
+    // (only listed presets are asked for: a missing one would be a 404 in the console)
+    const listed = new Set(state.presets.map((p) => p.name));
+    state.templates = await loadTemplates((name) =>
+      listed.has(name) ? api.preset(name) : Promise.reject(new Error(`no preset ${name}`)),
+    );
+    if (state.templates.length) render();
+  }
 }
 
 export function rerender() {
