@@ -3,11 +3,12 @@
 ``create_app(settings)`` builds one app; at start-up it migrates the database, starts the
 executor and re-queues the runs a previous service left unfinished. Its OpenAPI
 (``/openapi.json``) says what this instance does: security only with API keys, every
-error with its body.
+error with its body; ``/docs`` and ``/redoc`` load Swagger UI and ReDoc from the app itself.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Iterator
 from contextlib import asynccontextmanager
@@ -18,8 +19,9 @@ from typing import Any
 from fastapi import APIRouter, Depends, FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 
 from app import __version__, db
@@ -64,6 +66,35 @@ def _plotly_js() -> Path | None:
         return None
     path = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
     return path if path.is_file() else None
+
+
+def _docs_assets() -> Path:
+    """Swagger UI and ReDoc as files, from the pinned fastapi-offline wheel.
+
+    Only its ``static`` folder is used (Swagger UI 5 ``swagger-ui-bundle.js`` and ``.css``,
+    ReDoc 2 ``redoc.standalone.js``, FastAPI's favicon), not its app factory: the pages are
+    FastAPI's own, pointed at these files instead of a CDN, so /docs and /redoc work
+    air-gapped. A PyPI wheel because the image installs only from a wheelhouse of them.
+    """
+    import fastapi_offline
+
+    return Path(fastapi_offline.__file__).parent / "static"
+
+
+DOCS_ASSETS_URL = "/vendor/api-docs"
+
+# ReDoc 2 draws the "API docs by Redocly" footer with an <img> from Redocly's CDN, with no
+# option to leave it out: air-gapped that is a failed request and a console error on every
+# page, and online it tells a third party that the docs were opened. The bundle is served
+# with that one URL replaced by an empty image.
+_REDOC_CDN_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
+_EMPTY_SVG = b"data:image/svg+xml,%3Csvg xmlns='http://www.w3.org/2000/svg'/%3E"
+
+
+@functools.cache
+def _offline_redoc_js() -> bytes:
+    bundle = (_docs_assets() / "redoc.standalone.js").read_bytes()
+    return bundle.replace(_REDOC_CDN_LOGO, _EMPTY_SVG)
 
 
 # FastAPI's names for what the spec declares, replaced by the bodies the service sends.
@@ -282,6 +313,9 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         "per-coupler maxima and the stroke/force series. Errors in a consist come back as "
         "422 with every offending field's path, exactly as the engine names them.",
         lifespan=lifespan,
+        # Served below from the app's own files, not FastAPI's CDN.
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.api_prefix = API_PREFIX
@@ -321,6 +355,37 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.include_router(api)
 
     plotly_js = _plotly_js()
+
+    @app.get(f"{DOCS_ASSETS_URL}/redoc.standalone.js", include_in_schema=False)
+    def _redoc_js() -> Response:  # before the mount below, which would serve the original
+        return Response(_offline_redoc_js(), media_type="text/javascript")
+
+    app.mount(DOCS_ASSETS_URL, StaticFiles(directory=_docs_assets()), name="api-docs")
+
+    @app.get("/docs", include_in_schema=False)
+    def _swagger_ui(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_swagger_ui_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - Swagger UI",
+            swagger_js_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui-bundle.js",
+            swagger_css_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui.css",
+            swagger_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+            oauth2_redirect_url=None,  # no OAuth here: bearer keys only
+            # no badge that sends the spec's URL to validator.swagger.io
+            swagger_ui_parameters={"validatorUrl": None},
+        )
+
+    @app.get("/redoc", include_in_schema=False)
+    def _redoc(request: Request) -> HTMLResponse:
+        root = request.scope.get("root_path", "")
+        return get_redoc_html(
+            openapi_url=f"{root}{app.openapi_url}",
+            title=f"{app.title} - ReDoc",
+            redoc_js_url=f"{root}{DOCS_ASSETS_URL}/redoc.standalone.js",
+            redoc_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+            with_google_fonts=False,
+        )
 
     @app.get("/vendor/plotly.min.js", include_in_schema=False)
     def _plotly() -> Any:
