@@ -71,6 +71,8 @@ def decode_json(body: bytes) -> Any:
         raise ConsistRejected(
             [issue((), f"invalid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}")]
         ) from None
+    except RecursionError:
+        raise ConsistRejected([issue((), "invalid JSON: nested too deeply")]) from None
 
 
 def validate(
@@ -82,19 +84,25 @@ def validate(
     limit_names: tuple[str, str] = ("LTDSIM_MAX_VEHICLES", "LTDSIM_MAX_SIMULATED_S"),
 ) -> engine.Consist:
     """Validate with the engine, then against the service limits."""
+    vehicles = data.get("vehicles") if isinstance(data, dict) else None
+    if isinstance(vehicles, list) and len(vehicles) > max_vehicles:
+        # before the engine: validating a body of tens of thousands of vehicles only to
+        # refuse its size would hold the worker for seconds
+        raise ConsistRejected(
+            [
+                issue(
+                    ("vehicles",),
+                    f"this service accepts at most {max_vehicles} vehicles, got "
+                    f"{len(vehicles)} (service limit {limit_names[0]})",
+                )
+            ]
+        )
     try:
         consist = engine.parse_consist(data)
     except engine.ConsistError as err:
         raise ConsistRejected(err.to_list()) from None
     problems: list[dict[str, Any]] = []
     n = consist.n_vehicles
-    if n > max_vehicles:
-        problems.append(
-            issue(
-                ("vehicles",),
-                f"this service accepts at most {max_vehicles} vehicles, got {n} (service limit {limit_names[0]})",
-            )
-        )
     scenario = consist.scenario
     if consist.t_end_s > max_simulated_s:
         field = (

@@ -11,7 +11,7 @@ its path (``vehicles[3].mass_t``; list positions are 0-based as in JSON, while t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from engine import schema
@@ -151,7 +151,6 @@ class Consist:
     scenario: Scenario
     solver: SolverOptions
     limits: Limits
-    source: dict[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
     def n_vehicles(self) -> int:
@@ -223,7 +222,7 @@ def _vehicle(number: int, v: schema.Vehicle) -> Vehicle:
     )
 
 
-def from_model(model: ConsistModel, source: dict[str, Any] | None = None) -> Consist:
+def from_model(model: ConsistModel) -> Consist:
     """The validated consist in SI units, as the solver reads it."""
     bs, sc = model.brake_system, model.scenario
     return Consist(
@@ -258,7 +257,6 @@ def from_model(model: ConsistModel, source: dict[str, Any] | None = None) -> Con
             solid_travel_m=model.limits.solid_travel_mm / 1000.0,
             adhesion_coefficient=model.limits.adhesion_coefficient,
         ),
-        source=source if source is not None else model.model_dump(mode="json", exclude_unset=True),
     )
 
 
@@ -270,4 +268,4 @@ def parse_consist(data: Any) -> Consist:
     ConsistError
         naming every offending field by its path; nothing is partly accepted.
     """
-    return from_model(validate_consist(data), source=data)
+    return from_model(validate_consist(data))

@@ -12,11 +12,15 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import logging
+import os
+import tempfile
 from pathlib import Path
 
 import numba
 
 _ENGINE_DIR = Path(__file__).resolve().parent
+log = logging.getLogger("ltdsim.engine")
 
 
 def engine_sources() -> list[str]:
@@ -33,13 +37,28 @@ def source_digest() -> str:
     return digest.hexdigest()[:16]
 
 
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK)
+
+
 def _use_keyed_cache_dir() -> None:
     # NUMBA_CACHE_DIR (the container sets one outside the read-only site-packages) is kept
     # as the parent; without it, the package's own __pycache__ (numba's default place)
     base = numba.config.CACHE_DIR or str(_ENGINE_DIR / "__pycache__")
     if Path(base).name.startswith("ltdsim-"):  # already keyed (a reload of this module)
         return
-    numba.config.CACHE_DIR = str(Path(base) / f"ltdsim-{source_digest()}")
+    keyed = Path(base) / f"ltdsim-{source_digest()}"
+    if not _writable(keyed):
+        # numba would fall back to its unkeyed places, where a stale kernel can load: a
+        # read-only install compiles into a keyed folder of the user's instead
+        fallback = Path(tempfile.gettempdir()) / f"ltdsim-numba-{os.getuid()}" / keyed.name
+        log.warning("numba cache %s is not writable; using %s", keyed, fallback)
+        keyed = fallback
+    numba.config.CACHE_DIR = str(keyed)
 
 
 _use_keyed_cache_dir()

@@ -16,6 +16,7 @@ Every numeric property carries its unit twice: in brackets at the end of its des
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import types
@@ -314,8 +315,17 @@ class DeviceLaw(_Model):
         return self
 
 
+def _no_defaults(schema: dict) -> None:
+    """An override's absent field inherits the default coupling's value: showing the
+    model's own default (null: unlimited) would tell clients the opposite."""
+    for prop in schema.get("properties", {}).values():
+        prop.pop("default", None)
+
+
 class DeviceLawOverride(_Model):
     """Fields of a DeviceLaw to change for one coupling; the rest comes from the default."""
+
+    model_config = ConfigDict(json_schema_extra=_no_defaults)
 
     elastic_n_per_m: float = _elastic(None)
     friction_n_per_m: float = _friction(None)
@@ -344,6 +354,8 @@ class CouplingDefault(_Model):
 class CouplingOverride(_Model):
     """Merged over the default for one coupling."""
 
+    model_config = ConfigDict(json_schema_extra=_no_defaults)
+
     index: Integer = Field(ge=1, description="coupling number 1..n-1 (joins vehicle i and i+1)")
     buffer: DeviceLawOverride = Field(None, description="fields of the buffer to change")
     draw_gear: DeviceLawOverride = Field(None, description="fields of the draw gear to change")
@@ -368,24 +380,16 @@ class Couplings(_Model):
 
     default: CouplingDefault
     overrides: list[CouplingOverride] = Field(
-        default_factory=list, description="at most one per coupling number"
+        default_factory=list,
+        description="at most one per coupling number (checked with the train: the number "
+        "must also exist)",
     )
-
-    @model_validator(mode="after")
-    def _once_each(self) -> Couplings:
-        seen: set[int] = set()
-        for k, override in enumerate(self.overrides):
-            if override.index in seen:
-                raise _rule(
-                    f"coupling {override.index} is overridden twice", "overrides", k, "index"
-                )
-            seen.add(override.index)
-        return self
 
 
 # --------------------------------------------------------------------------- brake system
 
-_CURVE_TIME = Annotated[float, Field(ge=0, le=600)]
+CURVE_TIME_MAX_S = 600.0
+_CURVE_TIME = Annotated[float, Field(ge=0, le=CURVE_TIME_MAX_S)]
 _CURVE_FRACTION = Annotated[float, Field(ge=0, le=1)]
 
 
@@ -524,7 +528,7 @@ class Scenario(_Model):
         samples = self.max_duration_s / self.output_interval_s
         if samples > MAX_SAMPLES:
             raise _rule(
-                f"too fine: {samples:.0f} samples over max_duration_s (at most 2,000,000)",
+                f"too fine: {samples:.0f} samples over max_duration_s (at most {MAX_SAMPLES:,})",
                 "output_interval_s",
             )
         return self
@@ -603,7 +607,9 @@ class ConsistModel(_Model):
 
     model_config = ConfigDict(title="Consist", json_schema_extra=_consist_extra)
 
-    schema_version: Literal[1] = Field(1, description="the version of this JSON (1)")
+    schema_version: Annotated[Literal[1], BeforeValidator(_no_text_or_bool)] = Field(
+        1, description="the version of this JSON (1)"
+    )
     name: Name = Field("unnamed train", description="label of the train/run")
     vehicles: list[Vehicle] = Field(min_length=1, description="vehicles 1..n from the front")
     couplings: Couplings = Field(None, description="required for more than one vehicle")
@@ -652,13 +658,30 @@ def _error_at(loc: Path, message: str) -> InitErrorDetails:
     return {"type": _rule(message), "loc": loc, "input": None}
 
 
+def _whole(value: Any) -> int | None:
+    """A number the Integer fields accept (3 or 3.0) as an int; None for anything else,
+    which the field itself reports."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    if isinstance(value, float) and not (math.isfinite(value) and value.is_integer()):
+        return None
+    return int(value) if abs(value) < 2**53 else None  # beyond: no vehicle number anyway
+
+
+def _named(value: Any) -> str | None:
+    """A curve name the Name fields accept; a blank one is reported by the field itself."""
+    return value if isinstance(value, str) and value.strip() else None
+
+
 def _curve_names(brake_system: Any) -> tuple[set[str], str | None] | None:
     if not isinstance(brake_system, dict):
         return None
     curves = brake_system.get("fill_curves", {})
-    names = set(curves) if isinstance(curves, dict) else set()
+    names = {str(name) for name in curves} if isinstance(curves, dict) else set()
     default = brake_system.get("default_fill_curve")
-    return names, default if isinstance(default, str) else None
+    if default is not None and _named(default) is None:
+        return None  # a default given but invalid: its own error, no guesses about vehicles
+    return names, _named(default)
 
 
 def _train_rules(data: dict[str, Any]):
@@ -681,8 +704,8 @@ def _train_rules(data: dict[str, Any]):
 
     # brake system: the valve on a vehicle of the train, fill curves that exist
     system = data.get("brake_system", {})
-    valve = system.get("valve_vehicle", 1) if isinstance(system, dict) else 1
-    if n and isinstance(valve, int) and not isinstance(valve, bool) and valve > n:
+    valve = _whole(system.get("valve_vehicle", 1)) if isinstance(system, dict) else 1
+    if n and valve is not None and valve > n:
         yield _error_at(
             ("brake_system", "valve_vehicle"),
             f"must be a vehicle number from 1 to {n}, got {valve}",
@@ -703,6 +726,8 @@ def _train_rules(data: dict[str, Any]):
             continue
         curve = brake.get("fill_curve")
         where = ("vehicles", k, "brake", "fill_curve")
+        if isinstance(curve, str) and not curve.strip():
+            continue  # blank: the field's own error
         if isinstance(curve, str) and curve not in defined:
             yield _error_at(where, f"unknown fill curve {curve!r} (defined: {listed})")
         elif curve is None and default is None:
@@ -720,17 +745,25 @@ def _override_rules(default: Any, overrides: list[Any], n: int):
             CouplingDefault.model_validate(default)
         except ValidationError as err:
             known = {(i.path, i.message) for i in _issues(err, CouplingDefault)}
+    first_of: dict[int, int] = {}
     for k, raw in enumerate(overrides):
         if not isinstance(raw, dict):
             continue
         where: Path = ("couplings", "overrides", k)
-        index = raw.get("index")
+        index = _whole(raw.get("index"))
         # below 1 is the field's own bound; above n-1 depends on the train
-        if isinstance(index, int) and not isinstance(index, bool) and index > n - 1:
+        if index is not None and index > n - 1:
             yield _error_at(
                 (*where, "index"),
                 f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {index}",
             )
+        elif index is not None and index >= 1:
+            if index in first_of:
+                yield _error_at(
+                    (*where, "index"),
+                    f"coupling {index} is overridden twice (first in overrides[{first_of[index]}])",
+                )
+            first_of.setdefault(index, k)
         if not isinstance(default, dict):
             continue
         try:
@@ -782,6 +815,12 @@ def _unwrap(annotation: Any) -> Any:
 
 
 def _field_at(root: type[BaseModel], loc: Path) -> tuple[type[BaseModel] | None, str | None]:
+    """The model holding the field at `loc` and its name (see `_field_at_shape`)."""
+    return _field_at_shape(root, tuple(0 if isinstance(part, int) else part for part in loc))
+
+
+@functools.lru_cache(maxsize=4096)
+def _field_at_shape(root: type[BaseModel], loc: Path) -> tuple[type[BaseModel] | None, str | None]:
     """The model holding the field at `loc` and the field's name: (model, None) for a key
     the model does not have, (None, None) inside a list item that is no model."""
     annotation: Any = root
@@ -825,24 +864,30 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
     loc = tuple(error["loc"])
     if kind == _RULE:
         return ctx["message"]
+    if kind == "missing" and len(loc) >= 3 and _is_point(loc[:-1]):
+        return "must be a pair [seconds, fraction] of finite numbers"
     if kind == "missing":
         return "field required"
     if kind == "extra_forbidden":
         model, _ = _field_at(root, loc)
         allowed = ", ".join(model.model_fields) if model is not None else ""
         return f"unknown field (allowed: {allowed})" if allowed else "unknown field"
-    if kind in ("float_type", "float_parsing"):
+    if kind.startswith("float_"):
+        if isinstance(value, int) and not isinstance(value, bool):
+            return "must be a finite number (this one is too large)"
         return f"must be a number, got {_type_name(value)}"
     if kind == "finite_number":
         return "must be a finite number"
-    if kind in ("int_type", "int_parsing", "int_from_float"):
+    if kind.startswith("int_"):
         return f"must be an integer, got {_shown(value)}"
     if kind in ("greater_than", "greater_than_equal", "less_than_equal", "less_than"):
         model, name = _field_at(root, loc)
         bounds = _range_text(model, name)
         if len(loc) >= 3 and _is_point(loc[:-1]) and loc[-1] in (0, 1):
             what = (
-                "time must be >= 0 and <= 600 s" if loc[-1] == 0 else "fraction must be in [0, 1]"
+                f"time must be >= 0 and <= {CURVE_TIME_MAX_S:g} s"
+                if loc[-1] == 0
+                else "fraction must be in [0, 1]"
             )
             return f"{what}, got {_shown(value)}"
         if bounds is None:  # no field of a model: a bound inside a list item
@@ -887,6 +932,8 @@ def _issues(err: ValidationError, root: type[BaseModel]) -> list[ConsistIssue]:
         loc = tuple(error["loc"])
         if error["type"] == _RULE:
             loc = (*loc, *error["ctx"].get("at", ()))
+        elif error["type"] == "missing" and len(loc) >= 3 and _is_point(loc[:-1]):
+            loc = loc[:-1]  # [] or [1]: the point is not a pair
         issues.append(ConsistIssue(loc, _message(error, root)))
     return issues
 

@@ -209,3 +209,63 @@ def test_empty_vehicle_list():
     data = load_mixed()
     data["vehicles"] = []
     assert "vehicles" in paths(rejected(data))
+
+
+# Found by the review of the pydantic rewrite: inputs the hand-written reader refused.
+REVIEW_CASES = {
+    "valve vehicle as a float beyond the train": (
+        lambda d: d["brake_system"].update(valve_vehicle=12.0),
+        "brake_system.valve_vehicle",
+        "must be a vehicle number from 1 to 6, got 12",
+    ),
+    "override index as a float beyond the train": (
+        lambda d: d["couplings"]["overrides"].append({"index": 50.0, "slack_mm": 5}),
+        "couplings.overrides[2].index",
+        "must be a coupling number from 1 to 5 (n-1 for 6 vehicles), got 50",
+    ),
+    "schema version true": (
+        lambda d: d.update(schema_version=True),
+        "schema_version",
+        "must be an integer, got true",
+    ),
+    "fill point with one number": (
+        lambda d: d["brake_system"]["fill_curves"]["P"]["points"].append([1]),
+        "brake_system.fill_curves.P.points[3]",
+        "must be a pair [seconds, fraction] of finite numbers",
+    ),
+    "a mass of 400 digits": (
+        lambda d: d["vehicles"][0].update(mass_t=10**400),
+        "vehicles[0].mass_t",
+        "must be a finite number (this one is too large)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", REVIEW_CASES)
+def test_review_cases_are_rejected_once_with_a_clear_message(case):
+    fn, path, message = REVIEW_CASES[case]
+    exc = rejected(mutate(fn))
+    assert [(i["path"], i["msg"]) for i in exc.to_list()] == [(path, message)]
+
+
+def test_every_duplicate_override_is_named():
+    def twice(d):
+        first = d["couplings"]["overrides"][0]["index"]
+        d["couplings"]["overrides"] += [{"index": first, "slack_mm": 1}, {"index": float(first)}]
+
+    assert paths(rejected(mutate(twice))) == [
+        "couplings.overrides[2].index",
+        "couplings.overrides[3].index",
+    ]
+
+
+def test_a_blank_default_curve_is_one_problem_not_one_per_vehicle():
+    data = mutate(lambda d: d["brake_system"].update(default_fill_curve=" "))
+    assert paths(rejected(data)) == ["brake_system.default_fill_curve"]
+
+
+def test_an_override_schema_shows_no_default_it_would_not_apply():
+    """Absent in an override means "as the default coupling"; null means "unlimited"."""
+    schema = engine.schema.consist_json_schema()["$defs"]
+    for model in ("DeviceLawOverride", "CouplingOverride"):
+        assert all("default" not in p for p in schema[model]["properties"].values()), model
