@@ -5,7 +5,17 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, Integer, LargeBinary, String, Text
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+)
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 from sqlalchemy.types import TypeDecorator
@@ -84,3 +94,55 @@ class Instance(Base):
     token: Mapped[str] = mapped_column(String(32))
     heartbeat_at: Mapped[datetime] = mapped_column(UTCDateTime)
     expires_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+
+class Train(Base):
+    """A train of the library (app.trains): its name, description and tags, and the number
+    of its latest version; the consists themselves are its `TrainVersion` rows.
+
+    ``kind`` "template" marks a vehicle template (a short consist whose vehicles the editor
+    inserts into other trains); it is kept, versioned and searched like a train.
+    ``search_text`` is the name and description case-folded in Python, so that ``q``
+    finds "Güterzug" as "GÜTERZUG" on SQLite too, whose lower() folds ASCII only.
+    """
+
+    __tablename__ = "trains"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True)
+    kind: Mapped[str] = mapped_column(String(16), index=True)
+    name: Mapped[str] = mapped_column(String(200))
+    description: Mapped[str] = mapped_column(Text)
+    search_text: Mapped[str] = mapped_column(Text)
+    latest_version: Mapped[int] = mapped_column(Integer)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, index=True)
+
+
+class TrainVersion(Base):
+    """One saved state of a train: the consist JSON as posted, when, and why (``message``).
+    Versions are numbered 1, 2, ... per train and never changed once written."""
+
+    __tablename__ = "train_versions"
+
+    train_id: Mapped[str] = mapped_column(
+        String(32), ForeignKey("trains.id", ondelete="CASCADE"), primary_key=True
+    )
+    number: Mapped[int] = mapped_column(Integer, primary_key=True)
+    consist: Mapped[dict[str, Any]] = mapped_column(JSON)
+    vehicles: Mapped[int] = mapped_column(Integer)
+    message: Mapped[str | None] = mapped_column(Text, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+
+class TrainTag(Base):
+    """A tag of a train, as typed (``tag``) and case-folded (``key``, what filters match;
+    folding can lengthen it: "ß" is "ss"), one row each, so that a tag filter is the same
+    indexed lookup on every database instead of a JSON query each dialect spells its way."""
+
+    __tablename__ = "train_tags"
+
+    train_id: Mapped[str] = mapped_column(
+        String(32), ForeignKey("trains.id", ondelete="CASCADE"), primary_key=True
+    )
+    key: Mapped[str] = mapped_column(String(200), primary_key=True, index=True)
+    tag: Mapped[str] = mapped_column(String(50))
