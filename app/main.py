@@ -26,7 +26,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app import __version__, db
 from app.api.deps import get_client
-from app.api.routes import health, presets, schemas, simulations
+from app.api.routes import health, presets, schemas, simulations, trains
 from app.consist_input import ConsistRejected, as_detail
 from app.jobs.executor import Executor
 from app.jobs.factory import make_executor
@@ -351,6 +351,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     protected = [Depends(get_client)]
     api.include_router(presets.router, dependencies=protected)
     api.include_router(schemas.router, dependencies=protected)
+    api.include_router(trains.router, dependencies=protected)
     api.include_router(simulations.router)  # each route takes the client dependency itself
     app.include_router(api)
 
