@@ -168,7 +168,11 @@ def list_simulations(
     session: SessionDep,
     _client: ClientDep,
     limit: Annotated[int, Query(ge=1, le=500, description="runs per page")] = 20,
-    offset: Annotated[int, Query(ge=0, description="runs to skip")] = 0,
+    offset: Annotated[
+        # le: what SQLite and PostgreSQL take as OFFSET (a 64-bit integer); a larger one
+        # was a 500 from the database driver (found by schemathesis).
+        int, Query(ge=0, le=2**63 - 1, description="runs to skip")
+    ] = 0,
 ) -> dict[str, Any]:
     """Stored runs, newest first."""
     items, total = runs.list_runs(session, limit=limit, offset=offset)
