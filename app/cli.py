@@ -71,6 +71,19 @@ def _cmd_presets(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.service:
+        # The service's load test lives in the app, so the engine stays free of it.
+        from app.loadtest import run_service_bench
+
+        return run_service_bench(
+            quick=args.quick,
+            as_json=args.json,
+            runs=args.runs,
+            clients=args.clients,
+            readers=args.readers,
+            workers=args.workers,
+            database_url=args.database_url,
+        )
     from engine.bench import run_bench
 
     return run_bench(quick=args.quick, as_json=args.json)
@@ -105,6 +118,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmark the solvers (docs/performance.md)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--quick", action="store_true", help="one short round, to check it works")
+    p.add_argument(
+        "--service",
+        action="store_true",
+        help="load-test a real `ltdsim serve` against engine.simulate_many (app.loadtest)",
+    )
+    p.add_argument("--runs", type=int, help="--service: distinct runs (default 100, quick 20)")
+    p.add_argument("--clients", type=int, help="--service: submitting clients (default 4)")
+    p.add_argument("--readers", type=int, help="--service: series readers (default 2, quick 1)")
+    p.add_argument("--workers", type=int, help="--service: server workers (default: CPUs)")
+    p.add_argument(
+        "--database-url", help="--service: PostgreSQL URL (default: SQLite in a temp folder)"
+    )
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("serve", help="start the REST service and dashboard")
