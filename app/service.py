@@ -25,16 +25,24 @@ from app.schemas.runs import run_public, worst_forces
 from app.settings import Settings
 from app.storage import split_output
 
+# What the 429 of the per-client quota tells a client to wait (Retry-After, whole seconds
+# as HTTP wants them). A slot frees when one of the client's runs finishes, which the
+# service cannot foresee (runs take from tens of milliseconds to minutes); one second is
+# the shortest wait HTTP can say, and costs a waiting client one request a second.
+QUOTA_RETRY_AFTER_S = 1
+
 
 class TooManyRuns(Exception):
-    """The client has ``limit`` queued or running runs already."""
+    """The client has ``limit`` queued or running runs already; it may try again after
+    ``retry_after_s`` seconds."""
 
-    def __init__(self, limit: int):
+    def __init__(self, limit: int, retry_after_s: int = QUOTA_RETRY_AFTER_S):
         super().__init__(
             f"this client already has {limit} queued or running simulations "
             "(LTDSIM_MAX_CONCURRENT_PER_CLIENT); wait for one to finish"
         )
         self.limit = limit
+        self.retry_after_s = retry_after_s
 
 
 class NoSeries(Exception):

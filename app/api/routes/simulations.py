@@ -138,7 +138,11 @@ async def create_simulation(
             reuse=reuse,
         )
     except service.TooManyRuns as exc:
-        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS, str(exc)) from None
+        raise HTTPException(
+            status.HTTP_429_TOO_MANY_REQUESTS,
+            str(exc),
+            headers={"Retry-After": str(exc.retry_after_s)},
+        ) from None
     url = f"{request.app.state.api_prefix}/simulations/{run.id}"
     response.headers["Location"] = url
     return {**run_public(run), "url": url}
