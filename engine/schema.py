@@ -98,7 +98,8 @@ def _no_text_or_bool(value: Any) -> Any:
 
 
 Integer = Annotated[int, Field(strict=False), BeforeValidator(_no_text_or_bool)]
-Name = Annotated[str, StringConstraints(pattern=r"\S")]
+# not blank, and no NUL: a PostgreSQL text column cannot hold one (names label runs)
+Name = Annotated[str, StringConstraints(pattern=r"^[^\x00]*[^\s\x00][^\x00]*$")]
 
 
 def quantity(
@@ -899,6 +900,8 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
         return f"must be {bounds}, got {_shown(value)}"
     if kind == "bool_type":
         return f"must be true or false, got {_shown(value)}"
+    if kind == "string_pattern_mismatch" and isinstance(value, str) and "\x00" in value:
+        return "must not contain a NUL character"
     if kind in ("string_type", "string_pattern_mismatch", "string_too_short"):
         return f"must be a non-empty string, got {_shown(value)}"
     if kind == "literal_error":

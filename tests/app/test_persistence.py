@@ -10,6 +10,7 @@ import httpx
 import numpy as np
 import pytest
 from alembic import command
+from alembic.script import ScriptDirectory
 from sqlalchemy import inspect, text, update
 
 import engine
@@ -43,7 +44,9 @@ def test_migrations_make_the_schema_and_are_idempotent(database_url: str) -> Non
             versions = (
                 connection.execute(text("SELECT version_num FROM alembic_version")).scalars().all()
             )
-        assert versions == ["0002"]
+        # the newest migration shipped, whichever number it has
+        head = ScriptDirectory.from_config(db.alembic_config()).get_current_head()
+        assert versions == [head] and head >= "0003"
         columns = {column["name"] for column in inspect(sql).get_columns("runs")}
         assert {
             "id",

@@ -269,3 +269,11 @@ def test_an_override_schema_shows_no_default_it_would_not_apply():
     schema = engine.schema.consist_json_schema()["$defs"]
     for model in ("DeviceLawOverride", "CouplingOverride"):
         assert all("default" not in p for p in schema[model]["properties"].values()), model
+
+
+def test_a_name_with_a_nul_character_is_rejected():
+    """PostgreSQL text cannot hold NUL: a run named so would fail where it is stored."""
+    exc = rejected(mutate(lambda d: d["vehicles"][2].update(name="wagon\x00 3")))
+    assert [(i["path"], i["msg"]) for i in exc.to_list()] == [
+        ("vehicles[2].name", "must not contain a NUL character")
+    ]
