@@ -1,7 +1,15 @@
-"""How results are kept: the content hash of a consist and the series as compressed float64.
+"""How results are kept: the content hash of a consist and the series as float64 arrays.
 
-The series of a run (MODEL.md §8) is stored as one numpy ``.npz`` (zip/deflate) of float64
-arrays, so maxima read back from the series are bit-identical to what the engine computed.
+The series of a run (MODEL.md §8) is stored as one numpy ``.npz`` of float64 arrays, so
+maxima read back from the series are bit-identical to what the engine computed.
+
+The arrays are written uncompressed (zip members stored, not deflated). Deflate shrank the
+paper preset's 1.9 MB of series only to 1.1 MB (the low bytes of float64 samples are noise
+to it) and took 35 ms per run, more than the simulation itself (about 25 ms): under load it
+was the service's largest single cost (docs/performance.md, "Service throughput"). Stored,
+it takes 3 ms to write and 2 ms to read instead of 9. ``np.load`` reads stored and deflated
+members alike, so the series of runs written before (deflated) read back unchanged, under
+the same format name.
 """
 
 from __future__ import annotations
@@ -50,13 +58,15 @@ def content_hash(consist: dict[str, Any]) -> str:
 
 
 def encode_series(series: dict[str, Any]) -> bytes:
+    """The series as an uncompressed ``.npz`` of float64 arrays (module docstring)."""
     buffer = io.BytesIO()
     arrays = {name: np.asarray(values, dtype=np.float64) for name, values in series.items()}
-    np.savez_compressed(buffer, **arrays)  # type: ignore[arg-type]
+    np.savez(buffer, **arrays)  # type: ignore[arg-type]
     return buffer.getvalue()
 
 
 def decode_series(blob: bytes) -> dict[str, np.ndarray]:
+    """The arrays of a stored series, written stored or deflated (older rows)."""
     with np.load(io.BytesIO(blob), allow_pickle=False) as npz:
         return {name: npz[name] for name in npz.files}
 
