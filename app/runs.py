@@ -71,11 +71,19 @@ def get_run(session: Session, *, run_id: str) -> Run | None:
 
 
 def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], int]:
-    """Runs newest first, without their result blobs loaded, and the total count."""
+    """Runs newest first, with what the list shows, and the total count.
+
+    Left out: the consist, the series (deferred by the model) and the columns stored after
+    the series, ``series_format`` and ``owner``: SQLite reaches a column behind a large
+    value only by walking the value's chain of overflow pages (about 460 for the paper
+    preset's 1.9 MB), which made a page of 20 finished runs cost 28 ms instead of under
+    one. The couplings are loaded with the row: every item shows its ``worst`` couplings,
+    and deferred they cost one more query per item.
+    """
     total = session.scalar(select(func.count()).select_from(Run)) or 0
     rows = session.scalars(
         select(Run)
-        .options(defer(Run.consist), defer(Run.couplings))
+        .options(defer(Run.consist), defer(Run.series_format), defer(Run.owner))
         .order_by(Run.seq.desc())
         .limit(limit)
         .offset(offset)
