@@ -49,19 +49,48 @@ def peak_preserving_indices(rows: np.ndarray, max_points: int) -> np.ndarray:
     buckets = max(1, (max_points - 2) // 2)
     while True:
         edges = np.linspace(0, m, buckets + 1).round().astype(np.int64)
-        chosen = np.asarray(sorted(always), dtype=np.int64)
-        parts = [chosen]
-        for start, stop in zip(edges[:-1], edges[1:], strict=True):
-            if stop <= start:
-                continue
-            window = rows[:, start:stop]
-            parts.append(start + np.argmax(window, axis=1))
-            parts.append(start + np.argmin(window, axis=1))
-        indices = np.unique(np.concatenate(parts))
+        # a mask, not np.unique: the buckets' extremes are some 10^5 indices, sorting them
+        # cost more than finding them
+        keep = np.zeros(m, dtype=bool)
+        keep[list(always)] = True
+        for found in _bucket_extrema(rows, edges):
+            keep[found] = True
+        indices = np.flatnonzero(keep)
         if len(indices) <= max_points or buckets == 1:
             return indices
         # Every row adds up to two points per bucket: shrink the buckets until it fits.
         buckets = max(1, int(buckets * max_points / len(indices) * 0.95))
+
+
+# Rows are taken this many values at a time, so the temporaries of _bucket_extrema stay
+# a few megabytes whatever the size of the series.
+_CHUNK_VALUES = 1 << 20
+
+
+def _bucket_extrema(rows: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:
+    """In each bucket ``edges[i]:edges[i+1]`` of every row, the index of the first maximum
+    and of the first minimum, as np.argmax and np.argmin of the bucket give them.
+
+    One argmax over all buckets at once, not a call per bucket: a series request asks for
+    about a thousand buckets, and the loop made the down-sampling most of its time. The
+    buckets (sizes differing by one at most) are gathered into a rectangle, a short bucket
+    padded with repeats of its own last sample, which come after it and so never change
+    which sample is the first extreme.
+    """
+    k, m = rows.shape
+    starts, stops = edges[:-1], edges[1:]
+    starts, stops = starts[stops > starts], stops[stops > starts]
+    sizes = stops - starts
+    columns = np.arange(int(sizes.max()))
+    positions = starts[:, None] + np.minimum(columns[None, :], (sizes - 1)[:, None])
+    which = np.arange(len(starts))[None, :]
+    found = []
+    step = max(1, _CHUNK_VALUES // m)
+    for first_row in range(0, k, step):
+        window = rows[first_row : first_row + step][:, positions]  # (rows, buckets, width)
+        for pick in (np.argmax, np.argmin):
+            found.append(positions[which, pick(window, axis=2)].ravel())
+    return found
 
 
 def _parse_numbers(text: str | None, *, param: str, count: int, what: str) -> list[int]:
