@@ -136,10 +136,12 @@ def test_click_shift_click_and_ctrl_click_select_rows(page, server, console):
     page.click("#select-none")
     assert selected_rows(page) == []
     assert page.locator("#remove-selected").is_disabled()
-    # the selection is not lost to an edit that draws the table anew
+    # the selection is not lost when a row or the whole editor is drawn anew
     page.click('[data-row-head="3"]')
     page.click('[data-row-head="5"]', modifiers=["Shift"])
-    field(page, "vehicles[0].brake.enabled").uncheck()  # a structural edit: a re-render
+    field(page, "vehicles[4].brake.enabled").uncheck()  # its row
+    assert selected_rows(page) == [3, 4, 5]
+    page.check("#show-resistance")  # more columns: everything
     assert selected_rows(page) == [3, 4, 5]
     console.assert_clean()
 
@@ -426,8 +428,9 @@ def test_a_long_train_uses_the_windows_height(page, server, console, shot):
         " el.querySelector('thead th').getBoundingClientRect().top]"
     )
     assert head == pytest.approx(top, abs=2)
-    # a re-render (clicked where it is: Playwright's own click would scroll it into view)
-    field(page, "vehicles[60].brake.enabled").evaluate("el => el.click()")
+    # drawn anew (clicked where it is: Playwright's own click would scroll the page to it)
+    page.locator("#show-resistance").evaluate("el => el.click()")
+    assert page.locator("#vehicles-table thead th", has_text="a [kN]").count() == 1
     assert box.evaluate("el => el.scrollTop") == pytest.approx(1500, abs=2)
     shot(page, "scrolled")
     console.assert_clean()

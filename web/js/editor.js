@@ -123,10 +123,13 @@ export function setConsist(consist) {
   scheduleCheck();
 }
 
-/** After an edit; `focus(root)` names the element to focus once a structural edit re-rendered. */
-function changed({ structural = false, focus = null } = {}) {
+/** After an edit; `focus(root)` names the element to focus once a structural edit re-rendered.
+ * `rows` (vehicle indices): only those rows changed, and only they are drawn anew (a bulk
+ * edit of a long train, where drawing the whole editor takes a second or two). */
+function changed({ structural = false, focus = null, rows = null, key = null } = {}) {
   saveDraft();
-  if (structural) render({ focus });
+  if (rows) redrawRows(rows, { focus, key });
+  else if (structural) render({ focus });
   else updateStats();
   scheduleCheck();
 }
@@ -199,7 +202,8 @@ function draftEdited() {
 
 /** The input bound to `path`, if it is on the page. */
 function inputAt(root, path) {
-  return [...root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === path) || null;
+  // (a selector, not a scan of every [data-path]: a 400-vehicle table has thousands)
+  return root.querySelector(`[data-path="${CSS.escape(path)}"]`);
 }
 
 /** The name input of vehicle row k (clamped to the train), for focus after a row change. */
@@ -258,7 +262,8 @@ function ownCheck(el, kind, parts) {
 
 /**
  * An input bound to `path` of the consist. kind: text | num | num? | inherit | int | bool |
- * select | select? | select-null. `after(value)` runs after the state changed.
+ * select | select? | select-null. `after(value)` runs after the state changed; `structural`
+ * draws the editor anew after a change, `row` (a vehicle index) only that vehicle's row.
  */
 function field(path, kind, opts = {}) {
   const parts = parsePath(path);
@@ -309,7 +314,7 @@ function field(path, kind, opts = {}) {
     const own = ownCheck(el, kind, parts);
     if (own) showOwnError(path, own);
     if (opts.after) opts.after(v);
-    changed({ structural: !!opts.structural });
+    changed(opts.row !== undefined ? { rows: [opts.row] } : { structural: !!opts.structural });
   };
   el.addEventListener(kind === "bool" || kind.startsWith("select") ? "change" : "input", commit);
   return el;
@@ -392,8 +397,7 @@ function clearError(path) {
 function targetFor(path) {
   let parts = parsePath(path);
   while (parts.length) {
-    const p = formatPath(parts);
-    const el = [...state.root.querySelectorAll("[data-path]")].find((e) => e.dataset.path === p);
+    const el = inputAt(state.root, formatPath(parts));
     if (el) return el;
     parts = parts.slice(0, -1);
   }
@@ -733,7 +737,7 @@ function vehicleRow(v, k) {
       v.brake.adhesion_coefficient =
         mass > 0 && force > 0 ? Math.round((force / (mass * g)) * 1000) / 1000 : sampleMu;
     }
-    changed({ structural: true });
+    changed({ rows: [k] });
   });
   const selectBox = h("input", {
     type: "checkbox",
@@ -807,10 +811,7 @@ function vehicleRow(v, k) {
     h(
       "td",
       { class: "center" },
-      field(`${p}.brake.enabled`, "bool", {
-        label: `vehicle ${k + 1} brake on`,
-        structural: true,
-      }),
+      field(`${p}.brake.enabled`, "bool", { label: `vehicle ${k + 1} brake on`, row: k }),
     ),
     h("td", {}, mode),
     h(
@@ -1109,7 +1110,7 @@ function setSelected(key, text) {
   const vs = state.consist.vehicles;
   for (const k of rows) setVehicleField(vs[k], key, got.value);
   forgetErrors(rows, key);
-  changed({ structural: true });
+  changed({ rows, key });
   toast(`${bulkLabel(key)} set to ${valueText(key, got.value)} for ${rows.length} vehicle(s)`);
 }
 
@@ -1130,7 +1131,7 @@ function fillDown(key) {
   const value = getPath(source, parsePath(key));
   for (const k of rest) setVehicleField(vs[k], key, value === undefined ? value : clone(value));
   forgetErrors(rest, key);
-  changed({ structural: true });
+  changed({ rows: rest, key });
   toast(
     `${bulkLabel(key)} of vehicle ${first + 1} (${valueText(key, value)}) filled down into ` +
       `${rest.length} vehicle(s)`,
@@ -1176,7 +1177,7 @@ function pasteColumn(key, from, cells, { focus = null, messageId = "paste-messag
   bulkMessage(messageId, "");
   state.selected = new Set(rows);
   state.anchor = from;
-  changed({ structural: true, focus });
+  changed({ rows, key, focus });
   toast(`Pasted ${values.length} value(s) into ${bulkLabel(key)}: vehicles ${rowsText(rows)}`);
   return true;
 }
@@ -1288,7 +1289,7 @@ function fieldSelect(id, chosen, fields, label, onPick) {
 /** The bulk tools above the vehicle table: select, Set, Fill down, Insert, Paste a column. */
 function bulkTools() {
   const vs = state.consist.vehicles;
-  const kinds = [...new Set(vs.map((v) => v.kind).filter(Boolean))];
+  const kinds = choicesOf(["vehicles", 0, "kind"]);
   const byKind = h(
     "select",
     { id: "select-kind", "aria-label": "select the vehicles of a kind" },
@@ -1464,13 +1465,12 @@ function pasteBox() {
           type: "button",
           id: "paste-column",
           onclick: () => {
-            // a paste that is read empties the box (the editor is drawn anew by then); one
-            // that is not leaves the text in it, to be corrected
-            const kept = state.pasteText;
-            state.pasteText = "";
+            // a paste that is read empties the box; one that is not leaves the text in it,
+            // to be corrected
             const from = Math.floor(Number(start.value)) - 1;
-            if (!pasteColumn(state.pasteField, from, splitColumn(text.value))) {
-              state.pasteText = kept;
+            if (pasteColumn(state.pasteField, from, splitColumn(text.value))) {
+              state.pasteText = "";
+              text.value = "";
             }
           },
         },
@@ -2324,6 +2324,48 @@ function notifyRejected(count) {
 }
 
 // ------------------------------------------------------------------ rendering
+
+// vehicle fields whose change leaves their row as it is: only the input's value is new
+const VALUE_ONLY = new Set([
+  "name",
+  "kind",
+  "mass_t",
+  "length_m",
+  ...RESISTANCE_KEYS.map((key) => `resistance.${key}`),
+]);
+
+/**
+ * Draw vehicle rows `rows` anew in place, and what depends on their values (the train's
+ * figures, the messages, the selection); the focus stays on its field or goes to `focus`.
+ * Where only field `key` changed and it leaves the row's shape alone (a mass, say), just its
+ * inputs take the new value: a long train is not laid out again.
+ */
+function redrawRows(rows, { focus = null, key = null } = {}) {
+  const root = state.root;
+  const tbody = root && root.querySelector("#vehicles-table tbody");
+  if (!tbody) return;
+  const active = document.activeElement;
+  const focusPath = active && active.dataset ? active.dataset.path : null;
+  const vs = state.consist.vehicles;
+  for (const k of rows) {
+    if (!vs[k]) continue;
+    const path = key && VALUE_ONLY.has(key) ? `vehicles[${k}].${key}` : null;
+    const input = path && inputAt(tbody, path);
+    if (input) {
+      const parts = parsePath(path);
+      input.value = showNumber(getPath(state.consist, parts), parts);
+      continue;
+    }
+    const old = tbody.querySelector(`tr[data-row="${k}"]`);
+    if (old) old.replaceWith(vehicleRow(vs[k], k));
+  }
+  updateStats();
+  showSelection();
+  applyErrors();
+  renderErrorSummary();
+  const again = (focus && focus(root)) || (focusPath && inputAt(root, focusPath));
+  if (again && again !== document.activeElement) again.focus({ preventScroll: true });
+}
 
 /** Draw the editor anew; the focus stays on the same field, or moves where `focus(root)` says
  * (the row that replaced a removed one, say), so that the keyboard never falls to <body>. */
