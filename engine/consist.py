@@ -107,14 +107,31 @@ class BrakeSystem:
 
 @dataclass(frozen=True)
 class GradientSegment:
-    """Gradient from `from_m` on (track position, from the train's front at t = 0)."""
+    """Gradient from `from_m` on [m] (track position; the lead's front is at
+    `Scenario.track_start_m` at t = 0)."""
 
     from_m: float
     permille: float
 
 
 @dataclass(frozen=True)
+class Curve:
+    """A curve on the track (SPEC §7): the entry transition begins at `start_m` [m]; the
+    curvature rises linearly to 1/|radius_m| over `entry_m`, holds over `arc_m` and falls
+    to 0 over `exit_m` [m]; the sign of the radius gives the hand."""
+
+    start_m: float
+    entry_m: float
+    arc_m: float
+    exit_m: float
+    radius_m: float
+
+
+@dataclass(frozen=True)
 class Scenario:
+    """Initial state, end, and the route (track positions in m; the lead's front is at
+    `track_start_m` at t = 0)."""
+
     initial_speed_m_s: float
     brake_start_s: float
     end: str
@@ -122,6 +139,10 @@ class Scenario:
     max_duration_s: float
     output_interval_s: float
     gradient: tuple[GradientSegment, ...]
+    track_start_m: float = 0.0
+    curves: tuple[Curve, ...] = ()
+    curve_resistance_n_m_per_kg: float = 6.116
+    """k of F_c = k*m/|R| [N m/kg] (the consist's N·m/t divided by 1000)."""
 
 
 @dataclass(frozen=True)
@@ -249,6 +270,11 @@ def from_model(model: ConsistModel) -> Consist:
             max_duration_s=sc.max_duration_s,
             output_interval_s=sc.output_interval_s,
             gradient=tuple(GradientSegment(g.from_m, g.permille) for g in sc.track.gradient),
+            track_start_m=sc.track.start_m,
+            curves=tuple(
+                Curve(c.start_m, c.entry_m, c.arc_m, c.exit_m, c.radius_m) for c in sc.track.curves
+            ),
+            curve_resistance_n_m_per_kg=sc.track.curve_resistance_n_m_per_t / 1000.0,
         ),
         solver=SolverOptions(model.solver.method, model.solver.rtol),
         limits=Limits(

@@ -9,6 +9,7 @@ State vector Y of a train of n vehicles (nc = n - 1 couplings):
     Y[2nc+2:3nc+2]   friction work of each coupling [J]     (quadratures, for the
     Y[3nc+2]         brake work [J]                          energy balance of
     Y[3nc+3]         running-resistance work [J]             MODEL.md §5)
+    Y[3nc+4]         curving-resistance work [J]
 
 The speeds follow as v_{i+1} = v_i - w_i. The tolerances thus act on strokes and stroke
 rates, which is what the friction term tanh(u*w) needs (MODEL.md §9).
@@ -30,18 +31,27 @@ from numba import njit
 from engine.brakes import BrakeTables, G, brake_tables, fill_fraction
 from engine.consist import Consist
 from engine.devices import coupling_force, coupling_table
+from engine.route import Route, curvature, route_tables, slope_sin
 
 STANDSTILL_M_S = 0.01
 """A vehicle below this speed stands (MODEL.md §5)."""
 
-BRAKE_REGULARISATION_M_S = 1e-3
-"""Below this speed brake and constant resistance forces fade linearly to zero, so that
-they oppose the motion and never push a vehicle backwards (MODEL.md §3); it shortens a
-stop by about v_eps^2*m/B ~ 1e-6 m."""
+BRAKE_REGULARISATION_M_S = 1e-6
+"""Below this speed v_eps the brake, the constant resistance and the curving resistance
+fade linearly to zero, so that they oppose the motion and never push a vehicle backwards
+(MODEL.md §3). A standing vehicle is held as by a stiff viscous brake: under a net force P
+that its brake B holds it creeps at v_eps*P/B < v_eps, less than 5 mm over a 5000 s trip
+(1e-3 m/s, the value before trips, crept 0.49 m in 4900 s on 10 per mille at mu 0.1;
+docs/engine.md). It shortens a stop by about v_eps^2*m/B."""
 
-# columns of the vehicle table
-V_MASS, V_BRAKE, V_START, V_CURVE, V_DAVIS_A, V_DAVIS_B, V_DAVIS_C = range(7)
-VEHICLE_FIELDS = 7
+# columns of the vehicle table; V_CURVING is k*m of the curving resistance k*m/|R| [N m]
+V_MASS, V_BRAKE, V_START, V_CURVE, V_DAVIS_A, V_DAVIS_B, V_DAVIS_C, V_CURVING = range(8)
+VEHICLE_FIELDS = 8
+
+QUADRATURES = 3
+"""Work integrals after the per-coupling friction work: brake, resistance, curving."""
+JAC_ROWS = 9
+"""Rows of the Jacobian coefficients `evaluate` fills (see its docstring)."""
 
 
 @dataclass(frozen=True)
@@ -54,8 +64,7 @@ class Train:
     curve_fractions: np.ndarray
     curve_offsets: np.ndarray
     midpoint_m: np.ndarray  # (n,) track position of each midpoint at t = 0
-    gradient_from_m: np.ndarray
-    gradient_sin: np.ndarray  # sine of the slope angle of each segment
+    route: Route
     brakes: BrakeTables
 
     @property
@@ -64,7 +73,7 @@ class Train:
 
     @property
     def n_state(self) -> int:
-        return 3 * (self.n - 1) + 4
+        return 3 * (self.n - 1) + 2 + QUADRATURES
 
     @property
     def mass_kg(self) -> np.ndarray:
@@ -79,9 +88,15 @@ class Train:
             self.curve_fractions,
             self.curve_offsets,
             self.midpoint_m,
-            self.gradient_from_m,
-            self.gradient_sin,
+            self.route.gradient_from_m,
+            self.route.gradient_sin,
+            self.route.curves,
         )
+
+    def breakpoints(self, t_end: float) -> np.ndarray:
+        """Times in (0, t_end] where the right-hand side has a corner in time: the solver
+        steps onto them."""
+        return self.brakes.breakpoints(t_end)
 
 
 def build_train(consist: Consist) -> Train:
@@ -97,10 +112,9 @@ def build_train(consist: Consist) -> Train:
         table[i, V_DAVIS_A] = v.resistance.a_n
         table[i, V_DAVIS_B] = v.resistance.b_n_per_m_s
         table[i, V_DAVIS_C] = v.resistance.c_n_per_m2_s2
+        table[i, V_CURVING] = consist.scenario.curve_resistance_n_m_per_kg * v.mass_kg
     lengths = np.array([v.length_m for v in consist.vehicles])
-    midpoint = -(np.cumsum(lengths) - 0.5 * lengths)
-    segments = consist.scenario.gradient
-    grade = np.array([s.permille / 1000.0 for s in segments])
+    midpoint = consist.scenario.track_start_m - (np.cumsum(lengths) - 0.5 * lengths)
     return Train(
         vehicles=table,
         couplings=coupling_table(consist.couplings),
@@ -108,9 +122,7 @@ def build_train(consist: Consist) -> Train:
         curve_fractions=brakes.curve_fractions,
         curve_offsets=brakes.curve_offsets,
         midpoint_m=midpoint,
-        gradient_from_m=np.array([s.from_m for s in segments]),
-        # gravity along a slope of tangent gamma: g*sin(atan(gamma)) (= g*gamma to gamma^2/2)
-        gradient_sin=grade / np.sqrt(1.0 + grade * grade),
+        route=route_tables(consist),
         brakes=brakes,
     )
 
@@ -133,14 +145,6 @@ def speeds(Y, n, out):
 
 
 @njit(cache=True)
-def _slope_sin(s, gradient_from, gradient_sin):
-    k = np.searchsorted(gradient_from, s, side="right") - 1
-    if k < 0:
-        k = 0  # the first segment also covers the track behind it
-    return gradient_sin[k]
-
-
-@njit(cache=True)
 def evaluate(
     t,
     Y,
@@ -153,6 +157,7 @@ def evaluate(
     midpoint,
     gradient_from,
     gradient_sin,
+    curves,
     dY,
     jac,
     dYdt,
@@ -160,18 +165,21 @@ def evaluate(
 ):
     """Right-hand side dY/dt, Jacobian coefficients and dF/dt (MODEL.md §4).
 
-    m_i*a_i = F_{i-1} - F_i - B_i(t)*s(v_i) - R_i(v_i) - m_i*g*sin(theta(x_i))
+    m_i*a_i = F_{i-1} - F_i - B_i(t)*s(v_i) - R_i(v_i) - C_i(x_i)*s(v_i)
+              - m_i*g*sin(theta(x_i))
 
-    with s(v) = clip(v / v_eps, -1, 1), so that brakes and the constant part of the
-    resistance always oppose the motion. `left` takes left limits of the fill curves at
-    corners (for a stage that ends exactly on one).
+    with s(v) = clip(v / v_eps, -1, 1), so that brakes, the constant part of the
+    resistance and the curving resistance C_i = k*m_i/|R(x_i)| (SPEC §5.3) always oppose
+    the motion. `left` takes left limits of the fill curves at corners (for a stage that
+    ends exactly on one).
 
     Outputs (filled in place)
     -------------------------
     dY : (N,)      the derivative of the state
-    jac : (8, n)   rows: K_i = dF_i/dy_i, C_i = dF_i/dw_i (couplings, first n-1 columns),
-                   D_i = d(B_i s + R_i)/dv_i, dWf_i/dy_i, dWf_i/dw_i (couplings),
-                   dWb/dv_i, dWr/dv_i, a_i (accelerations, vehicles)
+    jac : (JAC_ROWS, n)  rows: K_i = dF_i/dy_i, C_i = dF_i/dw_i (couplings, first n-1
+                   columns), D_i = d(B_i s + R_i + C_i s)/dv_i, dWf_i/dy_i, dWf_i/dw_i
+                   (couplings), dWb/dv_i, dWr/dv_i, a_i (accelerations), dWc/dv_i
+                   (curving power, vehicles)
     dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up)
 
     work : (3, n + 1) scratch space (speeds, forces, da/dt), so that nothing is allocated
@@ -199,6 +207,7 @@ def evaluate(
 
     brake_power = 0.0
     resistance_power = 0.0
+    curving_power = 0.0
     brake_power_dt = 0.0
     da_dt = work[2]
     shift = 0.0  # sum of the strokes ahead of vehicle i: it has run x1 - shift
@@ -237,16 +246,21 @@ def evaluate(
         r = a_d * s_reg + (b_d * av + c_d * av * av) * sgn
         dr = a_d * ds_reg + b_d + 2.0 * c_d * av
         brake = b * s_reg
-        # gravity along the slope under the vehicle's midpoint
+        # gravity along the slope and the curving resistance under the vehicle's midpoint
         if i > 0:
             shift += Y[i - 1]
-        slope = _slope_sin(midpoint[i] + x1 - shift, gradient_from, gradient_sin)
-        jac[7, i] = (force[i] - force[i + 1] - brake - r) / m - G * slope
-        jac[2, i] = b * ds_reg + dr
+        position = midpoint[i] + x1 - shift
+        slope = slope_sin(position, gradient_from, gradient_sin)
+        c_max = vehicles[i, V_CURVING] * curvature(position, curves)
+        c_res = c_max * s_reg
+        jac[7, i] = (force[i] - force[i + 1] - brake - r - c_res) / m - G * slope
+        jac[2, i] = (b + c_max) * ds_reg + dr
         jac[5, i] = b * (ds_reg * vi + s_reg)
         jac[6, i] = dr * vi + r
+        jac[8, i] = c_max * (ds_reg * vi + s_reg)
         brake_power += brake * vi
         resistance_power += r * vi
+        curving_power += c_res * vi
         brake_power_dt += dbdt * s_reg * vi
         da_dt[i] = -dbdt * s_reg / m
 
@@ -259,10 +273,12 @@ def evaluate(
     dY[2 * nc + 1] = v[0]
     dY[3 * nc + 2] = brake_power
     dY[3 * nc + 3] = resistance_power
+    dY[3 * nc + 4] = curving_power
     dYdt[2 * nc] = da_dt[0]
     dYdt[2 * nc + 1] = 0.0
     dYdt[3 * nc + 2] = brake_power_dt
     dYdt[3 * nc + 3] = 0.0
+    dYdt[3 * nc + 4] = 0.0
 
 
 def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
@@ -274,7 +290,7 @@ def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     train : Train
-    jac : (8, n) the coefficients `evaluate` filled in at the state
+    jac : (JAC_ROWS, n) the coefficients `evaluate` filled in at the state
 
     Returns
     -------
@@ -305,7 +321,7 @@ def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
     J[2 * nc + 1, 2 * nc] = 1.0
     J[2 * nc + 2 + np.arange(nc), np.arange(nc)] = jac[3, :nc]
     J[2 * nc + 2 + np.arange(nc), nc + np.arange(nc)] = jac[4, :nc]
-    for row, coeff in ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6])):
+    for row, coeff in ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6]), (3 * nc + 4, jac[8])):
         J[row, 2 * nc] = coeff.sum()
         # d/dw_j of sum_i coeff_i v_i = -sum_{i>j} coeff_i
         J[row, nc : 2 * nc] = -np.cumsum(coeff[::-1])[::-1][1:]
@@ -357,6 +373,7 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
     # back to the state coordinates, then the x_1 and quadrature rows
     brake_row = r[3 * nc + 2]
     resistance_row = r[3 * nc + 3]
+    curving_row = r[3 * nc + 4]
     for i in range(nc):
         dy = (r[i] + dv[i] - dv[i + 1]) * inv
         dw = dv[i] - dv[i + 1]
@@ -366,7 +383,9 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
     for i in range(n):
         brake_row += jac[5, i] * dv[i]
         resistance_row += jac[6, i] * dv[i]
+        curving_row += jac[8, i] * dv[i]
     out[2 * nc] = dv[0]
     out[2 * nc + 1] = (r[2 * nc + 1] + dv[0]) * inv
     out[3 * nc + 2] = brake_row * inv
     out[3 * nc + 3] = resistance_row * inv
+    out[3 * nc + 4] = curving_row * inv

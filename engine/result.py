@@ -12,6 +12,7 @@ from engine.consist import Consist
 from engine.devices import coupling_energy, coupling_forces
 from engine.motion import BRAKE_REGULARISATION_M_S, Train, speeds
 from engine.plausibility import plausibility
+from engine.route import elevation
 from engine.steps import (
     P_COMPRESSION,
     P_COMPRESSION_T,
@@ -28,15 +29,21 @@ from engine.steps import (
 RESULT_SCHEMA_VERSION = 1
 
 # The layout of the series (MODEL.md §8): besides ``t_s``, one row per coupling of each of
-# these, and one row per vehicle of each of those. Storage, the series endpoint and the
-# service's size limit read it from here.
+# these, one row per vehicle of each of those, and one value per sample (like ``t_s``) of
+# the train's own. Storage, the series endpoint and the service's size limit read it from
+# here.
 COUPLING_SERIES = ("stroke_mm", "force_kn")
 VEHICLE_SERIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+TRAIN_SERIES = ("lead_position_m",)
 
 
 def series_values(n_vehicles: int, samples: int) -> int:
     """How many numbers the series of a train of `n_vehicles` holds over `samples` times."""
-    per_sample = len(COUPLING_SERIES) * max(n_vehicles - 1, 0) + len(VEHICLE_SERIES) * n_vehicles
+    per_sample = (
+        len(COUPLING_SERIES) * max(n_vehicles - 1, 0)
+        + len(VEHICLE_SERIES) * n_vehicles
+        + len(TRAIN_SERIES)
+    )
     return samples * per_sample
 
 
@@ -49,7 +56,8 @@ class Result:
                         friction energy [kJ]
     series : dict       numpy arrays: ``t_s`` (m,), ``stroke_mm`` and ``force_kn``
                         (n-1, m), ``speed_kmh``, ``brake_force_kn``, ``cylinder_fraction``
-                        (n, m)
+                        (n, m), ``lead_position_m`` (m,): the track position of the lead's
+                        front [m]
     energy : dict       the terms of the energy balance [J]
     """
 
@@ -86,16 +94,6 @@ def worst_couplings(couplings: list[dict[str, Any]]) -> dict[str, dict[str, Any]
         key = f"max_{kind}_kn"
         worst[kind] = max(couplings, key=lambda c: float(c.get(key) or 0.0), default=None)
     return worst
-
-
-def _elevation(s: np.ndarray, train: Train) -> np.ndarray:
-    """Height of track position(s) s [m] over the start of the profile [m]."""
-    start = train.gradient_from_m
-    sin = train.gradient_sin
-    # height at each segment start, the first segment extending backwards
-    heights = np.concatenate(([0.0], np.cumsum(np.diff(start) * sin[:-1])))
-    k = np.clip(np.searchsorted(start, s, side="right") - 1, 0, None)
-    return heights[k] + (s - start[k]) * sin[k]
 
 
 def _none_if_negative(value: float) -> float | None:
@@ -170,10 +168,12 @@ def build_result(
         "brake_force_kn": brake_force * 1e-3,
         "cylinder_fraction": fraction,
     }
+    by_train = {"lead_position_m": consist.scenario.track_start_m + states[:, 2 * nc + 1]}
     series = {
         "t_s": times,
         **{key: by_coupling[key] for key in COUPLING_SERIES},
         **{key: by_vehicle[key] for key in VEHICLE_SERIES},
+        **{key: by_train[key] for key in TRAIN_SERIES},
     }
 
     # ----- energy balance (MODEL.md §5)
@@ -185,13 +185,10 @@ def build_result(
     friction_each = Yf[2 * nc + 2 : 3 * nc + 2]
     spring = float(sum(coupling_energy(Yf[i], train.couplings[i]) for i in range(nc)))
     run_m = Yf[2 * nc + 1] - np.concatenate(([0.0], np.cumsum(Yf[:nc])))
-    gravity = float(
-        (
-            m
-            * G
-            * (_elevation(train.midpoint_m + run_m, train) - _elevation(train.midpoint_m, train))
-        ).sum()
+    rise = elevation(train.midpoint_m + run_m, train.route) - elevation(
+        train.midpoint_m, train.route
     )
+    gravity = float((m * G * rise).sum())
     energy = {
         "initial_kinetic_j": kinetic0,
         "final_kinetic_j": kinetic,
@@ -199,6 +196,7 @@ def build_result(
         "friction_work_j": float(friction_each.sum()),
         "spring_energy_j": spring,
         "resistance_work_j": float(Yf[3 * nc + 3]),
+        "curving_work_j": float(Yf[3 * nc + 4]),
         "gradient_work_j": gravity,
     }
     accounted = sum(value for key, value in energy.items() if key != "initial_kinetic_j")

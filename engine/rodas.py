@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from engine.motion import evaluate, solve_linear
+from engine.motion import JAC_ROWS, evaluate, solve_linear
 from engine.steps import (
     C_EVALS,
     C_REJECTED,
@@ -95,6 +95,7 @@ def rodas_advance(
     midpoint,
     gradient_from,
     gradient_sin,
+    curves,
     dt,
     samples,
     counters,
@@ -120,13 +121,13 @@ def rodas_advance(
     N = Y.shape[0]
     f0 = np.empty(N)
     ft0 = np.empty(N)
-    jac0 = np.zeros((8, n))
+    jac0 = np.zeros((JAC_ROWS, n))
     f1 = np.empty(N)
     ft1 = np.empty(N)
-    jac1 = np.zeros((8, n))
+    jac1 = np.zeros((JAC_ROWS, n))
     fs = np.empty(N)
     fts = np.empty(N)
-    jacs = np.zeros((8, n))
+    jacs = np.zeros((JAC_ROWS, n))
     K = np.empty((6, N))
     Ys = np.empty(N)
     rhs = np.empty(N)
@@ -134,8 +135,8 @@ def rodas_advance(
     work = np.zeros((3, n + 1))
     work_solve = np.zeros((5, n))
     ct, cf, co = curve_times, curve_fractions, curve_offsets
-    mp, gf, gs = midpoint, gradient_from, gradient_sin
-    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work)
+    mp, gf, gs, cv = midpoint, gradient_from, gradient_sin, curves
+    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, cv, f0, jac0, ft0, work)
     counters[C_EVALS] += 1
     rejected = ctrl[CTRL_REJECTED] > 0.5
     h_acc = ctrl[CTRL_H_ACC]
@@ -184,7 +185,22 @@ def rodas_advance(
                 left = hit and alpha_c[s] == 1.0
                 ts = t_target if left else t + alpha_c[s] * h_try
                 evaluate(
-                    ts, Ys, left, vehicles, couplings, ct, cf, co, mp, gf, gs, fs, jacs, fts, work
+                    ts,
+                    Ys,
+                    left,
+                    vehicles,
+                    couplings,
+                    ct,
+                    cf,
+                    co,
+                    mp,
+                    gf,
+                    gs,
+                    cv,
+                    fs,
+                    jacs,
+                    fts,
+                    work,
                 )
                 counters[C_EVALS] += 1
             for j in range(N):
@@ -216,7 +232,22 @@ def rodas_advance(
         if err <= 1.0:
             t_new = t_target if hit else t + h_try
             evaluate(
-                t_new, Ynew, hit, vehicles, couplings, ct, cf, co, mp, gf, gs, f1, jac1, ft1, work
+                t_new,
+                Ynew,
+                hit,
+                vehicles,
+                couplings,
+                ct,
+                cf,
+                co,
+                mp,
+                gf,
+                gs,
+                cv,
+                f1,
+                jac1,
+                ft1,
+                work,
             )
             counters[C_EVALS] += 1
             theta = accept_step(
@@ -257,7 +288,22 @@ def rodas_advance(
                 Y[j] = Ynew[j]
             if hit:
                 evaluate(
-                    t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, f0, jac0, ft0, work
+                    t,
+                    Y,
+                    False,
+                    vehicles,
+                    couplings,
+                    ct,
+                    cf,
+                    co,
+                    mp,
+                    gf,
+                    gs,
+                    cv,
+                    f0,
+                    jac0,
+                    ft0,
+                    work,
                 )
                 counters[C_EVALS] += 1
             else:

@@ -14,7 +14,7 @@ import time
 import numpy as np
 from scipy import integrate, sparse
 
-from engine.motion import evaluate, jacobian_matrix
+from engine.motion import JAC_ROWS, evaluate, jacobian_matrix
 from engine.steps import (
     C_EVALS,
     C_REJECTED,
@@ -51,7 +51,7 @@ def integrate_scipy(run: Run, method: str, progress: Progress | None) -> str:
     train = run.train
     args = train.args()
     n, N = train.n, train.n_state
-    jac_buf = np.zeros((8, n))
+    jac_buf = np.zeros((JAC_ROWS, n))
     ft_buf = np.empty(N)
     work = np.zeros((3, n + 1))
 
@@ -65,7 +65,7 @@ def integrate_scipy(run: Run, method: str, progress: Progress | None) -> str:
         return dY
 
     def jac(t: float, Y: np.ndarray) -> sparse.csc_matrix:
-        coeff = np.zeros((8, n))
+        coeff = np.zeros((JAC_ROWS, n))
         evaluate(t, Y, False, *args, np.empty(N), coeff, np.empty(N), work)
         return sparse.csc_matrix(jacobian_matrix(train, coeff))
 

@@ -145,11 +145,12 @@ def accept_step(
                 if buffers_solid or draw_solid:
                     peaks[i, P_SOLID_T] = tq
 
-    # the lead vehicle's stop
+    # the lead vehicle's stop: its speed falls through STANDSTILL_M_S (a train that
+    # starts at rest has not stopped until it has run and come to a stand)
     iv = 2 * nc
     ix = 2 * nc + 1
     lead_stopped = hermite(theta_end, h, Y0[iv], f0[iv], Y1[iv], f1[iv]) < STANDSTILL_M_S
-    if stats[S_LEAD_STOP_T] < 0.0 and lead_stopped:
+    if stats[S_LEAD_STOP_T] < 0.0 and lead_stopped and Y0[iv] >= STANDSTILL_M_S:
         lo = 0.0
         hi = theta_end
         for _ in range(40):
@@ -212,9 +213,14 @@ class Run:
         # 0.1 m/s: at rtol 1e-6 the stroke rates are then held to 1e-7 m/s, a thousandth
         # of the width 1/u = 1e-4 m/s in which the friction term switches (MODEL.md §9)
         scale[nc : 2 * nc] = 1e-1
-        scale[2 * nc] = 1.0
+        speed_scale = 1.0  # [m/s]
+        scale[2 * nc] = speed_scale
         scale[2 * nc + 1] = 10.0
-        scale[2 * nc + 2 :] = max(self.kinetic0, 1.0)
+        # the work integrals: the initial kinetic energy, or for a train that starts slower
+        # (a trip from rest) its kinetic energy at the lead speed's scale, so that the
+        # works' first joules do not hold the steps to an absolute tolerance of 1e-6 J
+        mass = float(train.mass_kg.sum())
+        scale[2 * nc + 2 :] = max(self.kinetic0, 0.5 * mass * speed_scale**2)
         self.atol = rtol * scale
         self.t_end = consist.t_end_s
         # without series, sample only the start and the end
@@ -227,7 +233,7 @@ class Run:
         self.peaks[:, P_COMPRESSION_T] = -1.0
         self.peaks[:, P_SOLID_T] = -1.0
         self.stats = np.array([-1.0, 0.0, 0.0, 0.0, 0.0])
-        self.breaks = train.brakes.breakpoints(self.t_end)
+        self.breaks = train.breakpoints(self.t_end)
         self.t = 0.0
 
     def _initial_capacity(self) -> int:

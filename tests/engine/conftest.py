@@ -116,11 +116,11 @@ def _takes_work(kernel) -> bool:
 
 
 def evaluate_at(train, t: float, Y: np.ndarray, *, left: bool = False):
-    """engine.motion.evaluate at one state: (dY, jac coefficients (8, n), dY/dt)."""
-    from engine.motion import evaluate
+    """engine.motion.evaluate at one state: (dY, jac coefficients (JAC_ROWS, n), dY/dt)."""
+    from engine.motion import JAC_ROWS, evaluate
 
     N, n = train.n_state, train.n
-    dY, jac, dYdt = np.empty(N), np.zeros((8, n)), np.empty(N)
+    dY, jac, dYdt = np.empty(N), np.zeros((JAC_ROWS, n)), np.empty(N)
     extra = (np.zeros((3, n + 1)),) if _takes_work(evaluate) else ()
     evaluate(t, Y, left, *train.args(), dY, jac, dYdt, *extra)
     return dY, jac, dYdt

@@ -28,7 +28,7 @@ def random_state(train, rng: np.random.Generator) -> np.ndarray:
     Y[nc : 2 * nc] = rng.choice([-1.0, 1.0], nc) * 10.0 ** rng.uniform(-6, -2, nc)
     Y[2 * nc] = 15.0
     Y[2 * nc + 1] = 60.0  # the train is across no change of slope (the next is at 120 m)
-    Y[2 * nc + 2 :] = rng.uniform(0, 1e5, nc + 2)
+    Y[2 * nc + 2 :] = rng.uniform(0, 1e5, train.n_state - 2 * nc - 2)  # the work integrals
     return Y
 
 

@@ -39,7 +39,15 @@ COUPLING_KEYS = {
     "max_stroke_mm",
     "friction_energy_kj",
 }
-SERIES_KEYS = {"t_s", "stroke_mm", "force_kn", "speed_kmh", "brake_force_kn", "cylinder_fraction"}
+SERIES_KEYS = {
+    "t_s",
+    "stroke_mm",
+    "force_kn",
+    "speed_kmh",
+    "brake_force_kn",
+    "cylinder_fraction",
+    "lead_position_m",
+}
 
 
 @pytest.fixture(scope="module")
