@@ -178,6 +178,9 @@ def test_paste_a_column_from_a_spreadsheet(page, server, console, shot):
     load_preset(page, "paper")
     page.click("#paste-box summary")
     page.select_option("#paste-field", "mass_t")
+    page.click('[data-row-head="2"]')  # the start follows the selection
+    assert page.locator("#paste-start").input_value() == "3"
+    page.click('[data-row-head="4"]')
     page.fill("#paste-start", "3")
     # as a spreadsheet copies a column (with its last line break), one cell a row copied
     # across (tabs), decimal commas

@@ -1000,6 +1000,9 @@ function updateSelectionButtons() {
   disable("insert-copies", state.insertSource === "selected" && n === 0);
   const count = root.querySelector("#selection-count");
   if (count) count.textContent = n ? `${n} selected: ${rowsText(rows)}` : "no vehicle selected";
+  // a column is pasted from the first selected vehicle on, unless another start is being typed
+  const start = root.querySelector("#paste-start");
+  if (start && n && document.activeElement !== start) start.value = String(rows[0] + 1);
   const where = root.querySelector("#insert-where");
   if (where) where.textContent = n ? `after vehicle ${rows[n - 1] + 1}` : "at the end";
   const insert = root.querySelector("#insert-copies");
