@@ -6,11 +6,12 @@ cancelled while its worker finished stays cancelled, and two writers never undo 
 
 from __future__ import annotations
 
+import hashlib
 import uuid
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import delete, func, or_, select, update
+from sqlalchemy import delete, func, or_, select, text, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
@@ -89,6 +90,29 @@ def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], 
         .offset(offset)
     ).all()
     return list(rows), total
+
+
+# PostgreSQL advisory locks of submissions are (this class, a hash of the client); the
+# two-key form never meets the one-key migration lock of app.db.
+_SUBMISSION_LOCK_CLASS = 7_413_902
+
+
+def lock_submissions(session: Session, *, client: str | None) -> None:
+    """Until the session's transaction ends, no other transaction passes this call for the
+    same ``client``: the per-client quota's count and the insert it allows become one step,
+    so two submissions at once cannot both see room for one more run.
+
+    On PostgreSQL an advisory transaction lock, which every replica sharing the database
+    respects. SQLite serves one process, whose own lock (app.service) is enough.
+    """
+    if session.get_bind().dialect.name != "postgresql":
+        return
+    digest = hashlib.sha256((client or "").encode()).digest()
+    key = int.from_bytes(digest[:4], "big", signed=True)
+    session.execute(
+        text("SELECT pg_advisory_xact_lock(:kind, :key)"),
+        {"kind": _SUBMISSION_LOCK_CLASS, "key": key},
+    )
 
 
 def count_unfinished(session: Session, *, client: str | None) -> int:

@@ -9,6 +9,7 @@ computing through the run manager (app.jobs.manager).
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,15 @@ class TooManyRuns(Exception):
         )
         self.limit = limit
         self.retry_after_s = retry_after_s
+
+
+# Submissions of one client, one at a time in this process (create_simulation); striped,
+# so that many clients need no more locks than this.
+_SUBMISSION_LOCKS = tuple(threading.Lock() for _ in range(64))
+
+
+def _submission_lock(client: str) -> threading.Lock:
+    return _SUBMISSION_LOCKS[hash(client) % len(_SUBMISSION_LOCKS)]
 
 
 class NoSeries(Exception):
@@ -104,9 +114,13 @@ def create_simulation(
     ``consist`` (its validation, `consist_for_queue`) to the workers, unless an identical
     consist's result is reused. Blocks on the database: call it off the event loop.
 
-    Raises TooManyRuns when the client is at LTDSIM_MAX_CONCURRENT_PER_CLIENT.
+    Raises TooManyRuns when the client is at LTDSIM_MAX_CONCURRENT_PER_CLIENT. The count
+    and the insert are one step per client (`_submission_lock`, `runs.lock_submissions`):
+    without it, a client posting many runs at once had them all counted before any was
+    stored, and got them all accepted whatever its quota.
     """
-    with manager.sessions() as session:
+    with _submission_lock(client), manager.sessions() as session:
+        runs.lock_submissions(session, client=client)
         if runs.count_unfinished(session, client=client) >= settings.max_concurrent_per_client:
             raise TooManyRuns(settings.max_concurrent_per_client)
         run = runs.create_run(
