@@ -76,9 +76,12 @@ class LoadPlan:
     database_url: str | None = None  # None: SQLite in a temporary folder
     engine_rounds: int = 2  # simulate_many before and after the service
     timeout_s: float = 300.0  # the load phase gives up after this long
+    quota: int | None = None  # LTDSIM_MAX_CONCURRENT_PER_CLIENT of the server; None: its default
 
 
-QUICK = LoadPlan(runs=20, clients=4, readers=1, engine_rounds=1, timeout_s=120.0)
+# CI's plan: small, and a quota below each client's share so that the 429 path (and its
+# Retry-After) is taken by every client.
+QUICK = LoadPlan(runs=20, clients=4, readers=1, engine_rounds=1, timeout_s=120.0, quota=3)
 
 
 @dataclass
@@ -119,6 +122,9 @@ class Figures:
     duplicates: list[str]  # names stored more than once
     missing: list[str]  # names never stored
     cpu_ms_per_run: dict[str, float]
+    # runs/s if the machine's cores did nothing but this CPU work per run: the service
+    # with and without this load client on the same cores, and simulate_many
+    ceiling_runs_per_s: dict[str, float] = field(default_factory=dict)
     ok: bool = False
     notes: list[str] = field(default_factory=list)
 
@@ -428,6 +434,8 @@ def run_load(plan: LoadPlan) -> Figures:
         env["LTDSIM_WORKERS"] = str(plan.workers)
     if plan.database_url:
         env["LTDSIM_DATABASE_URL"] = plan.database_url
+    if plan.quota:
+        env["LTDSIM_MAX_CONCURRENT_PER_CLIENT"] = str(plan.quota)
     with tempfile.TemporaryDirectory(prefix="ltdsim-load-") as folder:
         server = Server(Path(folder), env).start()
         try:
@@ -498,6 +506,14 @@ def run_load(plan: LoadPlan) -> Figures:
         # what the server logged as wrong: the first place to look when a run went astray
         notes=log_problems[:40],
     )
+    per_run = figures.cpu_ms_per_run
+    service_ms = per_run["server process"] + per_run["service workers"]
+    cores = os.cpu_count() or 1
+    figures.ceiling_runs_per_s = {
+        "service and load client": cores * 1e3 / (service_ms + per_run["load client"]),
+        "service alone": cores * 1e3 / service_ms,
+        "simulate_many": cores * 1e3 / per_run["simulate_many workers"],
+    }
     figures.ok = (
         figures.server_errors == 0
         and figures.transport_errors == 0
@@ -534,6 +550,8 @@ def format_figures(f: Figures) -> str:
         f"completed: {f.succeeded} of {f.runs} succeeded; failed {len(f.failed)}, "
         f"stored twice {len(f.duplicates)}, missing {len(f.missing)}",
         "CPU per run: " + ", ".join(f"{k} {v:.1f} ms" for k, v in f.cpu_ms_per_run.items()),
+        "CPU-bound ceiling (cores / CPU per run): "
+        + ", ".join(f"{k} {v:.1f} runs/s" for k, v in f.ceiling_runs_per_s.items()),
         "answers: " + ", ".join(f"{k}: {n}" for k, n in f.statuses.items()),
     ]
     lines += [f"problem: {item}" for item in f.failed + f.duplicates + f.missing][:20]
