@@ -93,6 +93,9 @@ class VersionCreate(_Body):
     base_version: int | None = Field(
         None,
         ge=1,
+        # le: the bound of a version's number (GET .../versions/{number}); beyond 64 bits
+        # it was a 500 from the SQLite driver (found by schemathesis)
+        le=2**31 - 1,
         description="the version the edit started from; if another save came in between "
         "(it is no longer the latest), the answer is 409 and nothing is saved. Absent: "
         "saved as the next version whatever the latest is",
