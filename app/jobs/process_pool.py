@@ -4,9 +4,14 @@ Each worker is a ``spawn``-ed process that warms the engine up once and then com
 run at a time (app.jobs.worker). One supervising thread per worker feeds it from a shared
 priority queue, relays its progress, and enforces the time limit. Because a run is bound
 to one known process, a run that is too slow or cancelled is stopped by killing exactly
-that process, and a worker that dies (segfault, ``os._exit``, SIGKILL, out of memory)
-fails exactly its own run; the supervisor then starts a fresh worker. No other run in the
-pool is touched, so nothing has to be re-queued.
+that process. A worker that dies (segfault, ``os._exit``, SIGKILL, out of memory) touches
+no other run; the supervisor starts a fresh worker, and the run it was computing goes back
+to the head of the queue once (a worker can die for reasons of its own: the machine's
+out-of-memory killer, an operator's ``kill``); a run whose worker dies again fails, naming
+both deaths, so a run that kills every worker it is given cannot take the pool down forever.
+
+`ProcessExecutor.drain` starts no new run and waits for those being computed (the
+service's SIGTERM, app.server); `shutdown` then stops the workers, ending what is left.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import queue
 import signal
 import threading
 import time
-from concurrent.futures import Future
+from concurrent.futures import Future, InvalidStateError
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
@@ -43,6 +48,8 @@ log = logging.getLogger("ltdsim.pool")
 _POLL_S = 0.1
 _WARM_UP_LIMIT_S = 300.0
 _RESTART_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)
+# A run whose worker died is computed again this many times before it fails.
+CRASH_RETRIES = 1
 
 
 @dataclass(eq=False)
@@ -50,8 +57,11 @@ class _Job:
     run_id: str
     consist: engine.Consist
     on_progress: ProgressCallback
+    priority: int
+    order: int
     future: Future[Any] = field(default_factory=Future)
     cancel_requested: bool = False
+    crashes: list[str] = field(default_factory=list)  # how its workers died, in order
 
 
 def _describe_exit(code: int | None) -> str:
@@ -123,6 +133,9 @@ class _Worker:
     def _loop(self) -> None:
         failures = 0
         while not self.pool.stopping.is_set():
+            if self.pool.draining.is_set():  # start nothing new, not even a worker
+                self.pool.stopping.wait(_POLL_S)
+                continue
             if self.process is None:
                 if not self._start_process():
                     if self.pool.stopping.wait(
@@ -133,7 +146,7 @@ class _Worker:
                     continue
                 failures = 0
             try:
-                _, _, job = self.pool.queue.get(timeout=_POLL_S * 5)
+                entry = self.pool.queue.get(timeout=_POLL_S * 5)
             except queue.Empty:
                 if self.process is not None and not self.process.is_alive():
                     log.warning(
@@ -143,16 +156,26 @@ class _Worker:
                     )
                     self._kill()
                 continue
+            job = entry[2]
             if job is None:
                 break
-            if not job.future.set_running_or_notify_cancel():
+            if self.pool.draining.is_set():  # the drain began while this worker waited
+                self.pool.queue.put(entry)
+                continue
+            if job.crashes:  # a retry: its future is running since the first attempt
+                if job.cancel_requested:
+                    self._fail(job, RunCancelled("cancelled"))
+                    self.pool.forget(job)
+                    continue
+            elif not job.future.set_running_or_notify_cancel():
                 continue  # cancelled while queued
             self.job = job
             try:
                 self._run(job)
             finally:
                 self.job = None
-                self.pool.forget(job)
+                if job.future.done():  # else it went back to the queue for a retry
+                    self.pool.forget(job)
         self._stop_process()
 
     def _stop_process(self) -> None:
@@ -219,7 +242,30 @@ class _Worker:
         self.process.join(timeout=1)  # let the exit code arrive
         reason = _describe_exit(self.process.exitcode)
         self._kill()
-        self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+        if (
+            len(job.crashes) < CRASH_RETRIES
+            and not job.cancel_requested
+            and not self.pool.stopping.is_set()
+        ):
+            job.crashes.append(reason)
+            log.warning(
+                "run %s: %s while computing it; computing it again on another worker",
+                job.run_id,
+                reason,
+            )
+            self.pool.queue.put((job.priority, job.order, job))  # its old place: the head
+            return
+        if not job.crashes:
+            self._fail(job, WorkerCrashed(f"{reason} while computing this run"))
+            return
+        deaths = "; then ".join([*job.crashes, reason])
+        self._fail(
+            job,
+            WorkerCrashed(
+                f"the worker process died {_times(len(job.crashes) + 1)} while computing "
+                f"this run ({deaths}); it is not computed again"
+            ),
+        )
 
     @staticmethod
     def _progress(job: _Job, fraction: float) -> None:
@@ -232,6 +278,10 @@ class _Worker:
     def _fail(job: _Job, error: RunFailed) -> None:
         if not job.future.done():
             job.future.set_exception(error)
+
+
+def _times(count: int) -> str:
+    return {1: "once", 2: "twice"}.get(count, f"{count} times")
 
 
 class ProcessExecutor:
@@ -253,6 +303,7 @@ class ProcessExecutor:
         self.task = task
         self.queue: queue.PriorityQueue[tuple[int, int, _Job | None]] = queue.PriorityQueue()
         self.stopping = threading.Event()
+        self.draining = threading.Event()
         self._order = itertools.count()
         self._jobs: dict[str, _Job] = {}
         self._lock = threading.Lock()
@@ -270,10 +321,10 @@ class ProcessExecutor:
     ) -> Future[Any]:
         if self.stopping.is_set():
             raise RuntimeError("the executor is shut down")
-        job = _Job(run_id, consist, on_progress)
+        job = _Job(run_id, consist, on_progress, priority, next(self._order))
         with self._lock:
             self._jobs[run_id] = job
-        self.queue.put((priority, next(self._order), job))
+        self.queue.put((priority, job.order, job))
         return job.future
 
     def forget(self, job: _Job) -> None:
@@ -289,7 +340,8 @@ class ProcessExecutor:
         if job.future.cancel():  # still queued
             self.forget(job)
             return True
-        job.cancel_requested = True  # running: its supervisor kills the worker
+        # running, or queued again after its worker died: its supervisor ends it
+        job.cancel_requested = True
         return True
 
     def info(self) -> dict[str, Any]:
@@ -302,8 +354,11 @@ class ProcessExecutor:
             }
             for worker in self._workers
         ]
+        computing = {worker.job for worker in self._workers}
         with self._lock:
-            queued = sum(1 for job in self._jobs.values() if not job.future.running())
+            queued = sum(
+                1 for job in self._jobs.values() if job not in computing and not job.future.done()
+            )
         return {
             "executor": "process",
             "workers": len(self._workers),
@@ -313,6 +368,22 @@ class ProcessExecutor:
             "run_timeout_s": self.run_timeout_s,
             "processes": workers,
         }
+
+    def drain(self, timeout_s: float, *, interrupt: threading.Event | None = None) -> int:
+        """Start no new run, and wait up to ``timeout_s`` (or until ``interrupt`` is set)
+        for the runs being computed to end; returns how many are still being computed.
+
+        Queued runs stay queued; `shutdown` follows and ends what is left.
+        """
+        self.draining.set()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            busy = sum(1 for worker in self._workers if worker.job is not None)
+            if busy == 0 or time.monotonic() >= deadline:
+                return busy
+            if interrupt is not None and interrupt.is_set():
+                return busy
+            time.sleep(_POLL_S)
 
     def shutdown(self) -> None:
         self.stopping.set()
@@ -324,4 +395,15 @@ class ProcessExecutor:
             jobs = list(self._jobs.values())
             self._jobs.clear()
         for job in jobs:
-            job.future.cancel()
+            # queued: cancelled; queued again after a crash (its future is running):
+            # ended, so that nobody waits on it for ever
+            if not job.future.cancel():
+                self._end(job, RunCancelled("the service is shutting down"))
+
+    @staticmethod
+    def _end(job: _Job, error: RunFailed) -> None:
+        try:
+            if not job.future.done():
+                job.future.set_exception(error)
+        except InvalidStateError:  # its supervisor ended it in the meantime
+            pass
