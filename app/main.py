@@ -8,6 +8,7 @@ error with its body; ``/docs`` and ``/redoc`` load Swagger UI and ReDoc from the
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import logging
 from collections.abc import Iterator
@@ -39,6 +40,8 @@ from app.settings import Settings
 log = logging.getLogger("ltdsim.service")
 
 API_PREFIX = "/api/v1"
+# Retry-After of a 503 while the database is away [s]: about what a restart takes.
+DATABASE_RETRY_AFTER_S = 5
 
 _PLACEHOLDER = """<!doctype html><html><head><meta charset="utf-8"><title>ltdsim</title></head>
 <body><h1>ltdsim</h1><p>The dashboard is not installed here. The REST API is at
@@ -302,7 +305,9 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         try:
             yield
         finally:
-            manager.stop()
+            # Off the event loop: a drain (app.state.drain_s, set by app.server on SIGTERM)
+            # takes seconds, and the signal handler must still see a second signal.
+            await asyncio.to_thread(manager.stop, drain_s=app.state.drain_s)
             engine.dispose()
 
     app = FastAPI(
@@ -319,6 +324,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     )
     app.state.settings = settings
     app.state.api_prefix = API_PREFIX
+    app.state.drain_s = 0.0  # how long the running runs get at shutdown (app.server)
 
     if settings.cors_origin_list:
         app.add_middleware(
@@ -332,6 +338,27 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     @app.exception_handler(ConsistRejected)
     async def _consist_rejected(_request: Request, exc: ConsistRejected) -> JSONResponse:
         return JSONResponse(status_code=422, content={"detail": as_detail(exc.issues)})
+
+    async def _database_unavailable(request: Request, exc: Exception) -> JSONResponse:
+        # Neither the client's fault nor a bug: the database is restarting, unreachable or
+        # full. The pool reconnects by itself (pool_pre_ping), so the same request succeeds
+        # once it is back; the error's text (SQL, address) stays in the log.
+        full = db.is_disk_full(exc)
+        log.warning(
+            "%s %s: database unavailable: %s",
+            request.method,
+            request.url.path,
+            (str(getattr(exc, "orig", None) or exc).strip().splitlines() or [repr(exc)])[0],
+        )
+        what = "its disk is full" if full else "it is restarting or unreachable"
+        return JSONResponse(
+            status_code=503,
+            content={"detail": f"the database is unavailable ({what}); try again shortly"},
+            headers={"Retry-After": str(DATABASE_RETRY_AFTER_S)},
+        )
+
+    for error in db.UNAVAILABLE_ERRORS:
+        app.add_exception_handler(error, _database_unavailable)
 
     @app.exception_handler(RequestValidationError)
     async def _request_invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:

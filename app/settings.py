@@ -37,6 +37,13 @@ class Settings(BaseSettings):
         description="module:function the workers call as task(consist, progress=cb) -> Result",
     )
     run_timeout_s: float = Field(600.0, gt=0, description="wall-clock limit of one run [s]")
+    drain_timeout_s: float = Field(
+        8.0,
+        ge=0,
+        description="at SIGTERM, how long the runs being computed get to finish before they "
+        "are handed back to the queue [s]; 0: at once. Below the 10 s after which Docker "
+        "sends SIGKILL",
+    )
     max_vehicles: int = Field(500, ge=1, description="most vehicles in a consist")
     max_simulated_s: float = Field(
         3600.0, gt=0, description="longest simulated time (duration or max_duration) [s]"

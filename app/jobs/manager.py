@@ -13,6 +13,14 @@ through another instance.
 Runs reach the executor as validated ``engine.Consist`` objects: the route validates a
 posted consist once; a stored one (re-queued after a restart, taken over from another
 instance) is validated here, and one the engine no longer accepts fails its run.
+
+Every run that ends gets its outcome stored, whatever the database does meanwhile: an
+outcome that cannot be written because the database is away (restarting, unreachable) is
+kept here and written when it is back (`_STORE_RETRY_S`), so the run is neither lost nor
+left ``running``; a result that does not fit on the database's disk fails its run ("no
+space left on device ..."), its rolled-back writes given back to the file system
+(`app.db.give_back_space`); a result that cannot be stored for any other reason fails its
+run with that reason.
 """
 
 from __future__ import annotations
@@ -23,12 +31,13 @@ import threading
 import time
 import uuid
 from concurrent.futures import Future
+from dataclasses import dataclass, field
 from typing import Any
 
 from sqlalchemy.orm import Session, sessionmaker
 
 import engine
-from app import runs
+from app import db, runs
 from app.jobs.executor import (
     PRIORITY_QUEUED,
     PRIORITY_SYNC,
@@ -43,10 +52,38 @@ log = logging.getLogger("ltdsim.runs")
 # Progress writes per run: at most one per interval unless the fraction jumps this much.
 _PROGRESS_WRITE_S = 0.5
 _PROGRESS_WRITE_STEP = 0.05
+# How often an outcome the database could not take is offered to it again.
+_STORE_RETRY_S = 1.0
 
 
 def _no_progress(_fraction: float) -> None:
     """A synchronous run stores no progress: its caller waits for the answer."""
+
+
+@dataclass
+class _Outcome:
+    """How a run ended, as it is to be stored: succeeded with its result and series, or
+    failed/cancelled with a reason."""
+
+    status: str
+    reason: str | None = None
+    result: dict[str, Any] = field(default_factory=dict)
+    series: dict[str, Any] = field(default_factory=dict)
+
+
+def _outcome(future: Future[Any]) -> _Outcome:
+    error = future.exception()
+    if error is None:
+        try:
+            result, series = split_output(future.result())
+        except Exception as exc:  # noqa: BLE001 - an executor's output no reader expected
+            return _Outcome("failed", f"internal error: {type(exc).__name__}: {exc}")
+        return _Outcome("succeeded", result=result, series=series)
+    if isinstance(error, RunCancelled):
+        return _Outcome("cancelled", error.reason)
+    if isinstance(error, RunFailed):
+        return _Outcome("failed", error.reason)
+    return _Outcome("failed", f"internal error: {type(error).__name__}: {error}")
 
 
 class RunManager:
@@ -66,6 +103,11 @@ class RunManager:
         self.lease_timeout_s = lease_timeout_s
         self.token = uuid.uuid4().hex  # this process, should another use the same id
         self.stopping = False
+        self.draining = False  # stopping gracefully: take over no run of another instance
+        self._end_drain = threading.Event()
+        self._unstored: dict[str, _Outcome] = {}  # outcomes the database could not take yet
+        self._space_to_give_back = False  # a write failed on a full disk (_give_back_space)
+        self._space_warned = False
         self._last_write: dict[str, tuple[float, float]] = {}
         self._active: set[str] = set()  # handed to the executor, not done yet
         self._lock = threading.Lock()
@@ -84,6 +126,10 @@ class RunManager:
             target=self._heartbeat_loop, name="ltdsim-heartbeat", daemon=True
         )
         self._heartbeat.start()
+        self._retrier = threading.Thread(
+            target=self._retry_loop, name="ltdsim-store-retry", daemon=True
+        )
+        self._retrier.start()
         return resumed
 
     def _renew(self) -> str | None:
@@ -155,6 +201,8 @@ class RunManager:
             )
         for run_id in cancelled:
             self.executor.cancel(run_id)
+        if self.draining:
+            return  # this instance is going away: the runs it would take would be handed back
         taken = self._claim(own=False)
         if taken:
             log.info("took over %d run(s) of a stopped or silent instance", taken)
@@ -197,19 +245,50 @@ class RunManager:
         self.executor.cancel(run_id)
         return stopped
 
-    def stop(self) -> None:
+    def stop(self, *, drain_s: float = 0.0) -> None:
         """Stop the executor; unfinished runs stay queued/running and resume at the next
-        start, or at once on another instance sharing the database."""
+        start, or at once on another instance sharing the database.
+
+        With ``drain_s`` (a graceful stop, SIGTERM) the executor first starts no new run
+        and the runs being computed get up to ``drain_s`` seconds to finish and be stored
+        (`interrupt_drain` cuts it short); those still computing then are handed back like
+        every queued run. A backend without ``drain`` hands everything back at once.
+        """
+        self.draining = True
+        drain = getattr(self.executor, "drain", None)
+        if drain_s > 0 and drain is not None:
+            log.info(
+                "draining: no new run starts; waiting up to %g s for the running ones", drain_s
+            )
+            left = drain(drain_s, interrupt=self._end_drain)
+            if left:
+                log.info("drained: %d run(s) still computing are handed back to the queue", left)
+            else:
+                log.info("drained: every running run finished")
         self.stopping = True
         self._stop_heartbeat.set()
         with self._beat_lock:
             pass  # a beat under way ends first, and none starts after it
         self.executor.shutdown()
+        self._retry_unstored()
+        with self._lock:
+            lost = sorted(self._unstored)
+        if lost:
+            log.warning(
+                "the database did not take the outcome of %d run(s) (%s); they stay "
+                "unfinished and are computed again at the next start",
+                len(lost),
+                ", ".join(lost),
+            )
         try:
             with self.sessions() as session:
                 runs.release(session, instance=self.instance_id, token=self.token)
         except Exception:
             log.exception("could not release instance %s", self.instance_id)
+
+    def interrupt_drain(self) -> None:
+        """End a drain under way now (a second signal): what still runs is handed back."""
+        self._end_drain.set()
 
     # -- callbacks from executor threads
     def _on_progress(self, run_id: str, fraction: float) -> None:
@@ -227,34 +306,109 @@ class RunManager:
                 ):
                     return
             self._last_write[run_id] = (now, fraction)
-        with self.sessions() as session:
-            runs.mark_progress(session, run_id=run_id, fraction=fraction, starting=starting)
+        try:
+            with self.sessions() as session:
+                runs.mark_progress(session, run_id=run_id, fraction=fraction, starting=starting)
+        except Exception as exc:
+            if not db.is_unavailable(exc):
+                raise
+            if starting:  # the next call marks it running, started, one attempt more
+                with self._lock:
+                    self._last_write.pop(run_id, None)
+            log.warning("progress of run %s not stored: the database is unavailable", run_id)
 
     def _on_done(self, run_id: str, future: Future[Any]) -> None:
         with self._lock:
             self._last_write.pop(run_id, None)
             self._active.discard(run_id)
-        if self.stopping:
+        if self.stopping or future.cancelled():
             return  # left unfinished on purpose: re-queued at the next start
+        self._store(run_id, _outcome(future))
+
+    def _store(self, run_id: str, outcome: _Outcome) -> bool:
+        """Write ``outcome``; True once it is written (or cannot ever be). An outcome the
+        database cannot take now is kept for `_retry_loop`; a result that cannot be
+        stored becomes the run's failure."""
         try:
             with self.sessions() as session:
-                if future.cancelled():
-                    return
-                error = future.exception()
-                if error is None:
-                    result, series = split_output(future.result())
-                    runs.store_success(session, run_id=run_id, result=result, series=series)
-                    log.info("run %s succeeded", run_id)
-                elif isinstance(error, RunCancelled):
-                    runs.store_failure(
-                        session, run_id=run_id, reason=error.reason, status="cancelled"
+                if outcome.status == "succeeded":
+                    runs.store_success(
+                        session, run_id=run_id, result=outcome.result, series=outcome.series
                     )
-                elif isinstance(error, RunFailed):
-                    runs.store_failure(session, run_id=run_id, reason=error.reason)
-                    log.warning("run %s failed: %s", run_id, error.reason)
                 else:
-                    reason = f"internal error: {type(error).__name__}: {error}"
-                    runs.store_failure(session, run_id=run_id, reason=reason)
-                    log.error("run %s failed: %s", run_id, reason)
-        except Exception:
-            log.exception("could not store the outcome of run %s", run_id)
+                    assert outcome.reason is not None
+                    runs.store_failure(
+                        session, run_id=run_id, reason=outcome.reason, status=outcome.status
+                    )
+        except Exception as exc:  # noqa: BLE001 - every way a write fails is handled below
+            return self._not_stored(run_id, outcome, exc)
+        with self._lock:
+            self._unstored.pop(run_id, None)
+        if outcome.status == "succeeded":
+            log.info("run %s succeeded", run_id)
+        elif outcome.status == "failed":
+            log.warning("run %s failed: %s", run_id, outcome.reason)
+        return True
+
+    def _not_stored(self, run_id: str, outcome: _Outcome, exc: Exception) -> bool:
+        detail = str(getattr(exc, "orig", None) or exc).strip()
+        if outcome.status == "succeeded" and db.is_disk_full(exc):
+            # Rolled back: no half-written series is referenced. The failure is a small
+            # write that fits in the space the rolled-back one took in SQLite's log.
+            reason = (
+                f"no space left on device while storing the result ({detail}); nothing of "
+                "it was kept"
+            )
+            stored = self._store(run_id, _Outcome("failed", reason))
+            self._space_to_give_back = True
+            self._give_back_space()
+            return stored
+        if db.is_unavailable(exc):
+            with self._lock:
+                first = run_id not in self._unstored
+                self._unstored[run_id] = outcome
+            if first:
+                log.warning(
+                    "run %s ended (%s) but the database is unavailable (%s); its outcome is "
+                    "stored when the database is back",
+                    run_id,
+                    outcome.status,
+                    detail.splitlines()[0] if detail else type(exc).__name__,
+                )
+            return False
+        if outcome.status == "succeeded":
+            reason = f"internal error while storing the result: {type(exc).__name__}: {detail}"
+            log.exception("run %s: could not store its result", run_id)
+            return self._store(run_id, _Outcome("failed", reason))
+        log.exception("could not store the outcome of run %s", run_id)
+        with self._lock:
+            self._unstored.pop(run_id, None)
+        return True
+
+    def _give_back_space(self) -> None:
+        """Return to the file system what a write that failed on a full disk left in the
+        database's log (app.db.give_back_space); until it works, at every retry round."""
+        if db.give_back_space(self.sessions.kw["bind"]):
+            if self._space_to_give_back:
+                log.info("the database's log gave the space of a failed write back to the disk")
+            self._space_to_give_back = self._space_warned = False
+        elif not self._space_warned:
+            self._space_warned = True
+            log.warning(
+                "the disk is full: the space of the failed write stays in the database's log "
+                "until there is room to checkpoint it (tried every %g s)",
+                _STORE_RETRY_S,
+            )
+
+    def _retry_loop(self) -> None:
+        while not self._stop_heartbeat.wait(_STORE_RETRY_S):
+            self._retry_unstored()
+            if self._space_to_give_back:
+                self._give_back_space()
+
+    def _retry_unstored(self) -> None:
+        with self._lock:
+            pending = list(self._unstored.items())
+        for run_id, outcome in pending:
+            if not self._store(run_id, outcome):
+                return  # still away: the others wait for the next round
