@@ -13,6 +13,7 @@ Usage::
             ...
             server.kill()       # SIGKILL, like a crash
             server.start()      # same port, same data dir
+            server.terminate()  # SIGTERM (a graceful stop); returns the exit status
             ...                 # left: stopped (SIGTERM, then SIGKILL) and its workers gone
 
 - The data dir is ``<tmp_path>/data`` unless ``LTDSIM_DATA_DIR`` is in ``env``.
@@ -178,6 +179,23 @@ class ServerProcess:
                 self.process.kill()
                 self.process.wait(timeout=10)
         self.process = None
+
+    def terminate(self, timeout_s: float = 30.0) -> int:
+        """SIGTERM, as Docker or Kubernetes stop a container; waits for the exit and
+        returns its status (0: a clean stop). Raises TimeoutError if it does not exit."""
+        if self.process is None:
+            raise RuntimeError("the server is not running")
+        self.process.send_signal(signal.SIGTERM)
+        try:
+            code = self.process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(timeout=10)
+            raise TimeoutError(
+                f"ltdsim serve did not exit within {timeout_s:g} s of SIGTERM"
+            ) from None
+        self.process = None
+        return code
 
     def restart(self) -> ServerProcess:
         self.stop()
