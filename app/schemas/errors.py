@@ -29,3 +29,18 @@ def error(description: str) -> dict[str, Any]:
 def invalid(description: str) -> dict[str, Any]:
     """A ``responses`` entry of a 422 with a ``ValidationProblem`` body."""
     return {"model": ValidationProblem, "description": description}
+
+
+DATABASE_UNAVAILABLE = {
+    503: {
+        **error(
+            "the database is unavailable (restarting, unreachable or its disk full): "
+            "the same request succeeds once it is back"
+        ),
+        "headers": {
+            "Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}
+        },
+    }
+}
+"""The ``responses`` of a route that reads or writes the database: app.main answers 503
+for the errors of ``app.db.UNAVAILABLE_ERRORS``."""

@@ -34,17 +34,19 @@ CODES = {
     ("get", "/presets"): {200},
     ("get", "/presets/{name}"): {200, 404},
     ("get", "/schemas/consist"): {200, 304},
-    ("post", "/simulations"): {202, 413, 422, 429},
-    ("get", "/simulations"): {200, 422},
+    ("post", "/simulations"): {202, 413, 422, 429, 503},
+    ("get", "/simulations"): {200, 422, 503},
     ("post", "/validate"): {200, 413},
-    ("get", "/simulations/{run_id}"): {200, 404},
-    ("delete", "/simulations/{run_id}"): {200, 204, 404},
-    ("get", "/simulations/{run_id}/consist"): {200, 404},
-    ("get", "/simulations/{run_id}/result"): {200, 404, 409, 422},
-    ("get", "/simulations/{run_id}/series"): {200, 404, 409, 422},
-    ("get", "/simulations/{run_id}/report"): {200, 404, 409},
+    ("get", "/simulations/{run_id}"): {200, 404, 503},
+    ("delete", "/simulations/{run_id}"): {200, 204, 404, 503},
+    ("get", "/simulations/{run_id}/consist"): {200, 404, 503},
+    ("get", "/simulations/{run_id}/result"): {200, 404, 409, 422, 503},
+    ("get", "/simulations/{run_id}/series"): {200, 404, 409, 422, 503},
+    ("get", "/simulations/{run_id}/report"): {200, 404, 409, 503},
     ("post", "/simulate"): {200, 413, 422, 500, 504},
 }
+# 503 with Retry-After: the database is away (app.main's handler of app.db.UNAVAILABLE_ERRORS);
+# routes that never touch it (presets, schema, /validate, /simulate) cannot answer it.
 NO_BODY = {204, 304}
 
 
@@ -143,6 +145,8 @@ def test_every_response_declares_its_body(
                 continue
             content = response.get("content", {})
             assert content and all("schema" in media for media in content.values()), where
+            if code == "503" and path != f"{API}/health":
+                assert "Retry-After" in response["headers"], where
             if code == "422":
                 assert ref_name(content) == "ValidationProblem", where
             elif int(code) >= 400 and route in CODES:
@@ -339,10 +343,11 @@ def test_real_answers_conform_to_their_declared_models(
 
     # What this exercised, so that a route losing one of its answers is noticed: every
     # code of every route (401 and 403 once, on /presets: the same dependency answers them
-    # everywhere). Not reached here: health's 503 (the database away) and /simulate's 504
-    # (LTDSIM_RUN_TIMEOUT_S); their models are checked in the spec's structure above.
+    # everywhere). Not reached here: the 503s (the database away, as tests/app/test_faults.py
+    # makes it) and /simulate's 504 (LTDSIM_RUN_TIMEOUT_S); their models are checked in the
+    # spec's structure above.
     expected = {(method, path, code) for (method, path), codes in CODES.items() for code in codes}
     expected |= {("get", "/presets", 401), ("get", "/presets", 403)}
-    expected -= {("get", "/health", 503), ("post", "/simulate", 504)}
+    expected -= {(m, p, c) for m, p, c in expected if c == 503} | {("post", "/simulate", 504)}
     missing = expected - conformance.seen
     assert not missing, sorted(missing)

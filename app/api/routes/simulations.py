@@ -15,7 +15,7 @@ from app.consist_input import decode_json, read_body
 from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
-from app.schemas.errors import error, invalid
+from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
 from app.schemas.runs import ValidationReport, run_public
 
 router = APIRouter(tags=["simulations"])
@@ -56,7 +56,8 @@ _REJECTED = {
         "(LTDSIM_MAX_VEHICLES, ..._SIMULATED_S, ..._SERIES_VALUES): every problem by path"
     ),
 }
-_NOT_FOUND = {404: error("no such run")}
+# The routes of stored runs read or write the database (not /validate nor /simulate).
+_NOT_FOUND = {404: error("no such run"), **DATABASE_UNAVAILABLE}
 _NOT_SUCCEEDED = {409: error("the run has not succeeded (yet): its status and error")}
 
 
@@ -109,6 +110,7 @@ def _succeeded_or_409(run: Run) -> None:
             "links": _RUN_LINKS,
         },
         **_REJECTED,
+        **DATABASE_UNAVAILABLE,
         429: error(
             "too many queued or running runs of this client (LTDSIM_MAX_CONCURRENT_PER_CLIENT)"
         ),
@@ -167,7 +169,7 @@ async def validate_consist(
     return service.validation_report(body=body, settings=settings)
 
 
-@router.get("/simulations", response_model=RunList)
+@router.get("/simulations", response_model=RunList, responses=DATABASE_UNAVAILABLE)
 def list_simulations(
     session: SessionDep,
     _client: ClientDep,

@@ -16,7 +16,7 @@ from starlette.concurrency import run_in_threadpool
 from app import trains
 from app.api.deps import SessionDep, SettingsDep
 from app.consist_input import decode_json, read_body
-from app.schemas.errors import error, invalid
+from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
 from app.schemas.trains import (
     TAGS_MAX,
     TrainCreate,
@@ -34,7 +34,8 @@ from app.schemas.trains import (
 )
 from engine import presets
 
-router = APIRouter(prefix="/trains", tags=["trains"])
+# Every route of the library reads or writes the database.
+router = APIRouter(prefix="/trains", tags=["trains"], responses=DATABASE_UNAVAILABLE)
 
 _CONSIST_REF = "#/components/schemas/ConsistModel"
 
