@@ -145,7 +145,7 @@ def test_every_response_declares_its_body(
                 continue
             content = response.get("content", {})
             assert content and all("schema" in media for media in content.values()), where
-            if code == "503" and path != f"{API}/health":
+            if code == "429" or (code == "503" and path != f"{API}/health"):
                 assert "Retry-After" in response["headers"], where
             if code == "422":
                 assert ref_name(content) == "ValidationProblem", where

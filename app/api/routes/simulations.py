@@ -111,9 +111,14 @@ def _succeeded_or_409(run: Run) -> None:
         },
         **_REJECTED,
         **DATABASE_UNAVAILABLE,
-        429: error(
-            "too many queued or running runs of this client (LTDSIM_MAX_CONCURRENT_PER_CLIENT)"
-        ),
+        429: {
+            **error(
+                "too many queued or running runs of this client (LTDSIM_MAX_CONCURRENT_PER_CLIENT)"
+            ),
+            "headers": {
+                "Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}
+            },
+        },
     },
 )
 async def create_simulation(
