@@ -58,15 +58,50 @@ function baseLayout(title, xtitle, ytitle, extra = {}) {
   };
 }
 
+// WebGL (scattergl) pays for lines of many points on a GPU; software WebGL (SwiftShader or
+// llvmpipe on a machine without one) drew 8 lines of 48 000 points in 6.1 s where SVG took
+// 0.7 s (Chromium on the 2-core test machine, docs/dashboard.md), so it is used only with a
+// GPU and past this many points in a plot
+const WEBGL_MIN_POINTS = 50000;
+let gpuWebgl = null;
+
+/** Whether this browser draws WebGL on a GPU (not a software renderer); asked once. */
+function hasGpuWebgl() {
+  if (gpuWebgl === null) {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl");
+      const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+      const renderer = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+      gpuWebgl = !!gl && !/swiftshader|llvmpipe|softpipe|software|basic render/i.test(renderer);
+      const lose = gl && gl.getExtension("WEBGL_lose_context");
+      if (lose) lose.loseContext();
+    } catch {
+      gpuWebgl = false;
+    }
+  }
+  return gpuWebgl;
+}
+
+/** "scattergl" for a plot of `points` line points where WebGL is the faster, else "scatter". */
+export function lineTraceType(points) {
+  return points >= WEBGL_MIN_POINTS && hasGpuWebgl() ? "scattergl" : "scatter";
+}
+
 function draw(el, traces, layout) {
   const P = plotly();
   if (!P) return missingPlotly(el);
   return P.react(el, traces, layout, CONFIG);
 }
 
-/** Vertical lines at the braking phases (summary.phases; paper: 0.9 s, 4.5 s, 5.4 s). */
-export function phaseMarks(phases) {
-  const marks = STYLE.phase_marks.marks.filter(([key]) => phases && Number.isFinite(phases[key]));
+/**
+ * Vertical lines at the braking phases (summary.phases; paper: 0.9 s, 4.5 s, 5.4 s) up to
+ * `end`: a phase after the run's end (a long train braked for a few seconds) would stretch
+ * the whole run's axis into time that has no samples.
+ */
+export function phaseMarks(phases, end = Infinity) {
+  const marks = STYLE.phase_marks.marks.filter(
+    ([key]) => phases && Number.isFinite(phases[key]) && phases[key] <= end,
+  );
   return {
     shapes: marks.map(([key]) => ({
       type: "line",
@@ -95,7 +130,9 @@ export function phaseMarks(phases) {
 
 /**
  * One line per coupling or vehicle over time.
- * names: legend names; unit: for the hover; kind: "device" or "vehicle".
+ * names: hover names; legendNames: shorter legend entries; unit: for the hover; webgl: may
+ * draw with scattergl (lineTraceType: on a GPU, for many points); colors: one per row, else
+ * the train ramp.
  */
 export function plotLines(
   el,
@@ -112,24 +149,232 @@ export function plotLines(
     phases,
     xrange,
     legendOnly,
+    webgl = false,
+    colors,
   },
 ) {
   const n = rows.length;
+  const type = webgl ? lineTraceType(n * t.length) : "scatter";
   const traces = rows.map((y, k) => ({
-    type: "scatter",
+    type,
     mode: "lines",
     x: t,
     y,
     name: (legendNames || names)[k],
-    line: { width: 1.4, color: trainColor(k, n) },
+    line: { width: 1.4, color: colors ? colors[k] : trainColor(k, n) },
     visible: legendOnly && legendOnly(k) ? "legendonly" : true,
     hovertemplate: `<b>${names[k]}</b><br>t = %{x:.3f} s<br>%{y:.${digits}f} ${unit}<extra></extra>`,
   }));
-  const marks = phaseMarks(phases);
+  const marks = phaseMarks(phases, t.length ? t[t.length - 1] : Infinity);
   const layout = baseLayout(title, "time [s]", ytitle, marks);
   if (legendTitle) layout.legend.title = { text: legendTitle, font: { size: 10 } };
   if (xrange) layout.xaxis.range = xrange;
   return draw(el, traces, layout);
+}
+
+// ------------------------------------------------------------------ long trains
+
+/** More couplings than this: heatmaps, the envelope and a few chosen lines (plot-style.json). */
+export function isLongTrain(couplingCount) {
+  return couplingCount > STYLE.long_train.couplings_above;
+}
+
+/** Dotted horizontal lines at rows of a heatmap (the chosen devices). */
+function rowMarks(numbers) {
+  return (numbers || []).map((k) => ({
+    type: "line",
+    xref: "paper",
+    yref: "y",
+    x0: 0,
+    x1: 1,
+    y0: k,
+    y1: k,
+    line: STYLE.heatmap.marked_line,
+  }));
+}
+
+/** Dotted vertical lines at devices along the train (the chosen devices, on the envelope). */
+function columnMarks(numbers) {
+  return (numbers || []).map((k) => ({
+    type: "line",
+    xref: "x",
+    yref: "paper",
+    x0: k,
+    x1: k,
+    y0: 0,
+    y1: 1,
+    line: STYLE.heatmap.marked_line,
+  }));
+}
+
+/**
+ * Rows sampled at the times t (irregular: the peak-preserving down-sampling keeps more
+ * samples where the series move) as `columns` equal time columns over [t0, t1]: each
+ * column holds the sample of largest magnitude that falls into it, so no peak is lost, and
+ * a column without a sample the straight line between its neighbours' values. Equal
+ * columns let Plotly draw a heatmap as one small image scaled to the axes (five times
+ * faster to redraw on a zoom than columns of their own widths).
+ * Returns {x0, dx, z}: the first column's centre, the column width, a row per input row.
+ */
+export function toColumns(t, rows, t0, t1, columns) {
+  const m = t.length;
+  const dx = (t1 - t0) / columns;
+  const col = new Int32Array(m);
+  const filled = new Uint8Array(columns);
+  for (let j = 0; j < m; j += 1) {
+    col[j] = Math.min(columns - 1, Math.max(0, Math.floor((t[j] - t0) / dx)));
+    filled[col[j]] = 1;
+  }
+  // an empty column c between filled ones a < c < b reads z[a] + (z[b] - z[a]) (c - a) / (b - a)
+  const left = new Int32Array(columns).fill(-1);
+  const right = new Int32Array(columns).fill(-1);
+  for (let c = 0, last = -1; c < columns; c += 1) {
+    if (filled[c]) last = c;
+    left[c] = last;
+  }
+  for (let c = columns - 1, next = -1; c >= 0; c -= 1) {
+    if (filled[c]) next = c;
+    right[c] = next;
+  }
+  const z = rows.map((row) => {
+    const out = new Array(columns).fill(null);
+    for (let j = 0; j < m; j += 1) {
+      const c = col[j];
+      const v = row[j];
+      if (out[c] === null || Math.abs(v) > Math.abs(out[c])) out[c] = v;
+    }
+    for (let c = 0; c < columns; c += 1) {
+      if (filled[c]) continue;
+      const a = left[c];
+      const b = right[c];
+      if (a < 0 && b < 0) continue;
+      if (a < 0) out[c] = out[b];
+      else if (b < 0) out[c] = out[a];
+      else out[c] = out[a] + ((out[b] - out[a]) * (c - a)) / (b - a);
+    }
+    return out;
+  });
+  return { x0: t0 + dx / 2, dx, z };
+}
+
+/**
+ * A quantity of every device (or vehicle) over time as one heatmap: time across, the device
+ * number from the front up; `signed` quantities on the diverging scale centred on 0
+ * (compression blue, tension red), others on the sequential one. `marked`: device numbers
+ * to mark with a dotted line. `t`, `rows` are the series as fetched, drawn as `columns`
+ * equal columns over [0, end] (toColumns).
+ */
+export function plotHeatmap(
+  el,
+  {
+    t,
+    rows,
+    end,
+    columns,
+    numbers,
+    what,
+    title,
+    ytitle,
+    ztitle,
+    unit,
+    digits = 1,
+    signed,
+    phases,
+    xrange,
+    marked,
+  },
+) {
+  const { x0, dx, z } = toColumns(t, rows, 0, end, columns);
+  const trace = {
+    type: "heatmap",
+    x0,
+    dx,
+    y: numbers,
+    z,
+    colorscale: signed ? STYLE.heatmap.diverging : STYLE.heatmap.sequential,
+    zsmooth: false,
+    colorbar: { title: { text: ztitle, side: "right" }, thickness: 10, len: 0.9 },
+    hovertemplate: `<b>${what} %{y}</b><br>t = %{x:.3f} s<br>%{z:.${digits}f} ${unit}<extra></extra>`,
+  };
+  // a brake force that reverses at standstill (a few kN below 0) keeps its own colour
+  if (signed) trace.zmid = 0;
+  const marks = phaseMarks(phases, end);
+  marks.shapes.push(...rowMarks(marked));
+  const layout = baseLayout(title, "time [s]", ytitle, marks);
+  layout.yaxis.zeroline = false;
+  layout.yaxis.range = [numbers[0] - 0.5, numbers[numbers.length - 1] + 0.5];
+  layout.margin.r = 8;
+  if (xrange) layout.xaxis.range = xrange;
+  return draw(el, [trace], layout);
+}
+
+/** Move a heatmap's dotted device marks (its phase marks up to `end` stay). */
+export function markHeatmapRows(el, phases, end, numbers) {
+  const P = plotly();
+  if (!P || !el.layout) return Promise.resolve();
+  return P.relayout(el, { shapes: [...phaseMarks(phases, end).shapes, ...rowMarks(numbers)] });
+}
+
+/**
+ * The force envelope along the train: max tension (> 0) and max compression (drawn < 0, as
+ * the signs of the time plots) of every device, each with its time in the hover, and the
+ * worst of each side (the service's `worst`) labelled with device and time. The numbers are
+ * the result's maxima (every solver step), not the down-sampled series.
+ */
+export function plotEnvelope(el, couplings, worst, marked) {
+  const x = couplings.map((c) => c.index);
+  const between = couplings.map((c) => (c.between || []).join(" – "));
+  const side = (which, sign) => {
+    const key = `max_${which}_kn`;
+    return {
+      type: "scatter",
+      mode: "lines+markers",
+      x,
+      y: couplings.map((c) => sign * c[key]),
+      name: `max ${which}`,
+      fill: "tozeroy",
+      line: { color: STYLE.bars[which], width: 1.5 },
+      marker: { size: 3, color: STYLE.bars[which] },
+      customdata: couplings.map((c, k) => [between[k], c[key], c[`max_${which}_time_s`]]),
+      hovertemplate: `<b>device %{x}</b> (%{customdata[0]})<br>max ${which} %{customdata[1]:.2f} kN<br>at t = %{customdata[2]:.3f} s<extra></extra>`,
+    };
+  };
+  const label = (which, sign) => {
+    const w = worst && worst[which];
+    if (!w) return null;
+    return {
+      x: w.index,
+      y: sign * w.kn,
+      xref: "x",
+      yref: "y",
+      text: `worst ${which} ${w.kn.toFixed(1)} kN<br>device ${w.index}, t = ${w.time_s.toFixed(2)} s`,
+      showarrow: true,
+      arrowhead: 0,
+      ax: w.index > x.length / 2 ? -60 : 60,
+      ay: sign * -18,
+      font: { size: 10, color: STYLE.bars[which] },
+      bgcolor: "rgba(255,255,255,0.8)",
+    };
+  };
+  const layout = baseLayout(
+    "Force envelope along the train — paper figs. 6, 7",
+    "device (coupling) number, from the front",
+    "max force [kN]  (< 0 compression)",
+    {
+      shapes: columnMarks(marked),
+      annotations: [label("tension", 1), label("compression", -1)].filter(Boolean),
+    },
+  );
+  layout.legend = { orientation: "h", x: 0, y: -0.22, font: { size: 10 } };
+  layout.margin.b = 70;
+  return draw(el, [side("tension", 1), side("compression", -1)], layout);
+}
+
+/** Move the envelope's dotted device marks. */
+export function markEnvelope(el, numbers) {
+  const P = plotly();
+  if (!P || !el.layout) return Promise.resolve();
+  return P.relayout(el, { shapes: columnMarks(numbers) });
 }
 
 /** Max compression or max tension per device as bars (paper figures 6 and 7). */
@@ -313,35 +558,68 @@ export function plotCompareLines(el, runs, { title, ytitle, unit, pick }) {
   return draw(el, traces, layout);
 }
 
-/** Keep the time axes of several plots in step when one is zoomed or panned. */
-export function syncTimeAxes(elements) {
-  const P = plotly();
-  if (!P) return;
-  let busy = false;
-  for (const el of elements) {
-    el.on("plotly_relayout", (ev) => {
-      if (busy) return;
-      const update = {};
-      if ("xaxis.range[0]" in ev) {
-        update["xaxis.range"] = [ev["xaxis.range[0]"], ev["xaxis.range[1]"]];
-      } else if (Array.isArray(ev["xaxis.range"])) {
-        update["xaxis.range"] = ev["xaxis.range"];
-      } else if (ev["xaxis.autorange"]) {
-        update["xaxis.autorange"] = true;
-      } else return;
-      busy = true;
-      Promise.all(elements.filter((o) => o !== el).map((o) => P.relayout(o, update))).finally(
-        () => {
-          busy = false;
-        },
-      );
-    });
-  }
+// Plots whose time axes are linked (linkTimeAxes), by element: setTimeRange uses the link.
+const links = new WeakMap();
+
+/** The x range a plot shows now ([t0, t1] in s), or null before it is drawn. */
+export function shownRange(el) {
+  const axis = el && el._fullLayout && el._fullLayout.xaxis;
+  return axis && Array.isArray(axis.range) ? axis.range.map(Number) : null;
 }
 
-export function setTimeRange(elements, range) {
+/**
+ * Keep the time axes of several plots in step when one is zoomed or panned, or a window is
+ * set (`setRange`); `onChange(range)` follows each change once every plot has redrawn.
+ * While the link moves the others, their own relayout events are not passed on again, so a
+ * change costs one redraw per plot.
+ */
+export function linkTimeAxes(elements, onChange) {
   const P = plotly();
-  if (!P) return;
+  let busy = false;
+  const apply = async (update, except) => {
+    if (!P) return;
+    busy = true;
+    try {
+      await Promise.all(elements.filter((o) => o !== except).map((o) => P.relayout(o, update)));
+    } finally {
+      busy = false;
+    }
+    if (onChange) onChange(shownRange(elements[0]));
+  };
+  const link = {
+    setRange: (range) =>
+      apply(range ? { "xaxis.range": range } : { "xaxis.autorange": true }, null),
+  };
+  if (!P) return link;
+  for (const el of elements) {
+    links.set(el, link);
+    el.on("plotly_relayout", (ev) => {
+      if (busy) return;
+      let update;
+      if ("xaxis.range[0]" in ev) {
+        update = { "xaxis.range": [ev["xaxis.range[0]"], ev["xaxis.range[1]"]] };
+      } else if (Array.isArray(ev["xaxis.range"])) {
+        update = { "xaxis.range": ev["xaxis.range"] };
+      } else if (ev["xaxis.autorange"]) {
+        update = { "xaxis.autorange": true };
+      } else return;
+      apply(update, el);
+    });
+  }
+  return link;
+}
+
+/** Keep the time axes of several plots in step (linkTimeAxes without a callback). */
+export function syncTimeAxes(elements) {
+  return linkTimeAxes(elements);
+}
+
+/** Show [t0, t1] (null: the whole run) on plots, through their link when they have one. */
+export function setTimeRange(elements, range) {
+  const link = elements.length ? links.get(elements[0]) : null;
+  if (link) return link.setRange(range);
+  const P = plotly();
+  if (!P) return Promise.resolve();
   const update = range ? { "xaxis.range": range } : { "xaxis.autorange": true };
-  for (const el of elements) P.relayout(el, update);
+  return Promise.all(elements.map((el) => P.relayout(el, update)));
 }

@@ -3,14 +3,35 @@
 import { api, links, wireDownload } from "./api.js";
 import { clear, fmt, fmtDate, h, slug, toast } from "./dom.js";
 import { getPath, parsePath } from "./model.js";
-import { plotLines, plotLoop, plotMaxBars, setTimeRange, syncTimeAxes } from "./plots.js";
+import {
+  RUN_COLORS,
+  STYLE,
+  isLongTrain,
+  linkTimeAxes,
+  markEnvelope,
+  markHeatmapRows,
+  plotEnvelope,
+  plotHeatmap,
+  plotLines,
+  plotLoop,
+  plotMaxBars,
+  shownRange,
+} from "./plots.js";
 import { ensureSchema, unitOf } from "./schema.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
-const POLL_MS = 600;
-const MAX_POLL_FAILURES = 60; // about two minutes of retries
+// the page learns of a finished run at most this late (the results are to be drawn within
+// 1.5 s of the run's end, docs/dashboard.md); a poll is one small GET
+const POLL_MS = 300;
+const MAX_POLL_FAILURES = 120; // about two minutes of retries
 const MAX_POINTS = 2000;
 const LOOP_POINTS = 8000;
+// a finer series after a zoom (long trains): at most this many values (rows × samples) per
+// request, about 6 MB of JSON, so that a zoom into a 400-vehicle run stays quick
+const REFINE_MAX_VALUES = 300000;
+const REFINE_DELAY_MS = 350;
+// cells of a heatmap at most (columns × rows): its image is redrawn on every zoom
+const HEATMAP_CELLS = 400000;
 
 /** Points per line: fewer for long trains, so that four plots of n lines stay responsive. */
 function plotPoints(n) {
@@ -343,6 +364,14 @@ export async function mountRun(root, id, { openEditorWith }) {
     h("div", { class: "toolbar", id: "run-progress-row" }, progress, progressText, cancel),
   );
 
+  // what the results need besides the result itself is fetched while the run goes on
+  const early = Promise.all([
+    api.consist(id),
+    loadPaperPreset(),
+    ensureSchema(), // the units of the train's fields in the summary
+  ]);
+  early.catch(() => {}); // reported once the results are shown
+
   let run;
   let failures = 0;
   for (;;) {
@@ -361,7 +390,7 @@ export async function mountRun(root, id, { openEditorWith }) {
         return;
       }
       progressText.textContent = `service unreachable (${err.message}), retrying…`;
-      await sleep(POLL_MS * 3);
+      await sleep(POLL_MS * 6);
       continue;
     }
     if (gen !== generation) return;
@@ -410,27 +439,48 @@ export async function mountRun(root, id, { openEditorWith }) {
   head.querySelector("#run-progress-row").hidden = true;
 
   clear(body).append(h("p", { class: "hint" }, "Loading results…"));
-  let result, series, consist, paper;
+  const alive = () => gen === generation;
+  const resultLoaded = api.result(id);
+  resultLoaded.catch(() => {}); // reported where it is awaited
+  let result, consist, paper;
   try {
-    [result, consist, paper] = await Promise.all([
-      api.result(id),
-      api.consist(id),
-      loadPaperPreset(),
-      ensureSchema(), // the units of the train's fields in the summary
-    ]);
-    series = await api.series(id, {
-      quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
-      max_points: plotPoints((consist.vehicles || []).length),
-    });
+    [consist, paper] = await early;
+    // a long train starts fetching its series before its result is in
+    if (!isLongTrain((consist.vehicles || []).length - 1)) result = await resultLoaded;
   } catch (err) {
-    if (gen !== generation) return;
+    if (!alive()) return;
     clear(body).append(
       h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`),
     );
     return;
   }
-  if (gen !== generation) return;
-  renderResults(body, { id, run, result, series, consist, paper, openEditorWith });
+  if (!alive()) return;
+  const ctx = { id, run, result, resultLoaded, consist, paper, openEditorWith, alive };
+  const drawn = result ? loadShortTrain(body, ctx) : renderLongTrain(body, ctx);
+  if (!(await drawn) || !alive()) return;
+  // every figure has rendered: tests and measurements wait for this (docs/dashboard.md)
+  body.dataset.drawn = "true";
+  document.dispatchEvent(new CustomEvent("results-drawn", { detail: { id } }));
+}
+
+/** A short train: one line per device and vehicle (the seed paper's figures). */
+async function loadShortTrain(body, ctx) {
+  let series;
+  try {
+    series = await api.series(ctx.id, {
+      quantities: "stroke_mm,force_kn,speed_kmh,brake_force_kn",
+      max_points: plotPoints((ctx.consist.vehicles || []).length),
+    });
+  } catch (err) {
+    if (!ctx.alive()) return false;
+    clear(body).append(
+      h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`),
+    );
+    return false;
+  }
+  if (!ctx.alive()) return false;
+  await renderResults(body, { ...ctx, series });
+  return true;
 }
 
 function vehicleNames(consist, series) {
@@ -617,58 +667,139 @@ function summaryPanel({ id, run, result, consist, paper }) {
   );
 }
 
+/** The per-device maxima as a table, made when it is first opened (hundreds of rows for a
+ * long train, which nobody may look at, would cost the first drawing of the results). */
 function couplingTable(result) {
-  return h(
+  const details = h(
     "details",
     { class: "card", id: "coupling-table" },
     h("summary", {}, h("strong", {}, "Per-device maxima (table)")),
+  );
+  details.addEventListener("toggle", () => {
+    if (details.open && !details.querySelector("table")) details.append(maximaTable(result));
+  });
+  return details;
+}
+
+function maximaTable(result) {
+  return h(
+    "div",
+    { class: "table-scroll" },
     h(
-      "div",
-      { class: "table-scroll" },
+      "table",
+      { class: "grid compact" },
       h(
-        "table",
-        { class: "grid compact" },
+        "thead",
+        {},
         h(
-          "thead",
+          "tr",
           {},
+          [
+            "#",
+            "between",
+            "max compression [kN]",
+            "at [s]",
+            "max tension [kN]",
+            "at [s]",
+            "min stroke [mm]",
+            "max stroke [mm]",
+            "friction energy [kJ]",
+          ].map((t) => h("th", {}, t)),
+        ),
+      ),
+      h(
+        "tbody",
+        {},
+        (result.couplings || []).map((c) =>
           h(
             "tr",
             {},
-            [
-              "#",
-              "between",
-              "max compression [kN]",
-              "at [s]",
-              "max tension [kN]",
-              "at [s]",
-              "min stroke [mm]",
-              "max stroke [mm]",
-              "friction energy [kJ]",
-            ].map((t) => h("th", {}, t)),
-          ),
-        ),
-        h(
-          "tbody",
-          {},
-          (result.couplings || []).map((c) =>
-            h(
-              "tr",
-              {},
-              h("td", { class: "num" }, String(c.index)),
-              h("td", {}, (c.between || []).join(" – ")),
-              h("td", { class: "num" }, fmt(c.max_compression_kn, 2)),
-              h("td", { class: "num" }, fmt(c.max_compression_time_s, 3)),
-              h("td", { class: "num" }, fmt(c.max_tension_kn, 2)),
-              h("td", { class: "num" }, fmt(c.max_tension_time_s, 3)),
-              h("td", { class: "num" }, fmt(c.min_stroke_mm, 2)),
-              h("td", { class: "num" }, fmt(c.max_stroke_mm, 2)),
-              h("td", { class: "num" }, fmt(c.friction_energy_kj, 3)),
-            ),
+            h("td", { class: "num" }, String(c.index)),
+            h("td", {}, (c.between || []).join(" – ")),
+            h("td", { class: "num" }, fmt(c.max_compression_kn, 2)),
+            h("td", { class: "num" }, fmt(c.max_compression_time_s, 3)),
+            h("td", { class: "num" }, fmt(c.max_tension_kn, 2)),
+            h("td", { class: "num" }, fmt(c.max_tension_time_s, 3)),
+            h("td", { class: "num" }, fmt(c.min_stroke_mm, 2)),
+            h("td", { class: "num" }, fmt(c.max_stroke_mm, 2)),
+            h("td", { class: "num" }, fmt(c.friction_energy_kj, 3)),
           ),
         ),
       ),
     ),
   );
+}
+
+/**
+ * The time-window buttons: the service's window (result.figure_window, the rule the HTML
+ * report uses too: app/report.py, figure_window), twice that and the whole run; `link()` is
+ * the plots' time link once they are drawn. A window shown sets `data-time-window` on the
+ * results ("0–56" or "whole").
+ */
+function windowButtons(body, result, end, link) {
+  const { window_s: window } = result.figure_window;
+  return [
+    [`0–${window} s`, [0, window]],
+    [`0–${2 * window} s`, [0, 2 * window]],
+    ["whole run", null],
+  ]
+    .filter(([, r]) => !r || r[1] < end)
+    .map(([label, range]) =>
+      h(
+        "button",
+        {
+          type: "button",
+          class: "ghost",
+          dataset: { window: range ? range.join("–") : "whole" },
+          onclick: async () => {
+            const l = link();
+            if (!l) return;
+            delete body.dataset.timeWindow;
+            await l.setRange(range);
+            body.dataset.timeWindow = range ? range.join("–") : "whole";
+          },
+        },
+        label,
+      ),
+    );
+}
+
+function loopSelect(couplings, worst) {
+  return h(
+    "select",
+    { id: "loop-device", "aria-label": "device for the force–stroke loop" },
+    couplings.map((c) =>
+      h(
+        "option",
+        { value: c.index, selected: worst && c.index === worst.index },
+        `device ${c.index} (${(c.between || []).join("–")})`,
+      ),
+    ),
+  );
+}
+
+/** The loop of the chosen device (its own fetch, LOOP_POINTS samples); a promise. */
+function loopDrawer(id, result, deviceSelect, elLoop, xrange) {
+  return async () => {
+    const index = Number(deviceSelect.value);
+    const name = couplingNames(result, { couplings: [index] })[0];
+    try {
+      const one = await api.series(id, {
+        quantities: "stroke_mm,force_kn",
+        couplings: String(index),
+        max_points: LOOP_POINTS,
+      });
+      await plotLoop(elLoop, {
+        t: one.t_s,
+        stroke: one.stroke_mm[0],
+        force: one.force_kn[0],
+        name,
+        trange: xrange,
+      });
+    } catch (err) {
+      elLoop.textContent = `Could not load the loop: ${err.message}`;
+    }
+  };
 }
 
 function renderResults(body, ctx) {
@@ -686,36 +817,12 @@ function renderResults(body, ctx) {
   const elLoop = plot("plot-loop", "force-stroke loop of one device");
   const couplings = result.couplings || [];
   const worst = servedWorst(result).compression;
-  const deviceSelect = h(
-    "select",
-    { id: "loop-device", "aria-label": "device for the force–stroke loop" },
-    couplings.map((c) =>
-      h(
-        "option",
-        { value: c.index, selected: worst && c.index === worst.index },
-        `device ${c.index} (${(c.between || []).join("–")})`,
-      ),
-    ),
-  );
+  const deviceSelect = loopSelect(couplings, worst);
   const end = t.length ? t[t.length - 1] : 0;
-  // the figures' time window is the service's (result.figure_window, the rule the HTML
-  // report uses too: app/report.py, figure_window)
   const phases = s.phases || {};
   const { window_s: window, opens_on_window: opens } = result.figure_window;
   const xrange = opens ? [0, window] : undefined;
-  const windowButtons = [
-    [`0–${window} s`, [0, window]],
-    [`0–${2 * window} s`, [0, 2 * window]],
-    ["whole run", null],
-  ]
-    .filter(([, r]) => !r || r[1] < end)
-    .map(([label, range]) =>
-      h(
-        "button",
-        { type: "button", class: "ghost", onclick: () => setTimeRange(timePlots, range) },
-        label,
-      ),
-    );
+  let link = null;
   // a single vehicle has no couplings: its device plots say so instead of empty axes
   const hasDevices = couplings.length > 0;
   const timePlots = hasDevices ? [elStroke, elForce, elBrake] : [elBrake];
@@ -730,7 +837,7 @@ function renderResults(body, ctx) {
         { class: "hint" },
         "Time axis of strokes, forces and brake forces (zooming one zooms all three):",
       ),
-      windowButtons,
+      windowButtons(body, result, end, () => link),
       h("span", { class: "spacer" }),
       h(
         "span",
@@ -769,34 +876,37 @@ function renderResults(body, ctx) {
 
   const cNames = couplingNames(result, series);
   const vNames = vehicleNames(consist, series);
+  const draws = [];
   if (hasDevices) {
-    plotLines(elStroke, {
-      t,
-      rows: series.stroke_mm || [],
-      names: cNames,
-      legendNames: shortNames(cNames),
-      legendTitle: "device",
-      title: "Strokes vs time — paper fig. 4",
-      ytitle: "stroke [mm]  (< 0 compression)",
-      unit: "mm",
-      digits: 2,
-      phases,
-      xrange,
-    });
-    plotLines(elForce, {
-      t,
-      rows: series.force_kn || [],
-      names: cNames,
-      legendNames: shortNames(cNames),
-      legendTitle: "device",
-      title: "Forces vs time — paper fig. 5",
-      ytitle: "force [kN]  (< 0 compression)",
-      unit: "kN",
-      phases,
-      xrange,
-    });
-    plotMaxBars(elComp, couplings, "compression");
-    plotMaxBars(elTens, couplings, "tension");
+    draws.push(
+      plotLines(elStroke, {
+        t,
+        rows: series.stroke_mm || [],
+        names: cNames,
+        legendNames: shortNames(cNames),
+        legendTitle: "device",
+        title: "Strokes vs time — paper fig. 4",
+        ytitle: "stroke [mm]  (< 0 compression)",
+        unit: "mm",
+        digits: 2,
+        phases,
+        xrange,
+      }),
+      plotLines(elForce, {
+        t,
+        rows: series.force_kn || [],
+        names: cNames,
+        legendNames: shortNames(cNames),
+        legendTitle: "device",
+        title: "Forces vs time — paper fig. 5",
+        ytitle: "force [kN]  (< 0 compression)",
+        unit: "kN",
+        phases,
+        xrange,
+      }),
+      plotMaxBars(elComp, couplings, "compression"),
+      plotMaxBars(elTens, couplings, "tension"),
+    );
   } else {
     for (const el of [elStroke, elForce, elComp, elTens, elLoop]) {
       el.classList.add("plot-empty");
@@ -804,54 +914,601 @@ function renderResults(body, ctx) {
     }
     deviceSelect.parentElement.hidden = true;
   }
-  plotLines(elBrake, {
-    t,
-    rows: series.brake_force_kn || [],
-    names: vNames,
-    legendNames: shortNames(vNames),
-    legendTitle: "vehicle",
-    title: "Brake force of each vehicle — paper fig. 4 (brakes)",
-    ytitle: "brake force [kN]",
-    unit: "kN",
-    phases,
-    xrange,
-  });
+  draws.push(
+    plotLines(elBrake, {
+      t,
+      rows: series.brake_force_kn || [],
+      names: vNames,
+      legendNames: shortNames(vNames),
+      legendTitle: "vehicle",
+      title: "Brake force of each vehicle — paper fig. 4 (brakes)",
+      ytitle: "brake force [kN]",
+      unit: "kN",
+      phases,
+      xrange,
+    }),
+  );
   const nv = (series.speed_kmh || []).length;
-  plotLines(elSpeed, {
-    t,
-    rows: series.speed_kmh || [],
-    names: vNames,
-    legendNames: shortNames(vNames),
-    legendTitle: "vehicle",
-    title: "Speed vs time",
-    ytitle: "speed [km/h]",
-    unit: "km/h",
-    digits: 2,
-    // the vehicles' speeds differ by less than a line width: show the first and last
-    legendOnly: (k) => k !== 0 && k !== nv - 1,
-  });
-  syncTimeAxes(timePlots);
+  draws.push(
+    plotLines(elSpeed, {
+      t,
+      rows: series.speed_kmh || [],
+      names: vNames,
+      legendNames: shortNames(vNames),
+      legendTitle: "vehicle",
+      title: "Speed vs time",
+      ytitle: "speed [km/h]",
+      unit: "km/h",
+      digits: 2,
+      // the vehicles' speeds differ by less than a line width: show the first and last
+      legendOnly: (k) => k !== 0 && k !== nv - 1,
+    }),
+  );
+  link = linkTimeAxes(timePlots);
 
-  const drawLoop = async () => {
-    const index = Number(deviceSelect.value);
-    const name = couplingNames(result, { couplings: [index] })[0];
-    try {
-      const one = await api.series(id, {
-        quantities: "stroke_mm,force_kn",
-        couplings: String(index),
-        max_points: LOOP_POINTS,
-      });
-      plotLoop(elLoop, {
-        t: one.t_s,
-        stroke: one.stroke_mm[0],
-        force: one.force_kn[0],
-        name,
-        trange: xrange,
-      });
-    } catch (err) {
-      elLoop.textContent = `Could not load the loop: ${err.message}`;
+  const drawLoop = loopDrawer(id, result, deviceSelect, elLoop, xrange);
+  deviceSelect.addEventListener("change", drawLoop);
+  if (hasDevices) draws.push(drawLoop());
+  return Promise.all(draws);
+}
+
+// ------------------------------------------------------------------ long trains
+
+/** Samples a plot can show side by side: its drawing area's width in CSS pixels. */
+function plotWidthPx(el) {
+  // less the margins and the colour bar of plots.js's heatmap layout
+  return Math.max(200, Math.round(el.clientWidth - 150));
+}
+
+/** "40-42, 45" → [40, 41, 42, 45]: the device numbers typed, or null if it is not a list. */
+function typedNumbers(text) {
+  const parts = text.split(",").map((p) => p.trim());
+  if (!parts.every((p) => /^\d+(\s*-\s*\d+)?$/.test(p))) return null;
+  const out = [];
+  for (const p of parts) {
+    const [a, b = a] = p.split("-").map(Number);
+    for (let k = a; k <= Math.min(b, a + 500); k += 1) out.push(k);
+  }
+  return out;
+}
+
+/**
+ * The searchable legend of a long train: type a device number (45), a list or range
+ * (40-42, 45) or a vehicle's name (wagon 44) to find devices; Enter or a click on a match
+ * draws it as a line (at most picked_max). `onChange(picked)` gets the device numbers.
+ */
+function couplingPicker(couplings, initial, onChange) {
+  const max = STYLE.long_train.picked_max;
+  const byIndex = new Map(couplings.map((c) => [c.index, c]));
+  const label = (c) => `device ${c.index} (${(c.between || []).join("–")})`;
+  let picked = initial.filter((k) => byIndex.has(k));
+  const input = h("input", {
+    type: "search",
+    id: "coupling-search",
+    autocomplete: "off",
+    placeholder: "number (45, 40-42) or vehicle (wagon 44)",
+    "aria-label": "find a device by its number or a vehicle's name",
+    "aria-controls": "coupling-matches",
+  });
+  const matches = h("ul", {
+    id: "coupling-matches",
+    class: "matches",
+    role: "listbox",
+    "aria-label": "devices found",
+    hidden: true,
+  });
+  const chips = h("div", {
+    id: "picked-couplings",
+    class: "chips",
+    role: "list",
+    "aria-label": "devices drawn as lines",
+  });
+  const note = h("span", { id: "picker-note", class: "hint", "aria-live": "polite" });
+
+  const find = (query) => {
+    const q = query.trim().toLowerCase();
+    if (!q) return [];
+    const numbers = typedNumbers(q);
+    if (numbers) {
+      const exact = numbers.filter((k) => byIndex.has(k));
+      const last = q.split(",").pop().trim();
+      const prefix = /^\d+$/.test(last)
+        ? couplings.filter((c) => String(c.index).startsWith(last)).map((c) => c.index)
+        : [];
+      return [...new Set([...exact, ...prefix])].map((k) => byIndex.get(k));
+    }
+    return couplings.filter((c) => label(c).toLowerCase().includes(q));
+  };
+  const colour = (k) => RUN_COLORS[k % RUN_COLORS.length];
+  const renderChips = () => {
+    clear(chips);
+    picked.forEach((index, k) =>
+      chips.append(
+        h(
+          "span",
+          {
+            class: "chip",
+            role: "listitem",
+            dataset: { index },
+            style: { borderLeftColor: colour(k) },
+          },
+          label(byIndex.get(index)),
+          h(
+            "button",
+            {
+              type: "button",
+              class: "chip-remove",
+              "aria-label": `remove device ${index}`,
+              onclick: () => {
+                picked = picked.filter((x) => x !== index);
+                note.textContent = "";
+                renderChips();
+                onChange(picked);
+                input.focus();
+              },
+            },
+            "×",
+          ),
+        ),
+      ),
+    );
+  };
+  const hide = () => {
+    matches.hidden = true;
+    clear(matches);
+  };
+  const add = (indices) => {
+    const fresh = indices.filter((k) => byIndex.has(k) && !picked.includes(k));
+    const room = Math.max(0, max - picked.length);
+    note.textContent =
+      fresh.length > room ? `At most ${max} lines: remove one to draw another.` : "";
+    if (!fresh.length || !room) return;
+    picked = [...picked, ...fresh.slice(0, room)];
+    renderChips();
+    onChange(picked);
+  };
+  const choose = (indices) => {
+    add(indices);
+    input.value = "";
+    hide();
+    input.focus();
+  };
+  const showMatches = () => {
+    const found = find(input.value);
+    clear(matches);
+    matches.hidden = !input.value.trim();
+    if (!found.length) {
+      matches.append(h("li", { class: "hint" }, "no device matches"));
+      return;
+    }
+    for (const c of found.slice(0, 8)) {
+      matches.append(
+        h(
+          "li",
+          { role: "presentation" },
+          h(
+            "button",
+            {
+              type: "button",
+              role: "option",
+              class: "ghost",
+              dataset: { index: c.index },
+              onclick: () => choose([c.index]),
+            },
+            `${label(c)} · compression ${fmt(c.max_compression_kn, 1, "kN")} · tension ${fmt(c.max_tension_kn, 1, "kN")}`,
+          ),
+        ),
+      );
+    }
+    if (found.length > 8) {
+      matches.append(h("li", { class: "hint" }, `${found.length - 8} more: type more of it`));
     }
   };
+  input.addEventListener("input", showMatches);
+  input.addEventListener("keydown", (event) => {
+    if (event.key === "Enter") {
+      event.preventDefault();
+      const typed = typedNumbers(input.value.trim());
+      const found = find(input.value);
+      // a number or a list adds exactly what was typed; a name its first match
+      choose(typed ? typed : found.slice(0, 1).map((c) => c.index));
+    } else if (event.key === "Escape") {
+      hide();
+    } else if (event.key === "ArrowDown") {
+      const first = matches.querySelector("button");
+      if (first) {
+        event.preventDefault();
+        first.focus();
+      }
+    }
+  });
+  matches.addEventListener("keydown", (event) => {
+    const buttons = [...matches.querySelectorAll("button")];
+    const k = buttons.indexOf(document.activeElement);
+    if (k < 0) return;
+    if (event.key === "ArrowDown" || event.key === "ArrowUp") {
+      event.preventDefault();
+      const next = k + (event.key === "ArrowDown" ? 1 : -1);
+      (buttons[next] || input).focus();
+    } else if (event.key === "Escape") {
+      hide();
+      input.focus();
+    }
+  });
+  renderChips();
+  const element = h(
+    "div",
+    { class: "picker" },
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "coupling-search" }, "Find a device"),
+      input,
+      note,
+    ),
+    matches,
+    chips,
+  );
+  return { element, picked: () => picked };
+}
+
+/**
+ * A long train (more couplings than plot-style.json's long_train.couplings_above): heatmaps
+ * of force, stroke and brake force (device or vehicle × time), the force envelope along
+ * the train from the result's maxima, a searchable picker of a few devices drawn as lines,
+ * the speed of the first and last vehicle, the loop. Each time figure fetches its own
+ * series at about its width in pixels (peak-preserving), and a finer one after a zoom.
+ */
+async function renderLongTrain(body, ctx) {
+  const { id, consist, openEditorWith, alive } = ctx;
+  const nVehicles = (consist.vehicles || []).length;
+  const plot = (plotId, label) =>
+    h("div", { class: "plot", id: plotId, role: "img", "aria-label": label });
+  const elForce = plot("plot-forces", "force of every device over time (heatmap)");
+  const elStroke = plot("plot-strokes", "stroke of every device over time (heatmap)");
+  const elBrake = plot("plot-brake", "brake force of every vehicle over time (heatmap)");
+  const elSpeed = plot("plot-speed", "speed of the first and last vehicle over time");
+  const elEnvelope = plot("plot-envelope", "max tension and compression of every device");
+  const elPicked = plot("plot-picked", "the chosen devices over time");
+  const elLoop = plot("plot-loop", "force-stroke loop of one device");
+  const quantity = h(
+    "select",
+    { id: "picked-quantity", "aria-label": "quantity of the chosen devices" },
+    h("option", { value: "force_kn" }, "force"),
+    h("option", { value: "stroke_mm" }, "stroke"),
+  );
+  const refining = h("span", { class: "hint", id: "refining", "aria-live": "polite" });
+  // laid out first, so that the heatmaps' requests can go out at their width while the
+  // result is on its way; what needs the result fills these slots
+  const summarySlot = h("div", { class: "card hint" }, "Loading results…");
+  const toolbar = h("div", { class: "toolbar plot-toolbar" });
+  const pickerSlot = h("div");
+  const loopToolbar = h(
+    "div",
+    { class: "toolbar" },
+    h("label", { class: "inline", for: "loop-device" }, "Device"),
+  );
+  const tableSlot = h("div");
+  clear(body).append(
+    summarySlot,
+    toolbar,
+    h(
+      "div",
+      { class: "plots long-train" },
+      h("div", { class: "card plot-card" }, elForce),
+      h("div", { class: "card plot-card" }, elStroke),
+      h("div", { class: "card plot-card" }, elEnvelope),
+      h(
+        "div",
+        { class: "card plot-card", id: "picked-card" },
+        pickerSlot,
+        h(
+          "div",
+          { class: "toolbar" },
+          h("label", { class: "inline", for: "picked-quantity" }, "Lines of"),
+          quantity,
+        ),
+        elPicked,
+      ),
+      h("div", { class: "card plot-card" }, elBrake),
+      h("div", { class: "card plot-card" }, elSpeed),
+      h("div", { class: "card plot-card" }, loopToolbar, elLoop),
+      tableSlot,
+    ),
+  );
+
+  // the heatmaps: one series request each, about one sample per pixel column
+  const width = plotWidthPx(elForce);
+  // device k joins vehicles k and k + 1
+  const deviceNumbers = Array.from({ length: nVehicles - 1 }, (_, k) => k + 1);
+  const vehicleNumbers = Array.from({ length: nVehicles }, (_, k) => k + 1);
+  const heatmaps = [
+    {
+      el: elForce,
+      quantity: "force_kn",
+      numbers: deviceNumbers,
+      what: "device",
+      title: "Forces vs time, every device — paper fig. 5",
+      ytitle: "device, from the front",
+      ztitle: "kN",
+      unit: "kN",
+      digits: 1,
+      signed: true,
+    },
+    {
+      el: elStroke,
+      quantity: "stroke_mm",
+      numbers: deviceNumbers,
+      what: "device",
+      title: "Strokes vs time, every device — paper fig. 4",
+      ytitle: "device, from the front",
+      ztitle: "mm",
+      unit: "mm",
+      digits: 2,
+      signed: true,
+    },
+    {
+      el: elBrake,
+      quantity: "brake_force_kn",
+      numbers: vehicleNumbers,
+      what: "vehicle",
+      title: "Brake force of every vehicle — paper fig. 4 (brakes)",
+      ytitle: "vehicle, from the front",
+      ztitle: "kN",
+      unit: "kN",
+      digits: 1,
+      signed: false,
+    },
+  ];
+  const loadHeatmap = async (f, maxPoints) => {
+    const series = await api.series(id, { quantities: f.quantity, max_points: maxPoints });
+    if (!alive()) return false;
+    Object.assign(f, {
+      t: series.t_s,
+      rows: series[f.quantity] || [],
+      points: maxPoints,
+      samples: series.samples,
+    });
+    return true;
+  };
+  const heatmapsLoaded = heatmaps.map((f) => loadHeatmap(f, width));
+  for (const loaded of heatmapsLoaded) loaded.catch(() => {}); // reported where drawn
+
+  let result;
+  try {
+    result = await ctx.resultLoaded;
+  } catch (err) {
+    if (!alive()) return false;
+    clear(body).append(
+      h("div", { class: "card error-text" }, `Could not load the results: ${err.message}`),
+    );
+    return false;
+  }
+  if (!alive()) return false;
+  const s = result.summary || {};
+  const phases = s.phases || {};
+  const couplings = result.couplings || [];
+  const worst = servedWorst(result);
+  const end = Number(s.end_time_s) || 0;
+  const { window_s: window, opens_on_window: opens } = result.figure_window;
+  const xrange = opens ? [0, window] : undefined;
+  const deviceSelect = loopSelect(couplings, worst.compression);
+  const initial = [
+    ...new Set([worst.compression, worst.tension].filter(Boolean).map((w) => w.index)),
+  ];
+  let link = null;
+  // set below; the picker calls it when the chosen devices change
+  let onPicked = () => {};
+  const picker = couplingPicker(couplings, initial, (picked) => onPicked(picked));
+  summarySlot.replaceWith(summaryPanel({ ...ctx, result }));
+  toolbar.append(
+    h(
+      "span",
+      { class: "hint" },
+      "Time axis of the heatmaps and the chosen devices (zooming one zooms all):",
+    ),
+    ...windowButtons(body, result, end, () => link),
+    refining,
+    h("span", { class: "spacer" }),
+    h(
+      "button",
+      { type: "button", onclick: async () => openEditorWith(consist) },
+      "Edit this train",
+    ),
+  );
+  pickerSlot.replaceWith(picker.element);
+  loopToolbar.append(deviceSelect);
+  tableSlot.replaceWith(couplingTable(result));
+
+  // equal time columns over the run: about one per pixel of the range shown, never finer
+  // than the stored samples, at most HEATMAP_CELLS cells (Plotly redraws the image on a zoom)
+  const columnsFor = (f, range) => {
+    const span = range ? Math.max(range[1] - range[0], 1e-9) : end;
+    const wanted = Math.max(width, Math.ceil((width * end) / span));
+    const cap = Math.max(width, Math.floor(HEATMAP_CELLS / f.numbers.length));
+    return Math.min(wanted, f.samples || wanted, cap);
+  };
+  const redrawHeatmap = (f, range) => {
+    f.columns = columnsFor(f, range);
+    return plotHeatmap(f.el, {
+      ...f,
+      end,
+      phases,
+      xrange: range,
+      marked: f.what === "device" ? picker.picked() : [],
+    });
+  };
+  const failed = (el, what) => (err) => {
+    if (!alive()) return;
+    el.classList.add("plot-empty");
+    el.textContent = `Could not load ${what}: ${err.message}`;
+  };
+
+  // the chosen devices as lines, refetched when the choice or the zoom changes
+  const pickedState = { points: 2 * width, samples: Infinity, t: [], ask: 0 };
+  let pickedSeries = null;
+  const drawPickedLines = (range) => {
+    const picked = picker.picked();
+    const q = quantity.value;
+    const rows = pickedSeries ? pickedSeries[q] || [] : [];
+    const names = pickedSeries ? couplingNames(result, pickedSeries) : [];
+    return plotLines(elPicked, {
+      t: pickedSeries ? pickedSeries.t_s : [],
+      rows,
+      names,
+      legendNames: shortNames(names),
+      legendTitle: "device",
+      title: picked.length
+        ? `Chosen devices — ${q === "force_kn" ? "force" : "stroke"} vs time`
+        : "Chosen devices — none: find one above",
+      ytitle: q === "force_kn" ? "force [kN]  (< 0 compression)" : "stroke [mm]  (< 0 compression)",
+      unit: q === "force_kn" ? "kN" : "mm",
+      digits: q === "force_kn" ? 1 : 2,
+      phases,
+      xrange: range,
+      webgl: true,
+      colors: rows.map((_, k) => RUN_COLORS[k % RUN_COLORS.length]),
+    });
+  };
+  const loadPicked = async (range) => {
+    const picked = picker.picked();
+    const ask = ++pickedState.ask;
+    if (!picked.length) {
+      pickedSeries = null;
+    } else {
+      const series = await api.series(id, {
+        quantities: "force_kn,stroke_mm",
+        couplings: picked.join(","),
+        max_points: pickedState.points,
+      });
+      if (!alive() || ask !== pickedState.ask) return;
+      pickedSeries = series;
+      pickedState.samples = series.samples;
+      pickedState.t = series.t_s;
+    }
+    await drawPickedLines(range);
+  };
+
+  // every request goes out before anything is drawn (drawing holds the page's one thread):
+  // the three heatmaps, and one for the chosen devices' lines, the loop of the worst one
+  // and the speeds of the first and last vehicle, at two samples a pixel (the loop's
+  // markers are its dearest part to draw: LOOP_POINTS of them took 0.6 s for freight-100)
+  const speedNumbers = nVehicles > 1 ? [1, nVehicles] : [1];
+  const picked0 = picker.picked();
+  const lines = api.series(id, {
+    quantities: "force_kn,stroke_mm,speed_kmh",
+    couplings: picked0.length ? picked0.join(",") : String(couplings[0].index),
+    vehicles: speedNumbers.join(","),
+    max_points: pickedState.points,
+  });
+  const drawLoop = loopDrawer(id, result, deviceSelect, elLoop, xrange);
   deviceSelect.addEventListener("change", drawLoop);
-  if (hasDevices) drawLoop();
+  const draws = [
+    plotEnvelope(elEnvelope, couplings, worst, picked0),
+    ...heatmaps.map((f, k) =>
+      heatmapsLoaded[k]
+        .then((ok) => ok && redrawHeatmap(f, xrange))
+        .catch(failed(f.el, "the series")),
+    ),
+    lines
+      .then(async (series) => {
+        if (!alive()) return;
+        pickedState.samples = series.samples;
+        pickedState.t = series.t_s;
+        pickedSeries = picked0.length ? series : null;
+        const names = vehicleNames(consist, series);
+        await drawPickedLines(xrange);
+        await plotLines(elSpeed, {
+          t: series.t_s,
+          rows: series.speed_kmh || [],
+          names,
+          legendNames: shortNames(names),
+          legendTitle: "vehicle",
+          title: "Speed vs time, first and last vehicle",
+          ytitle: "speed [km/h]",
+          unit: "km/h",
+          digits: 2,
+          webgl: true,
+        });
+        // the loop's device, the worst in compression, is the first chosen one
+        const k = series.couplings.indexOf(Number(deviceSelect.value));
+        if (k < 0) return drawLoop();
+        return plotLoop(elLoop, {
+          t: series.t_s,
+          stroke: series.stroke_mm[k],
+          force: series.force_kn[k],
+          name: couplingNames(result, { couplings: [series.couplings[k]] })[0],
+          trange: xrange,
+        });
+      })
+      .catch(failed(elPicked, "the chosen devices")),
+  ];
+  await Promise.all(draws);
+  if (!alive()) return false;
+
+  // zoomed in: finer columns, from finer samples when those at hand are too few (fetched for
+  // the whole run: /series has no time range), at most REFINE_MAX_VALUES values a request
+  const timePlots = [...heatmaps.map((f) => f.el), elPicked].filter((el) => el.on);
+  const finerPoints = (state, rows, perPixel, range) => {
+    if (!range || !state.t || state.points >= state.samples) return 0;
+    const [t0, t1] = range;
+    const shown = state.t.filter((x) => x >= t0 && x <= t1).length;
+    if (shown >= (perPixel * width) / 2) return 0;
+    const span = Math.max(t1 - t0, 1e-9);
+    const wanted = Math.ceil((perPixel * width * end) / span);
+    const points = Math.min(
+      wanted,
+      state.samples,
+      Math.floor(REFINE_MAX_VALUES / Math.max(rows, 1)),
+    );
+    return points > state.points * 1.2 ? points : 0;
+  };
+  // the work a range needs of a heatmap (a finer fetch, finer columns), or null for none
+  const refineHeatmap = (f, range) => {
+    if (!f.t) return null;
+    const points = finerPoints(f, f.numbers.length, 1, range);
+    if (!points && columnsFor(f, range) <= f.columns * 1.3) return null;
+    return (async () => {
+      if (points && !(await loadHeatmap(f, points))) return;
+      await redrawHeatmap(f, shownRange(f.el));
+    })();
+  };
+  let refineTimer = null;
+  const refine = (range) => {
+    clearTimeout(refineTimer);
+    refineTimer = setTimeout(async () => {
+      if (!alive()) return;
+      const jobs = heatmaps.map((f) => refineHeatmap(f, range)).filter(Boolean);
+      const pickedPoints = finerPoints(pickedState, picker.picked().length, 2, range);
+      if (pickedPoints) {
+        pickedState.points = pickedPoints;
+        jobs.push(loadPicked(shownRange(elPicked)));
+      }
+      if (!jobs.length) return;
+      refining.textContent = "refining…";
+      delete body.dataset.refined;
+      // a failed refinement keeps the coarser figures and says so
+      const outcome = await Promise.allSettled(jobs);
+      if (!alive()) return;
+      const bad = outcome.find((o) => o.status === "rejected");
+      refining.textContent = bad ? `could not load finer samples: ${bad.reason.message}` : "";
+      // the columns of each heatmap and the samples of the lines, for tests
+      body.dataset.refined = [...heatmaps.map((f) => f.columns), pickedState.points].join(",");
+    }, REFINE_DELAY_MS);
+  };
+  link = linkTimeAxes(timePlots, refine);
+
+  onPicked = async (picked) => {
+    await Promise.all([
+      ...heatmaps
+        .filter((f) => f.what === "device" && f.el.layout)
+        .map((f) => markHeatmapRows(f.el, phases, end, picked)),
+      markEnvelope(elEnvelope, picked),
+      loadPicked(shownRange(elForce) || xrange).catch(failed(elPicked, "the chosen devices")),
+    ]);
+    body.dataset.picked = picked.join(",");
+  };
+  quantity.addEventListener("change", () => drawPickedLines(shownRange(elPicked)));
+  body.dataset.picked = picker.picked().join(",");
+  return true;
 }
