@@ -1,21 +1,30 @@
 """A run as one self-contained HTML file: summary, consist, maxima table and every figure.
 
 `build_report_html` is what ``GET /api/v1/simulations/{id}/report`` serves. The figures are
-the dashboard's (docs/dashboard.md), after the seed paper's figures 2 and 4-7, drawn with the
-Python plotly package; plotly.js is embedded once in the page, so the file opens offline.
+the dashboard's (docs/dashboard.md), after the seed paper's figures 2 and 4-7: one line per
+device for a short train, heatmaps, the force envelope and the worst devices' lines for a
+long one (web/plot-style.json, long_train). They are plotly.js figures written as JSON;
+plotly.js (the Python plotly package's copy) and the figures are embedded gzip-compressed
+and base64-encoded, and unpacked by the browser (DecompressionStream) when the file opens:
+plotly.js alone is 4.8 MB, 1.5 MB compressed, and the figures' numbers, rounded far below a
+pixel, compress to a tenth. Nothing is fetched, so the file opens offline.
 """
 
 from __future__ import annotations
 
+import base64
 import datetime as _dt
+import functools
+import gzip
 import html
 import json
 import math
+import re
 from collections.abc import Sequence
 from importlib import resources
 from typing import Any
 
-import plotly.graph_objects as go
+import numpy as np
 from plotly.offline import get_plotlyjs
 
 from engine.result import worst_couplings
@@ -27,7 +36,20 @@ _STYLE: dict[str, Any] = json.loads(
 )
 _RAMP: list[list[int]] = _STYLE["train_ramp"]["stops"]
 _PHASES: list[list[str]] = _STYLE["phase_marks"]["marks"]
+_LONG: dict[str, Any] = _STYLE["long_train"]
 _FIGURE_CONFIG = {"displaylogo": False, "responsive": True}
+_FONT = {"family": "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", "size": 12}
+# significant digits the figures' numbers keep, of the largest magnitude in a figure: one
+# part in 10^5 for lines (a fraction of a pixel), 10^4 for a heatmap's cells (0.1 kN of
+# 500 kN: its colours have 256 shades); the tables print the result's numbers unrounded
+_DIGITS = 5
+_HEATMAP_DIGITS = 4
+
+
+def is_long_train(coupling_count: int) -> bool:
+    """More couplings than web/plot-style.json's long_train.couplings_above: heatmaps, the
+    envelope and the worst devices' lines instead of one line per device (as the page)."""
+    return coupling_count > _LONG["couplings_above"]
 
 
 def _colour(k: int, n: int) -> str:
@@ -63,15 +85,19 @@ def _num(value: Any, digits: int = 1, unit: str = "") -> str:
 
 
 def _layout(title: str, xtitle: str, ytitle: str, **extra: Any) -> dict[str, Any]:
+    """A figure's layout, as the page's baseLayout (web/js/plots.js) with the report's size."""
     layout: dict[str, Any] = {
         "title": {"text": title, "x": 0.01, "xanchor": "left", "font": {"size": 15}},
+        "font": {**_FONT, "color": "#1f2933"},
         "xaxis": {"title": {"text": xtitle}, "gridcolor": _STYLE["grid"], "zeroline": False},
         "yaxis": {
             "title": {"text": ytitle},
             "gridcolor": _STYLE["grid"],
+            "zeroline": True,
             "zerolinecolor": _STYLE["zero_line"],
         },
-        "template": "plotly_white",
+        "paper_bgcolor": "#fff",
+        "plot_bgcolor": "#fff",
         "height": 420,
         "margin": {"l": 70, "r": 20, "t": 50, "b": 50},
         "hovermode": "closest",
@@ -81,8 +107,55 @@ def _layout(title: str, xtitle: str, ytitle: str, **extra: Any) -> dict[str, Any
     return layout
 
 
-def _phase_marks(phases: dict[str, Any]) -> dict[str, Any]:
-    marks = [(k, label) for k, label in _PHASES if isinstance(phases.get(k), int | float)]
+def _rounded(values: Any, digits: int = _DIGITS) -> Any:
+    """Numbers (any nesting) as lists, rounded to ``digits`` significant digits of their
+    largest magnitude; a non-finite number becomes None (JSON has no NaN)."""
+    a = np.asarray(values, dtype=np.float64)
+    finite = np.isfinite(a)
+    top = float(np.max(np.abs(a[finite]))) if finite.any() else 0.0
+    decimals = max(0, digits - 1 - math.floor(math.log10(top))) if top > 0 else 0
+    out = np.round(a, decimals)
+    if finite.all():
+        return out.tolist()
+    return np.where(finite, out, None).tolist()
+
+
+def _times(t: Sequence[float]) -> list[float]:
+    """Sample times to the microsecond (the finest output interval is 0.1 ms)."""
+    return np.round(np.asarray(t, dtype=np.float64), 6).tolist()
+
+
+def _columns(
+    t: Sequence[float], rows: Sequence[Sequence[float]], t_end: float, columns: int
+) -> tuple[float, float, np.ndarray]:
+    """Rows sampled at irregular times as ``columns`` equal time columns over [0, t_end].
+
+    Each column holds the sample of largest magnitude that falls into it, so no peak is lost,
+    and a column without a sample the straight line between its neighbours' values: the
+    rule of the page's toColumns (web/js/plots.js). Equal columns let plotly.js draw a
+    heatmap as one small image. Returns the first column's centre, the width, the values.
+    """
+    times = np.asarray(t, dtype=np.float64)
+    values = np.asarray(rows, dtype=np.float64).reshape(-1, len(times))
+    dx = t_end / columns
+    col = np.clip(np.floor(times / dx).astype(np.int64), 0, columns - 1)
+    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])  # times are increasing
+    high = np.maximum.reduceat(values, starts, axis=1)
+    low = np.minimum.reduceat(values, starts, axis=1)
+    extreme = np.where(np.abs(high) >= np.abs(low), high, low)
+    centres = np.arange(columns, dtype=np.float64)
+    z = np.vstack([np.interp(centres, col[starts], row) for row in extreme])
+    return dx / 2, dx, z
+
+
+def _phase_marks(phases: dict[str, Any], end_s: float = math.inf) -> dict[str, Any]:
+    """Lines at the braking phases up to ``end_s``, as the page's phaseMarks: a phase after
+    the run's end would stretch the whole run's axis into time that has no samples."""
+    marks = [
+        (k, label)
+        for k, label in _PHASES
+        if isinstance(phases.get(k), int | float) and phases[k] <= end_s
+    ]
     return {
         "shapes": [
             {
@@ -148,39 +221,167 @@ def _lines(
     unit: str,
     phases: dict[str, Any] | None = None,
     window_s: float | None = None,
-) -> go.Figure:
+    colours: Sequence[str] | None = None,
+) -> dict[str, Any]:
     n = len(rows)
+    x = _times(t)
+    values = _rounded(rows)
     traces = [
-        go.Scatter(
-            x=list(t),
-            y=list(row),
-            mode="lines",
-            name=names[k],
-            line={"width": 1.4, "color": _colour(k, n)},
-            hovertemplate=f"<b>{names[k]}</b><br>t = %{{x:.3f}} s<br>%{{y:.2f}} {unit}<extra></extra>",
-        )
-        for k, row in enumerate(rows)
+        {
+            "type": "scatter",
+            "mode": "lines",
+            "x": x,
+            "y": values[k],
+            "name": names[k],
+            "line": {"width": 1.4, "color": colours[k] if colours else _colour(k, n)},
+            "hovertemplate": f"<b>{names[k]}</b><br>t = %{{x:.3f}} s<br>%{{y:.2f}} {unit}<extra></extra>",
+        }
+        for k in range(n)
     ]
-    layout = _layout(title, "time [s]", ytitle, **_phase_marks(phases or {}))
+    layout = _layout(title, "time [s]", ytitle, **_phase_marks(phases or {}, x[-1] if x else 0))
     if window_s is not None:
         layout["xaxis"]["range"] = [0, window_s]  # zoom out in the figure for the whole run
-    return go.Figure(traces, layout)
+    return {"data": traces, "layout": layout}
 
 
-def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
+def _heatmap(
+    t: Sequence[float],
+    rows: Sequence[Sequence[float]],
+    numbers: Sequence[int],
+    *,
+    t_end: float,
+    columns: int,
+    what: str,
+    title: str,
+    ytitle: str,
+    unit: str,
+    digits: int,
+    signed: bool,
+    phases: dict[str, Any],
+    window_s: float | None,
+    marked: Sequence[int] = (),
+) -> dict[str, Any]:
+    """Every device's (or vehicle's) quantity over time as a heatmap, as the page draws it:
+    time across, the number from the front up, signed quantities on the diverging scale
+    centred on 0 (compression blue, tension red); ``marked`` rows get a dotted line."""
+    x0, dx, z = _columns(t, rows, t_end, columns)
+    trace: dict[str, Any] = {
+        "type": "heatmap",
+        "x0": x0,
+        "dx": dx,
+        "y": list(numbers),
+        "z": _rounded(z, _HEATMAP_DIGITS),
+        "colorscale": _STYLE["heatmap"]["diverging" if signed else "sequential"],
+        "zsmooth": False,
+        "colorbar": {"title": {"text": unit, "side": "right"}, "thickness": 10, "len": 0.9},
+        "hovertemplate": f"<b>{what} %{{y}}</b><br>t = %{{x:.3f}} s<br>%{{z:.{digits}f}} {unit}<extra></extra>",
+    }
+    if signed:
+        trace["zmid"] = 0
+    marks = _phase_marks(phases, t_end)
+    marks["shapes"] += [
+        {
+            "type": "line",
+            "xref": "paper",
+            "yref": "y",
+            "x0": 0,
+            "x1": 1,
+            "y0": k,
+            "y1": k,
+            "line": _STYLE["heatmap"]["marked_line"],
+        }
+        for k in marked
+    ]
+    layout = _layout(title, "time [s]", ytitle, **marks)
+    layout["yaxis"].update(zeroline=False, range=[numbers[0] - 0.5, numbers[-1] + 0.5])
+    if window_s is not None:
+        layout["xaxis"]["range"] = [0, window_s]
+    return {"data": [trace], "layout": layout}
+
+
+def _envelope(couplings: list[dict[str, Any]], marked: Sequence[int] = ()) -> dict[str, Any]:
+    """The force envelope along the train, as the page's plotEnvelope: max tension (> 0) and
+    max compression (drawn < 0) of every device with its time, the worst of each side
+    labelled. The numbers are the result's maxima, unrounded: the report's peaks."""
+    x = [c.get("index") for c in couplings]
+    worst = worst_couplings(couplings)
+
+    def side(which: str, sign: int) -> dict[str, Any]:
+        key, tkey = f"max_{which}_kn", f"max_{which}_time_s"
+        return {
+            "type": "scatter",
+            "mode": "lines+markers",
+            "x": x,
+            "y": [sign * float(c.get(key) or 0.0) for c in couplings],
+            "name": f"max {which}",
+            "fill": "tozeroy",
+            "line": {"color": _STYLE["bars"][which], "width": 1.5},
+            "marker": {"size": 3, "color": _STYLE["bars"][which]},
+            "customdata": [
+                [_plain(" – ".join(c.get("between") or [])), c.get(key), c.get(tkey)]
+                for c in couplings
+            ],
+            "hovertemplate": f"<b>device %{{x}}</b> (%{{customdata[0]}})<br>max {which} %{{customdata[1]:.2f}} kN<br>at t = %{{customdata[2]:.3f}} s<extra></extra>",
+        }
+
+    def label(which: str, sign: int) -> dict[str, Any] | None:
+        w = worst[which]
+        if w is None:
+            return None
+        kn, t_s, index = w.get(f"max_{which}_kn"), w.get(f"max_{which}_time_s"), w.get("index")
+        return {
+            "x": index,
+            "y": sign * kn,
+            "xref": "x",
+            "yref": "y",
+            "text": f"worst {which} {kn:.1f} kN<br>device {index}, t = {t_s:.2f} s",
+            "showarrow": True,
+            "arrowhead": 0,
+            "ax": -60 if index > len(x) / 2 else 60,
+            "ay": sign * -18,
+            "font": {"size": 10, "color": _STYLE["bars"][which]},
+            "bgcolor": "rgba(255,255,255,0.8)",
+        }
+
+    layout = _layout(
+        "Force envelope along the train — max tension and compression per device (paper figs. 6, 7)",
+        "device (coupling) number, from the front",
+        "max force [kN]  (< 0 compression)",
+        shapes=[
+            {
+                "type": "line",
+                "xref": "x",
+                "yref": "paper",
+                "x0": k,
+                "x1": k,
+                "y0": 0,
+                "y1": 1,
+                "line": _STYLE["heatmap"]["marked_line"],
+            }
+            for k in marked
+        ],
+        annotations=[a for a in (label("tension", 1), label("compression", -1)) if a],
+    )
+    return {"data": [side("tension", 1), side("compression", -1)], "layout": layout}
+
+
+def _bars(couplings: list[dict[str, Any]], compression: bool) -> dict[str, Any]:
     key = "max_compression_kn" if compression else "max_tension_kn"
     tkey = "max_compression_time_s" if compression else "max_tension_time_s"
     values = [float(c.get(key) or 0.0) for c in couplings]
-    trace = go.Bar(
-        x=[str(c.get("index")) for c in couplings],
-        y=values,
-        text=[f"{v:.1f}" for v in values],
-        textposition="outside",
-        cliponaxis=False,
-        marker_color=_STYLE["bars"]["compression" if compression else "tension"],
-        customdata=[[_plain(" – ".join(c.get("between") or [])), c.get(tkey)] for c in couplings],
-        hovertemplate="<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
-    )
+    trace = {
+        "type": "bar",
+        "x": [str(c.get("index")) for c in couplings],
+        "y": values,
+        "text": [f"{v:.1f}" for v in values],
+        "textposition": "outside",
+        "cliponaxis": False,
+        "marker": {"color": _STYLE["bars"]["compression" if compression else "tension"]},
+        "customdata": [
+            [_plain(" – ".join(c.get("between") or [])), c.get(tkey)] for c in couplings
+        ],
+        "hovertemplate": "<b>device %{x}</b> (%{customdata[0]})<br>%{y:.2f} kN at t = %{customdata[1]:.3f} s<extra></extra>",
+    }
     title = (
         "Max compression force per device (buffers) — paper fig. 6"
         if compression
@@ -193,7 +394,7 @@ def _bars(couplings: list[dict[str, Any]], compression: bool) -> go.Figure:
     )
     layout["xaxis"]["type"] = "category"
     layout["yaxis"]["rangemode"] = "tozero"
-    return go.Figure([trace], layout)
+    return {"data": [trace], "layout": layout}
 
 
 def _loop(
@@ -202,35 +403,37 @@ def _loop(
     force: Sequence[float],
     name: str,
     window_s: float | None = None,
-) -> go.Figure:
+) -> dict[str, Any]:
     """The loop of one device; its colour runs with time over the figures' window (later
     points share the last colour), so the braking phase is not squeezed into one hue."""
-    trace = go.Scatter(
-        x=list(stroke),
-        y=list(force),
-        mode="lines+markers",
-        name=name,
-        line={"width": 1, "color": _STYLE["loop_line"]},
-        marker={
+    trace = {
+        "type": "scatter",
+        "x": _rounded(stroke),
+        "y": _rounded(force),
+        "mode": "lines+markers",
+        "name": name,
+        "line": {"width": 1, "color": _STYLE["loop_line"]},
+        "marker": {
             "size": 3,
-            "color": list(t),
+            "color": _times(t),
             "colorscale": "Viridis",
             "showscale": True,
             "colorbar": {"title": {"text": "t [s]"}},
             **({"cmin": 0, "cmax": window_s} if window_s is not None else {}),
         },
-        hovertemplate="stroke %{x:.2f} mm<br>force %{y:.2f} kN<extra></extra>",
-    )
+        "hovertemplate": "stroke %{x:.2f} mm<br>force %{y:.2f} kN<extra></extra>",
+    }
     layout = _layout(
         f"Force–stroke loop, {name} — paper fig. 2",
         "stroke [mm]  (< 0 compression, > 0 extension)",
         "force [kN]  (< 0 compression)",
     )
     layout["xaxis"]["zeroline"] = True
-    return go.Figure([trace], layout)
+    layout["xaxis"]["zerolinecolor"] = _STYLE["zero_line"]
+    return {"data": [trace], "layout": layout}
 
 
-def _fill_curves(curves: dict[str, Any]) -> go.Figure:
+def _fill_curves(curves: dict[str, Any]) -> dict[str, Any]:
     traces = []
     colours = _STYLE["run_colors"]
     for k, (name, curve) in enumerate(curves.items()):
@@ -244,13 +447,14 @@ def _fill_curves(curves: dict[str, Any]) -> go.Figure:
         # held at the last value after the last point (MODEL.md §3), as on the page
         held = [[points[-1][0] + 1.5, points[-1][1]]] if points else []
         traces.append(
-            go.Scatter(
-                x=[p[0] for p in points + held],
-                y=[p[1] for p in points + held],
-                mode="lines+markers" if len(points) <= 40 else "lines",
-                name=_plain(name),
-                line={"color": colours[k % len(colours)], "width": 2},  # as on the page
-            )
+            {
+                "type": "scatter",
+                "x": [p[0] for p in points + held],
+                "y": [p[1] for p in points + held],
+                "mode": "lines+markers" if len(points) <= 40 else "lines",
+                "name": _plain(name),
+                "line": {"color": colours[k % len(colours)], "width": 2},  # as on the page
+            }
         )
     layout = _layout(
         "Fill curves (cylinder pressure)",
@@ -259,13 +463,7 @@ def _fill_curves(curves: dict[str, Any]) -> go.Figure:
         height=320,
     )
     layout["yaxis"]["range"] = [0, 1.08]
-    return go.Figure(traces, layout)
-
-
-def _figure_html(fig: go.Figure, div_id: str) -> str:
-    return fig.to_html(
-        full_html=False, include_plotlyjs=False, config=_FIGURE_CONFIG, div_id=div_id
-    )
+    return {"data": traces, "layout": layout}
 
 
 def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]], css: str = "") -> str:
@@ -489,7 +687,10 @@ def _maxima_table(couplings: list[dict[str, Any]]) -> str:
     )
 
 
-def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, Any]) -> list[str]:
+def _figures(
+    consist: dict[str, Any], result: dict[str, Any], series: dict[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """The report's figures by their div id, in the order shown: plotly.js {data, layout}."""
     couplings = result.get("couplings") or []
     summary = result.get("summary") or {}
     phases = summary.get("phases") or {}
@@ -509,76 +710,223 @@ def _figures(consist: dict[str, Any], result: dict[str, Any], series: dict[str, 
         )
         for n in vehicle_numbers
     ]
-    out: list[str] = []
+    out: dict[str, dict[str, Any]] = {}
     window_s = time_window_s(phases, t[-1]) if t else None
-    time_figures = (
-        (
-            "stroke_mm",
-            device_names,
-            "Strokes vs time — paper fig. 4",
-            "stroke [mm]  (< 0 compression)",
-            "mm",
-            "fig-strokes",
-        ),
-        (
-            "force_kn",
-            device_names,
-            "Forces vs time — paper fig. 5",
-            "force [kN]  (< 0 compression)",
-            "kN",
-            "fig-forces",
-        ),
-        (
-            "brake_force_kn",
-            vehicle_names,
-            "Brake force of each vehicle, with the braking phases",
-            "brake force [kN]",
-            "kN",
-            "fig-brake",
-        ),
-        ("speed_kmh", vehicle_names, "Speed vs time", "speed [km/h]", "km/h", "fig-speed"),
-    )
-    for key, names, title, ytitle, unit, div_id in time_figures:
-        if t and series.get(key):
-            braking = key != "speed_kmh"  # the speed keeps the whole run, as on the page
-            figure = _lines(
-                t,
-                series[key],
-                names,
-                title=title,
-                ytitle=ytitle,
-                unit=unit,
-                phases=phases if braking else None,
-                window_s=window_s if braking else None,
-            )
-            out.append(_figure_html(figure, div_id))
-    if couplings:
-        out.append(_figure_html(_bars(couplings, compression=True), "fig-max-compression"))
-        out.append(_figure_html(_bars(couplings, compression=False), "fig-max-tension"))
-        worst = worst_couplings(couplings)["compression"]
-        if (
-            worst is not None
-            and worst.get("index") in coupling_numbers
-            and series.get("stroke_mm")
-            and series.get("force_kn")
-        ):
-            k = coupling_numbers.index(worst["index"])
-            out.append(
-                _figure_html(
-                    _loop(
-                        t,
-                        series["stroke_mm"][k],
-                        series["force_kn"][k],
-                        device_names[k],
-                        window_s,
-                    ),
-                    "fig-loop",
+    worst = worst_couplings(couplings)
+    long = is_long_train(len(couplings))
+    if long and t:
+        _long_train_figures(
+            out,
+            series,
+            couplings=couplings,
+            phases=phases,
+            t_end=float(summary.get("end_time_s") or t[-1]),
+            window_s=window_s,
+            coupling_numbers=coupling_numbers,
+            vehicle_numbers=vehicle_numbers,
+            device_names=device_names,
+            vehicle_names=vehicle_names,
+        )
+    elif t:
+        time_figures = (
+            (
+                "stroke_mm",
+                device_names,
+                "Strokes vs time — paper fig. 4",
+                "stroke [mm]  (< 0 compression)",
+                "mm",
+                "fig-strokes",
+            ),
+            (
+                "force_kn",
+                device_names,
+                "Forces vs time — paper fig. 5",
+                "force [kN]  (< 0 compression)",
+                "kN",
+                "fig-forces",
+            ),
+            (
+                "brake_force_kn",
+                vehicle_names,
+                "Brake force of each vehicle, with the braking phases",
+                "brake force [kN]",
+                "kN",
+                "fig-brake",
+            ),
+            ("speed_kmh", vehicle_names, "Speed vs time", "speed [km/h]", "km/h", "fig-speed"),
+        )
+        for key, names, title, ytitle, unit, div_id in time_figures:
+            if series.get(key):
+                braking = key != "speed_kmh"  # the speed keeps the whole run, as on the page
+                out[div_id] = _lines(
+                    t,
+                    series[key],
+                    names,
+                    title=title,
+                    ytitle=ytitle,
+                    unit=unit,
+                    phases=phases if braking else None,
+                    window_s=window_s if braking else None,
                 )
-            )
+    if couplings and not long:
+        out["fig-max-compression"] = _bars(couplings, compression=True)
+        out["fig-max-tension"] = _bars(couplings, compression=False)
+    if (
+        worst["compression"] is not None
+        and worst["compression"].get("index") in coupling_numbers
+        and series.get("stroke_mm")
+        and series.get("force_kn")
+    ):
+        k = coupling_numbers.index(worst["compression"]["index"])
+        out["fig-loop"] = _loop(
+            t, series["stroke_mm"][k], series["force_kn"][k], device_names[k], window_s
+        )
     curves = (consist.get("brake_system") or {}).get("fill_curves") or {}
     if curves:
-        out.append(_figure_html(_fill_curves(curves), "fig-fill-curves"))
+        out["fig-fill-curves"] = _fill_curves(curves)
     return out
+
+
+def _long_train_figures(
+    out: dict[str, dict[str, Any]],
+    series: dict[str, Any],
+    *,
+    couplings: list[dict[str, Any]],
+    phases: dict[str, Any],
+    t_end: float,
+    window_s: float | None,
+    coupling_numbers: list[int],
+    vehicle_numbers: list[int],
+    device_names: list[str],
+    vehicle_names: list[str],
+) -> None:
+    """A long train's time figures, as the page draws them: force, stroke and brake force
+    as heatmaps, the envelope, the worst devices' forces and the first and last vehicle's
+    speed as lines. A heatmap keeps about long_train.heatmap_columns columns over the
+    window it opens on, never more than the samples at hand."""
+    t = series["t_s"]
+    shown = window_s if window_s is not None else t_end
+    columns = min(len(t), math.ceil(_LONG["heatmap_columns"] * t_end / shown))
+    worst = worst_couplings(couplings)
+    marked = [
+        k
+        for k in dict.fromkeys(
+            w["index"] for w in (worst["compression"], worst["tension"]) if w is not None
+        )
+        if k in coupling_numbers
+    ]
+    heat = {"t_end": t_end, "columns": columns, "phases": phases, "window_s": window_s}
+    if series.get("force_kn"):
+        out["fig-forces"] = _heatmap(
+            t,
+            series["force_kn"],
+            coupling_numbers,
+            what="device",
+            title="Forces vs time, every device — paper fig. 5",
+            ytitle="device, from the front",
+            unit="kN",
+            digits=1,
+            signed=True,
+            marked=marked,
+            **heat,
+        )
+    if series.get("stroke_mm"):
+        out["fig-strokes"] = _heatmap(
+            t,
+            series["stroke_mm"],
+            coupling_numbers,
+            what="device",
+            title="Strokes vs time, every device — paper fig. 4",
+            ytitle="device, from the front",
+            unit="mm",
+            digits=2,
+            signed=True,
+            marked=marked,
+            **heat,
+        )
+    out["fig-envelope"] = _envelope(couplings, marked)
+    if marked and series.get("force_kn"):
+        rows = [coupling_numbers.index(k) for k in marked]
+        out["fig-picked"] = _lines(
+            t,
+            [series["force_kn"][r] for r in rows],
+            [device_names[r] for r in rows],
+            title="The worst devices — force vs time",
+            ytitle="force [kN]  (< 0 compression)",
+            unit="kN",
+            phases=phases,
+            window_s=window_s,
+            colours=_STYLE["run_colors"],
+        )
+    if series.get("brake_force_kn"):
+        out["fig-brake"] = _heatmap(
+            t,
+            series["brake_force_kn"],
+            vehicle_numbers,
+            what="vehicle",
+            title="Brake force of every vehicle — paper fig. 4 (brakes)",
+            ytitle="vehicle, from the front",
+            unit="kN",
+            digits=1,
+            signed=False,
+            **heat,
+        )
+    if series.get("speed_kmh"):
+        # the vehicles' speeds differ by less than a line width: the first and the last
+        ends = sorted({0, len(vehicle_numbers) - 1})
+        out["fig-speed"] = _lines(
+            t,
+            [series["speed_kmh"][r] for r in ends],
+            [vehicle_names[r] for r in ends],
+            title="Speed vs time, first and last vehicle",
+            ytitle="speed [km/h]",
+            unit="km/h",
+        )
+
+
+@functools.cache
+def _packed_plotly_js() -> tuple[str, str]:
+    """plotly.js gzip-compressed and base64-encoded (4.8 MB → 2 MB), made once a process,
+    and its name and version as its header gives them ("plotly.js v4.1.1")."""
+    code = get_plotlyjs()
+    version = re.search(r"plotly\.js v[\w.-]+", code[:500])
+    return _packed(code), version.group(0) if version else "plotly.js"
+
+
+def _packed(text: str) -> str:
+    return base64.b64encode(gzip.compress(text.encode("utf-8"), 9, mtime=0)).decode("ascii")
+
+
+# Unpacks plotly.js and the figures (DecompressionStream: Chrome and Edge 80, Firefox 113,
+# Safari 16.4 and later), runs plotly.js as a classic script and draws every figure into its
+# div; body[data-drawn] says when all are drawn. Without DecompressionStream the note says
+# so: the tables hold every number.
+_LOADER = """
+(async () => {
+  const note = document.getElementById("figures-note");
+  const unpack = async (id) => {
+    const text = document.getElementById(id).textContent.trim();
+    const bytes = Uint8Array.from(atob(text), (c) => c.charCodeAt(0));
+    const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+    return new Response(stream).text();
+  };
+  try {
+    if (typeof DecompressionStream === "undefined") throw new Error("no DecompressionStream");
+    const [code, packed] = await Promise.all([unpack("plotly-js"), unpack("report-figures")]);
+    const script = document.createElement("script");
+    script.textContent = code;
+    document.head.append(script);
+    const { config, figures } = JSON.parse(packed);
+    for (const [id, figure] of Object.entries(figures)) {
+      await Plotly.newPlot(id, figure.data, figure.layout, config);
+    }
+    document.body.dataset.drawn = "true";
+  } catch (err) {
+    note.hidden = false;
+    note.append(` (${err.message})`);
+  }
+})();
+"""
 
 
 _CSS = """
@@ -614,7 +962,8 @@ def build_report_html(
     Returns
     -------
     str
-        a complete HTML document with plotly.js inline (no external script).
+        a complete HTML document with plotly.js and the figures inline, compressed (no
+        external script).
     """
     name = run.get("name") or consist.get("name") or run.get("id") or "run"
     summary = result.get("summary") or {}
@@ -641,8 +990,15 @@ def build_report_html(
         if warnings
         else "<p>No warnings.</p>"
     )
-    figures = "\n".join(
-        f'<div class="figure">{fig}</div>' for fig in _figures(consist, result, series)
+    plotly_js, plotly_name = _packed_plotly_js()
+    figures = _figures(consist, result, series)
+    divs = "\n".join(f'<div class="figure"><div id="{div_id}"></div></div>' for div_id in figures)
+    packed_figures = _packed(
+        json.dumps(
+            {"config": _FIGURE_CONFIG, "figures": figures},
+            separators=(",", ":"),
+            allow_nan=False,
+        )
     )
     return f"""<!doctype html>
 <html lang="en">
@@ -650,7 +1006,6 @@ def build_report_html(
 <meta charset="utf-8">
 <title>{_esc(name)} — ltdsim report</title>
 <style>{_CSS}</style>
-<script type="text/javascript">{get_plotlyjs()}</script>
 </head>
 <body>
 <h1>{_esc(name)}</h1>
@@ -663,9 +1018,17 @@ def build_report_html(
 <h2>Figures</h2>
 <p class="meta">Signs as in MODEL.md §1: stroke &lt; 0 and force &lt; 0 are compression (buffers);
 &gt; 0 is extension (draw gear). Dotted lines mark the braking phases.</p>
-{figures}
+<p class="warnings" id="figures-note" hidden>This browser cannot unpack the figures (they need
+DecompressionStream: Chrome or Edge 80, Firefox 113, Safari 16.4 or later); the tables hold
+every number.</p>
+{divs}
 <h2>Train and scenario</h2>
 {_consist_html(consist)}
+<!-- {plotly_name} (MIT licence), gzip-compressed and base64-encoded; the script below
+     unpacks it -->
+<script type="application/gzip;base64" id="plotly-js">{plotly_js}</script>
+<script type="application/gzip;base64" id="report-figures">{packed_figures}</script>
+<script>{_LOADER}</script>
 </body>
 </html>
 """

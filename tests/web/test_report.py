@@ -1,16 +1,38 @@
-"""app.report.build_report_html on a real engine result (no browser needed)."""
+"""app.report.build_report_html on a real engine result (no browser needed; the report in
+Chromium: tests/web/test_long_trains.py)."""
 
 from __future__ import annotations
 
+import base64
+import gzip
 import json
 import math
 import re
 from importlib import resources
 
+import numpy as np
 import pytest
 
 import engine
+from app import report
+from app import series as series_view
 from app.report import build_report_html, time_window_s
+
+
+def _packed(page: str, script_id: str) -> str:
+    """The text of one of the report's gzip-compressed, base64-encoded scripts."""
+    match = re.search(rf'<script type="application/gzip;base64" id="{script_id}">([^<]*)<', page)
+    assert match, f"no packed script {script_id}"
+    return gzip.decompress(base64.b64decode(match.group(1))).decode("utf-8")
+
+
+def _figures(page: str) -> dict:
+    """The report's figures by div id: plotly.js {data, layout}, as the page draws them."""
+    return json.loads(_packed(page, "report-figures"))["figures"]
+
+
+def _figure(page: str, div_id: str) -> dict:
+    return _figures(page)[div_id]
 
 
 @pytest.fixture(scope="module")
@@ -29,8 +51,11 @@ def test_report_is_self_contained(short_run):
     page = build_report_html(run, consist, result, series)
     assert page.startswith("<!doctype html>")
     assert "<h1>Report &lt;check&gt; &amp; co</h1>" in page  # escaped, never markup
-    assert "plotly.js v" in page  # the library itself is inline...
+    # the library itself is inline, compressed, and unpacked by the page itself...
+    assert _packed(page, "plotly-js").lstrip("/* \n").startswith("plotly.js v")
+    assert "DecompressionStream" in page
     assert not re.search(r"<script[^>]*\bsrc\s*=", page, re.I)  # ...and nothing is fetched
+    assert not re.search(r"https?://(?!www\.w3\.org)", page.replace(_packed_text(page), ""))
     for div_id in (
         "fig-strokes",
         "fig-forces",
@@ -62,23 +87,17 @@ def test_report_takes_the_series_endpoint_shape(short_run):
     }
     page = build_report_html({"name": "subset"}, consist, result, picked)
     assert 'id="fig-strokes"' in page and 'id="fig-speed"' not in page
-    assert "device 2 (coach 1" in page  # the legend names the selected devices
+    # the legend names the selected devices
+    assert [trace["name"] for trace in _figure(page, "fig-strokes")["data"]][1].startswith(
+        "device 2 (coach 1"
+    )
     # the worst device (in the middle) is not among the selected rows: no loop figure
     assert 'id="fig-loop"' not in page
 
 
-def _figure(page: str, div_id: str) -> dict:
-    """The figure JSON that plotly's to_html wrote for one div (data, layout)."""
-    start = page.index(f'id="{div_id}"')
-    call = page.index("Plotly.newPlot(", start)
-    decoder = json.JSONDecoder()
-    rest = page[call + len("Plotly.newPlot(") :]
-    _, k = decoder.raw_decode(rest.lstrip())  # the div id
-    rest = rest.lstrip()[k:].lstrip().removeprefix(",").lstrip()
-    data, k = decoder.raw_decode(rest)
-    rest = rest[k:].lstrip().removeprefix(",").lstrip()
-    layout, _ = decoder.raw_decode(rest)
-    return {"data": data, "layout": layout}
+def _packed_text(page: str) -> str:
+    """The base64 of the packed scripts (not to be searched for URLs)."""
+    return "".join(re.findall(r'id="(?:plotly-js|report-figures)">([^<]*)<', page))
 
 
 @pytest.fixture(scope="module")
@@ -149,3 +168,93 @@ def test_report_draws_with_the_pages_plot_style(short_run):
     assert shapes and all(s["line"] == style["phase_marks"]["line"] for s in shapes)
     (curve,) = _figure(page, "fig-fill-curves")["data"]
     assert curve["line"]["color"] == style["run_colors"][0]
+
+
+def test_columns_keep_every_peak():
+    """Irregular samples as equal columns (the page's toColumns rule): every column holds
+    its sample of largest magnitude, with its sign; an empty one the line between its
+    neighbours."""
+    t = [0.0, 0.1, 0.15, 0.2, 2.05, 4.0]
+    rows = [[0.0, 5.0, -7.0, 1.0, 3.0, 0.0], [1.0, 1.0, 1.0, 9.0, 1.0, 1.0]]
+    x0, dx, z = report._columns(t, rows, 4.0, 4)  # columns [0,1) [1,2) [2,3) [3,4]
+    assert (x0, dx) == (0.5, 1.0)
+    assert z[0].tolist() == [-7.0, -2.0, 3.0, 0.0]  # column 1: halfway from -7 to 3
+    assert z[1].tolist() == [9.0, 5.0, 1.0, 1.0]
+
+
+@pytest.fixture(scope="module")
+def freight_100() -> tuple[dict, dict, dict]:
+    """freight-100 whole (101 vehicles, 120 s), and the series as the service hands them to
+    the report (app.service.report_html: every quantity, 2000 points)."""
+    consist = engine.presets.load("freight-100")
+    result = engine.simulate(consist).to_dict(series=True)
+    full = {key: np.asarray(value) for key, value in result.pop("series").items()}
+    selection = series_view.select(
+        full, quantities=None, couplings=None, vehicles=None, max_points=2000
+    )
+    return consist, result, series_view.to_json(selection)
+
+
+def test_long_train_report_is_small_and_keeps_the_peaks(freight_100):
+    consist, result, series = freight_100
+    page = build_report_html({"name": "freight"}, consist, result, series)
+    assert len(page.encode("utf-8")) < 3_000_000  # 27.7 MB with a line per device
+    figures = _figures(page)
+    # heatmaps for the time figures, the envelope instead of the two bar charts
+    assert list(figures) == [
+        "fig-forces",
+        "fig-strokes",
+        "fig-envelope",
+        "fig-picked",
+        "fig-brake",
+        "fig-speed",
+        "fig-loop",
+        "fig-fill-curves",
+    ]
+    for div_id in ("fig-forces", "fig-strokes", "fig-brake"):
+        (heat,) = figures[div_id]["data"]
+        assert heat["type"] == "heatmap" and len(heat["z"]) == len(heat["y"])
+    couplings = result["couplings"]
+    # the peaks: the envelope is the result's maxima as they are, device by device
+    tension, compression = figures["fig-envelope"]["data"]
+    assert tension["x"] == [c["index"] for c in couplings]
+    assert tension["y"] == [c["max_tension_kn"] for c in couplings]
+    assert compression["y"] == [-c["max_compression_kn"] for c in couplings]
+    assert [d[2] for d in compression["customdata"]] == [
+        c["max_compression_time_s"] for c in couplings
+    ]
+    for c in couplings:  # and so is the maxima table
+        assert f"<td>{c['max_compression_kn']:,.2f}</td>" in page
+        assert f"<td>{c['max_tension_kn']:,.2f}</td>" in page
+    # the heatmaps keep the series' extremes (to their rounding), which lie within the
+    # result's maxima taken at every solver step
+    forces = np.asarray(figures["fig-forces"]["data"][0]["z"])
+    sampled = np.asarray(series["force_kn"])
+    assert forces.max() == pytest.approx(sampled.max(), abs=0.05)
+    assert forces.min() == pytest.approx(sampled.min(), abs=0.05)
+    assert -forces.min() <= max(c["max_compression_kn"] for c in couplings) + 0.05
+    assert forces.max() <= max(c["max_tension_kn"] for c in couplings) + 0.05
+    # the worst devices (the service's rule) are marked and drawn as lines, as the page
+    # opens; the first and last vehicle's speed
+    worst = engine.result.worst_couplings(couplings)
+    indices = [worst["compression"]["index"], worst["tension"]["index"]]
+    marks = [s["y0"] for s in figures["fig-forces"]["layout"]["shapes"] if s["yref"] == "y"]
+    picked = [trace["name"] for trace in figures["fig-picked"]["data"]]
+    assert marks == indices and [p.split()[1] for p in picked] == [str(k) for k in indices]
+    assert [trace["name"] for trace in figures["fig-speed"]["data"]] == [
+        "vehicle 1 (locomotive)",
+        "vehicle 101 (wagon 100)",
+    ]
+    # they open on the dashboard's window, as the short train's figures do
+    window = time_window_s(result["summary"]["phases"], series["t_s"][-1])
+    assert window is not None
+    assert figures["fig-forces"]["layout"]["xaxis"]["range"] == [0, window]
+
+
+def test_short_train_report_keeps_a_line_per_device(short_run):
+    """The paper's train (10 couplings) keeps the paper's figures: a line per device."""
+    consist, result, series = short_run
+    figures = _figures(build_report_html({"name": "paper"}, consist, result, series))
+    assert len(figures["fig-strokes"]["data"]) == 10
+    assert {trace["type"] for trace in figures["fig-forces"]["data"]} == {"scatter"}
+    assert "fig-max-compression" in figures and "fig-envelope" not in figures
