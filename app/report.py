@@ -310,13 +310,12 @@ def _envelope(couplings: list[dict[str, Any]], marked: Sequence[int] = ()) -> di
         key, tkey = f"max_{which}_kn", f"max_{which}_time_s"
         return {
             "type": "scatter",
-            "mode": "lines+markers",
+            "mode": "lines",  # as on the page: hundreds of markers would cost the drawing
             "x": x,
             "y": [sign * float(c.get(key) or 0.0) for c in couplings],
             "name": f"max {which}",
             "fill": "tozeroy",
             "line": {"color": _STYLE["bars"][which], "width": 1.5},
-            "marker": {"size": 3, "color": _STYLE["bars"][which]},
             "customdata": [
                 [_plain(" – ".join(c.get("between") or [])), c.get(key), c.get(tkey)]
                 for c in couplings

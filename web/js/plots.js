@@ -328,13 +328,13 @@ export function plotEnvelope(el, couplings, worst, marked) {
     const key = `max_${which}_kn`;
     return {
       type: "scatter",
-      mode: "lines+markers",
+      // no markers: hundreds of SVG nodes to draw, and the hover finds each device anyway
+      mode: "lines",
       x,
       y: couplings.map((c) => sign * c[key]),
       name: `max ${which}`,
       fill: "tozeroy",
       line: { color: STYLE.bars[which], width: 1.5 },
-      marker: { size: 3, color: STYLE.bars[which] },
       customdata: couplings.map((c, k) => [between[k], c[key], c[`max_${which}_time_s`]]),
       hovertemplate: `<b>device %{x}</b> (%{customdata[0]})<br>max ${which} %{customdata[1]:.2f} kN<br>at t = %{customdata[2]:.3f} s<extra></extra>`,
     };

@@ -1389,12 +1389,26 @@ async function renderLongTrain(body, ctx) {
     await drawPickedLines(range);
   };
 
+  onPicked = async (picked) => {
+    await Promise.all([
+      ...heatmaps
+        .filter((f) => f.what === "device" && f.el.layout)
+        .map((f) => markHeatmapRows(f.el, phases, end, picked)),
+      markEnvelope(elEnvelope, picked),
+      loadPicked(shownRange(elForce) || xrange).catch(failed(elPicked, "the chosen devices")),
+    ]);
+    body.dataset.picked = picked.join(",");
+  };
+  quantity.addEventListener("change", () => drawPickedLines(shownRange(elPicked)));
+
   // every request goes out before anything is drawn (drawing holds the page's one thread):
   // the three heatmaps, and one for the chosen devices' lines, the loop of the worst one
   // and the speeds of the first and last vehicle, at two samples a pixel (the loop's
-  // markers are its dearest part to draw: LOOP_POINTS of them took 0.6 s for freight-100)
+  // markers are its dearest part to draw: all 2401 samples of freight-100 took as long as
+  // two heatmaps)
   const speedNumbers = nVehicles > 1 ? [1, nVehicles] : [1];
   const picked0 = picker.picked();
+  const ask0 = ++pickedState.ask; // a choice made meanwhile wins over these lines
   const lines = api.series(id, {
     quantities: "force_kn,stroke_mm,speed_kmh",
     couplings: picked0.length ? picked0.join(",") : String(couplings[0].index),
@@ -1413,11 +1427,13 @@ async function renderLongTrain(body, ctx) {
     lines
       .then(async (series) => {
         if (!alive()) return;
-        pickedState.samples = series.samples;
-        pickedState.t = series.t_s;
-        pickedSeries = picked0.length ? series : null;
+        if (ask0 === pickedState.ask) {
+          pickedState.samples = series.samples;
+          pickedState.t = series.t_s;
+          pickedSeries = picked0.length ? series : null;
+          await drawPickedLines(xrange);
+        }
         const names = vehicleNames(consist, series);
-        await drawPickedLines(xrange);
         await plotLines(elSpeed, {
           t: series.t_s,
           rows: series.speed_kmh || [],
@@ -1441,7 +1457,9 @@ async function renderLongTrain(body, ctx) {
           trange: xrange,
         });
       })
-      .catch(failed(elPicked, "the chosen devices")),
+      .catch((err) => {
+        for (const el of [elPicked, elSpeed, elLoop]) failed(el, "the lines")(err);
+      }),
   ];
   await Promise.all(draws);
   if (!alive()) return false;
@@ -1497,18 +1515,6 @@ async function renderLongTrain(body, ctx) {
     }, REFINE_DELAY_MS);
   };
   link = linkTimeAxes(timePlots, refine);
-
-  onPicked = async (picked) => {
-    await Promise.all([
-      ...heatmaps
-        .filter((f) => f.what === "device" && f.el.layout)
-        .map((f) => markHeatmapRows(f.el, phases, end, picked)),
-      markEnvelope(elEnvelope, picked),
-      loadPicked(shownRange(elForce) || xrange).catch(failed(elPicked, "the chosen devices")),
-    ]);
-    body.dataset.picked = picked.join(",");
-  };
-  quantity.addEventListener("change", () => drawPickedLines(shownRange(elPicked)));
   body.dataset.picked = picker.picked().join(",");
   return true;
 }
