@@ -19,7 +19,8 @@ passenger brakes for at most 0.15). A `max_force_kn` above mu*m*g with this mu w
 class BrakeTables:
     """The brakes of a train as arrays for the kernel.
 
-    max_force_n : (n,) [N]        B_max,i (0 for a vehicle without brake)
+    max_force_n : (n,) [N]        B_max,i (0 for a vehicle without brake, and for every
+                                  vehicle in a trip without air brake)
     start_s : (n,) [s]            t_i, when vehicle i's distributor starts (MODEL.md §3)
     curve_index : (n,) int        row of the vehicle's fill curve, -1 for no brake
     curve_times_s, curve_fractions : packed points of all curves
@@ -79,9 +80,10 @@ def brake_tables(consist: Consist) -> BrakeTables:
     curve_index = np.full(n, -1, dtype=np.int64)
     full = np.zeros(n)
     warnings: list[str] = []
+    applied = consist.scenario.air_brake  # False: a trip in which the valve never opens
     for i, vehicle in enumerate(consist.vehicles):
         brake = vehicle.brake
-        if not brake.enabled:
+        if not brake.enabled or not applied:
             continue
         if brake.max_force_n is not None:
             max_force[i] = brake.max_force_n

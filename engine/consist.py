@@ -80,13 +80,39 @@ class Resistance:
 
 
 @dataclass(frozen=True)
+class Traction:
+    """A locomotive's tractive effort (SPEC §8.1): Te_max [N] and P_max [W] of notch 8."""
+
+    max_effort_n: float
+    max_power_w: float
+
+
+@dataclass(frozen=True)
+class DynamicBrake:
+    """A locomotive's dynamic brake (SPEC §8.2): DB_max [N], its power limit [W] and the
+    speed band [m/s] of full force (v_from: end of the low-speed rise; v_to: end of the
+    full force of notches 7-8)."""
+
+    max_force_n: float
+    max_power_w: float
+    full_force_from_m_s: float
+    full_force_to_m_s: float
+
+
+@dataclass(frozen=True)
 class Vehicle:
+    """A vehicle; a locomotive has `traction` (and may have `dynamic_brake`), a remote
+    (distributed power) one `remote`."""
+
     name: str
     kind: str
     mass_kg: float
     length_m: float
     brake: Brake
     resistance: Resistance
+    traction: Traction | None = None
+    dynamic_brake: DynamicBrake | None = None
+    remote: bool = False
 
 
 @dataclass(frozen=True)
@@ -128,6 +154,19 @@ class Curve:
 
 
 @dataclass(frozen=True)
+class Driver:
+    """The driver's schedule (SPEC §9): (time [s], notch) rows, each holding to the next;
+    an optional block [repeat_start_s, + repeat_period_s) repeated to the end; the notch
+    lag tau [s] (0: steps); the delay of remote locomotives [s]."""
+
+    notches: tuple[tuple[float, float], ...]
+    repeat_start_s: float | None
+    repeat_period_s: float | None
+    lag_s: float
+    remote_delay_s: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Initial state, end, and the route (track positions in m; the lead's front is at
     `track_start_m` at t = 0)."""
@@ -143,6 +182,9 @@ class Scenario:
     curves: tuple[Curve, ...] = ()
     curve_resistance_n_m_per_kg: float = 6.116
     """k of F_c = k*m/|R| [N m/kg] (the consist's N·m/t divided by 1000)."""
+    air_brake: bool = True
+    """False: the brake valve never opens (a trip without air brake)."""
+    driver: Driver | None = None
 
 
 @dataclass(frozen=True)
@@ -240,6 +282,34 @@ def _vehicle(number: int, v: schema.Vehicle) -> Vehicle:
             fill_curve=b.fill_curve,
         ),
         resistance=Resistance(r.a_n, r.b_n_per_m_s, r.c_n_per_m2_s2),
+        traction=(
+            None
+            if v.traction is None
+            else Traction(v.traction.max_effort_kn * 1000.0, v.traction.max_power_kw * 1000.0)
+        ),
+        dynamic_brake=None if v.dynamic_brake is None else _dynamic_brake(v.dynamic_brake),
+        remote=v.remote,
+    )
+
+
+def _dynamic_brake(d: schema.DynamicBrake) -> DynamicBrake:
+    return DynamicBrake(
+        max_force_n=d.max_force_kn * 1000.0,
+        max_power_w=d.max_power_kw * 1000.0,
+        full_force_from_m_s=d.full_force_from_kmh / 3.6,
+        full_force_to_m_s=d.full_force_to_kmh / 3.6,
+    )
+
+
+def _driver(d: schema.Driver | None) -> Driver | None:
+    if d is None:
+        return None
+    return Driver(
+        notches=tuple((float(t), float(n)) for t, n in d.notches),
+        repeat_start_s=None if d.repeat is None else d.repeat.start_s,
+        repeat_period_s=None if d.repeat is None else d.repeat.period_s,
+        lag_s=d.lag_s,
+        remote_delay_s=d.remote_delay_s,
     )
 
 
@@ -275,6 +345,8 @@ def from_model(model: ConsistModel) -> Consist:
                 Curve(c.start_m, c.entry_m, c.arc_m, c.exit_m, c.radius_m) for c in sc.track.curves
             ),
             curve_resistance_n_m_per_kg=sc.track.curve_resistance_n_m_per_t / 1000.0,
+            air_brake=sc.air_brake,
+            driver=_driver(sc.driver),
         ),
         solver=SolverOptions(model.solver.method, model.solver.rtol),
         limits=Limits(

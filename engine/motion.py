@@ -10,6 +10,8 @@ State vector Y of a train of n vehicles (nc = n - 1 couplings):
     Y[3nc+2]         brake work [J]                          energy balance of
     Y[3nc+3]         running-resistance work [J]             MODEL.md §5)
     Y[3nc+4]         curving-resistance work [J]
+    Y[3nc+5]         traction work [J] (done on the train, >= 0 while it drives forward)
+    Y[3nc+6]         dynamic-brake work [J] (taken from the train, >= 0)
 
 The speeds follow as v_{i+1} = v_i - w_i. The tolerances thus act on strokes and stroke
 rates, which is what the friction term tanh(u*w) needs (MODEL.md §9).
@@ -19,6 +21,9 @@ coefficients of the exact Jacobian, which is banded once written in absolute spe
 coupling touches two vehicles. `solve_linear` uses that to solve (alpha*I - J) x = r in
 O(n) (Schur complement onto the speeds: a symmetric positive definite tridiagonal system).
 `jacobian_matrix` assembles the same Jacobian as a dense matrix, for the scipy backends.
+
+The locomotives' notches are known functions of time (`engine.traction`), so they add no
+state: the kernel evaluates them from the notch table and hands dF/dt to Rodas.
 """
 
 from __future__ import annotations
@@ -32,6 +37,19 @@ from engine.brakes import BrakeTables, G, brake_tables, fill_fraction
 from engine.consist import Consist
 from engine.devices import coupling_force, coupling_table
 from engine.route import Route, curvature, route_tables, slope_sin
+from engine.traction import (
+    CHANNEL_HEAD,
+    CHANNEL_NONE,
+    CHANNEL_REMOTE,
+    N_COMMAND,
+    N_HEAD_T,
+    N_REMOTE_T,
+    N_START,
+    NotchSchedule,
+    locomotive_force,
+    notch_at,
+    notch_schedule,
+)
 
 STANDSTILL_M_S = 0.01
 """A vehicle below this speed stands (MODEL.md §5)."""
@@ -44,13 +62,17 @@ that its brake B holds it creeps at v_eps*P/B < v_eps, less than 5 mm over a 500
 (1e-3 m/s, the value before trips, crept 0.49 m in 4900 s on 10 per mille at mu 0.1;
 docs/engine.md). It shortens a stop by about v_eps^2*m/B."""
 
-# columns of the vehicle table; V_CURVING is k*m of the curving resistance k*m/|R| [N m]
+# columns of the vehicle table; V_CURVING is k*m of the curving resistance k*m/|R| [N m];
+# a locomotive's: the channel of its notch (CHANNEL_*: none, head-end, remote), Te_max [N],
+# P_max [W], DB_max [N], P_db [W] and the dynamic brake's full-force band [m/s]
 V_MASS, V_BRAKE, V_START, V_CURVE, V_DAVIS_A, V_DAVIS_B, V_DAVIS_C, V_CURVING = range(8)
-VEHICLE_FIELDS = 8
+V_CHANNEL, V_TE, V_P, V_DB, V_PDB, V_DB_FROM, V_DB_TO = range(8, 15)
+VEHICLE_FIELDS = 15
 
-QUADRATURES = 3
-"""Work integrals after the per-coupling friction work: brake, resistance, curving."""
-JAC_ROWS = 9
+QUADRATURES = 5
+"""Work integrals after the per-coupling friction work: brake, resistance, curving,
+traction, dynamic brake."""
+JAC_ROWS = 11
 """Rows of the Jacobian coefficients `evaluate` fills (see its docstring)."""
 
 
@@ -66,6 +88,7 @@ class Train:
     midpoint_m: np.ndarray  # (n,) track position of each midpoint at t = 0
     route: Route
     brakes: BrakeTables
+    notches: NotchSchedule
 
     @property
     def n(self) -> int:
@@ -79,6 +102,11 @@ class Train:
     def mass_kg(self) -> np.ndarray:
         return self.vehicles[:, V_MASS]
 
+    @property
+    def locomotives(self) -> np.ndarray:
+        """Indices (0-based) of the vehicles with traction, front to rear."""
+        return np.flatnonzero(self.vehicles[:, V_CHANNEL] != CHANNEL_NONE)
+
     def args(self) -> tuple:
         """The arrays in the order the kernels take them."""
         return (
@@ -91,12 +119,19 @@ class Train:
             self.route.gradient_from_m,
             self.route.gradient_sin,
             self.route.curves,
+            self.notches.table,
+            self.notches.lag_s,
         )
 
     def breakpoints(self, t_end: float) -> np.ndarray:
-        """Times in (0, t_end] where the right-hand side has a corner in time: the solver
-        steps onto them."""
-        return self.brakes.breakpoints(t_end)
+        """Times in (0, t_end] where the right-hand side has a corner in time (the fill
+        curves' corners, the notch changes of the channels in use): the solver steps onto
+        them."""
+        channels = {int(c) for c in self.vehicles[:, V_CHANNEL] if c != CHANNEL_NONE}
+        points = np.concatenate(
+            (self.brakes.breakpoints(t_end), self.notches.breakpoints(t_end, channels))
+        )
+        return np.unique(points)
 
 
 def build_train(consist: Consist) -> Train:
@@ -113,6 +148,17 @@ def build_train(consist: Consist) -> Train:
         table[i, V_DAVIS_B] = v.resistance.b_n_per_m_s
         table[i, V_DAVIS_C] = v.resistance.c_n_per_m2_s2
         table[i, V_CURVING] = consist.scenario.curve_resistance_n_m_per_kg * v.mass_kg
+        table[i, V_CHANNEL] = CHANNEL_NONE
+        table[i, V_DB_FROM] = 1.0  # the law divides by it; no dynamic brake: DB_max = 0
+        if v.traction is not None:
+            table[i, V_CHANNEL] = CHANNEL_REMOTE if v.remote else CHANNEL_HEAD
+            table[i, V_TE] = v.traction.max_effort_n
+            table[i, V_P] = v.traction.max_power_w
+        if v.dynamic_brake is not None:
+            table[i, V_DB] = v.dynamic_brake.max_force_n
+            table[i, V_PDB] = v.dynamic_brake.max_power_w
+            table[i, V_DB_FROM] = v.dynamic_brake.full_force_from_m_s
+            table[i, V_DB_TO] = v.dynamic_brake.full_force_to_m_s
     lengths = np.array([v.length_m for v in consist.vehicles])
     midpoint = consist.scenario.track_start_m - (np.cumsum(lengths) - 0.5 * lengths)
     return Train(
@@ -124,6 +170,7 @@ def build_train(consist: Consist) -> Train:
         midpoint_m=midpoint,
         route=route_tables(consist),
         brakes=brakes,
+        notches=notch_schedule(consist),
     )
 
 
@@ -158,6 +205,8 @@ def evaluate(
     gradient_from,
     gradient_sin,
     curves,
+    notch,
+    lag,
     dY,
     jac,
     dYdt,
@@ -166,21 +215,23 @@ def evaluate(
     """Right-hand side dY/dt, Jacobian coefficients and dF/dt (MODEL.md §4).
 
     m_i*a_i = F_{i-1} - F_i - B_i(t)*s(v_i) - R_i(v_i) - C_i(x_i)*s(v_i)
-              - m_i*g*sin(theta(x_i))
+              - m_i*g*sin(theta(x_i)) + L_i(z_i(t), v_i)
 
     with s(v) = clip(v / v_eps, -1, 1), so that brakes, the constant part of the
     resistance and the curving resistance C_i = k*m_i/|R(x_i)| (SPEC §5.3) always oppose
-    the motion. `left` takes left limits of the fill curves at corners (for a stage that
-    ends exactly on one).
+    the motion; L_i is a locomotive's traction or dynamic brake at its notch z_i(t)
+    (SPEC §8, `engine.traction`). `left` takes left limits at corners in time (fill
+    curves, notch changes) for a stage that ends exactly on one.
 
     Outputs (filled in place)
     -------------------------
     dY : (N,)      the derivative of the state
     jac : (JAC_ROWS, n)  rows: K_i = dF_i/dy_i, C_i = dF_i/dw_i (couplings, first n-1
                    columns), D_i = d(B_i s + R_i + C_i s)/dv_i, dWf_i/dy_i, dWf_i/dw_i
-                   (couplings), dWb/dv_i, dWr/dv_i, a_i (accelerations), dWc/dv_i
-                   (curving power, vehicles)
-    dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up)
+                   (couplings), dWb/dv_i, dWr/dv_i, a_i (accelerations), dWc/dv_i,
+                   dWt/dv_i, dWd/dv_i (curving, traction and dynamic-brake power; vehicles)
+    dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up, the
+                   lagging notches)
 
     work : (3, n + 1) scratch space (speeds, forces, da/dt), so that nothing is allocated
     """
@@ -205,10 +256,23 @@ def evaluate(
         dY[i] = w
         dY[2 * nc + 2 + i] = fr * w  # friction power, >= 0
 
+    # the notch of the head-end and of the remote locomotives: known functions of time
+    # (SPEC §9). At an integer the blend's piece is the one the notch moves into (the one
+    # it comes from for a left limit)
+    z_head, dz_head = notch_at(t, notch[N_HEAD_T], notch[N_COMMAND], notch[N_START], lag, left)
+    z_remote, dz_remote = notch_at(
+        t, notch[N_REMOTE_T], notch[N_COMMAND], notch[N_START], lag, left
+    )
+    way = -1.0 if left else 1.0
+
     brake_power = 0.0
     resistance_power = 0.0
     curving_power = 0.0
+    traction_power = 0.0
+    db_power = 0.0
     brake_power_dt = 0.0
+    traction_power_dt = 0.0
+    db_power_dt = 0.0
     da_dt = work[2]
     shift = 0.0  # sum of the strokes ahead of vehicle i: it has run x1 - shift
     for i in range(n):
@@ -253,8 +317,38 @@ def evaluate(
         slope = slope_sin(position, gradient_from, gradient_sin)
         c_max = vehicles[i, V_CURVING] * curvature(position, curves)
         c_res = c_max * s_reg
-        jac[7, i] = (force[i] - force[i + 1] - brake - r - c_res) / m - G * slope
-        jac[2, i] = (b + c_max) * ds_reg + dr
+        # a locomotive's traction or dynamic brake at its notch (SPEC §8)
+        loco = 0.0
+        d_loco = 0.0
+        loco_dt = 0.0
+        jac[9, i] = 0.0
+        jac[10, i] = 0.0
+        channel = int(vehicles[i, V_CHANNEL])
+        if channel != CHANNEL_NONE:
+            z, dz = (z_head, dz_head) if channel == CHANNEL_HEAD else (z_remote, dz_remote)
+            direction = way * (1.0 if dz > 0.0 else (-1.0 if dz < 0.0 else 0.0))
+            loco, d_loco, dfdz, traction = locomotive_force(
+                z,
+                direction,
+                vi,
+                vehicles[i, V_TE],
+                vehicles[i, V_P],
+                vehicles[i, V_DB],
+                vehicles[i, V_PDB],
+                vehicles[i, V_DB_FROM],
+                vehicles[i, V_DB_TO],
+            )
+            loco_dt = dfdz * dz
+            if traction:
+                jac[9, i] = loco + vi * d_loco
+                traction_power += loco * vi
+                traction_power_dt += loco_dt * vi
+            else:
+                jac[10, i] = -(loco + vi * d_loco)
+                db_power -= loco * vi
+                db_power_dt -= loco_dt * vi
+        jac[7, i] = (force[i] - force[i + 1] - brake - r - c_res + loco) / m - G * slope
+        jac[2, i] = (b + c_max) * ds_reg + dr - d_loco
         jac[5, i] = b * (ds_reg * vi + s_reg)
         jac[6, i] = dr * vi + r
         jac[8, i] = c_max * (ds_reg * vi + s_reg)
@@ -262,7 +356,7 @@ def evaluate(
         resistance_power += r * vi
         curving_power += c_res * vi
         brake_power_dt += dbdt * s_reg * vi
-        da_dt[i] = -dbdt * s_reg / m
+        da_dt[i] = (loco_dt - dbdt * s_reg) / m
 
     for i in range(nc):
         dY[nc + i] = jac[7, i] - jac[7, i + 1]
@@ -274,11 +368,15 @@ def evaluate(
     dY[3 * nc + 2] = brake_power
     dY[3 * nc + 3] = resistance_power
     dY[3 * nc + 4] = curving_power
+    dY[3 * nc + 5] = traction_power
+    dY[3 * nc + 6] = db_power
     dYdt[2 * nc] = da_dt[0]
     dYdt[2 * nc + 1] = 0.0
     dYdt[3 * nc + 2] = brake_power_dt
     dYdt[3 * nc + 3] = 0.0
     dYdt[3 * nc + 4] = 0.0
+    dYdt[3 * nc + 5] = traction_power_dt
+    dYdt[3 * nc + 6] = db_power_dt
 
 
 def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
@@ -321,7 +419,9 @@ def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
     J[2 * nc + 1, 2 * nc] = 1.0
     J[2 * nc + 2 + np.arange(nc), np.arange(nc)] = jac[3, :nc]
     J[2 * nc + 2 + np.arange(nc), nc + np.arange(nc)] = jac[4, :nc]
-    for row, coeff in ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6]), (3 * nc + 4, jac[8])):
+    rows = ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6]), (3 * nc + 4, jac[8]))
+    rows += ((3 * nc + 5, jac[9]), (3 * nc + 6, jac[10]))
+    for row, coeff in rows:
         J[row, 2 * nc] = coeff.sum()
         # d/dw_j of sum_i coeff_i v_i = -sum_{i>j} coeff_i
         J[row, nc : 2 * nc] = -np.cumsum(coeff[::-1])[::-1][1:]
@@ -335,7 +435,10 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
     J is dense in the stroke-rate coordinates but banded in absolute speeds, so the
     system is transformed (v_{i+1} = v_i - w_i), reduced onto the speeds and solved as a
     symmetric positive definite tridiagonal system (Thomas algorithm, no pivoting needed:
-    the mass-scaled matrix is M*alpha + C + D + K/alpha with K, C, D >= 0).
+    the mass-scaled matrix is M*alpha + C + D + K/alpha with K, C >= 0 and D >= 0 but for a
+    dynamic brake past its plateau, where D = -P_db/v^2 is at most 4e4 N s/m for the
+    benchmark's locomotives, against M*alpha >= 16*M ~ 2e6 N s/m at the largest step:
+    the system stays diagonally dominant).
     `work` is (5, n) scratch space.
     """
     n = vehicles.shape[0]
@@ -374,6 +477,8 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
     brake_row = r[3 * nc + 2]
     resistance_row = r[3 * nc + 3]
     curving_row = r[3 * nc + 4]
+    traction_row = r[3 * nc + 5]
+    db_row = r[3 * nc + 6]
     for i in range(nc):
         dy = (r[i] + dv[i] - dv[i + 1]) * inv
         dw = dv[i] - dv[i + 1]
@@ -384,8 +489,12 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
         brake_row += jac[5, i] * dv[i]
         resistance_row += jac[6, i] * dv[i]
         curving_row += jac[8, i] * dv[i]
+        traction_row += jac[9, i] * dv[i]
+        db_row += jac[10, i] * dv[i]
     out[2 * nc] = dv[0]
     out[2 * nc + 1] = (r[2 * nc + 1] + dv[0]) * inv
     out[3 * nc + 2] = brake_row * inv
     out[3 * nc + 3] = resistance_row * inv
     out[3 * nc + 4] = curving_row * inv
+    out[3 * nc + 5] = traction_row * inv
+    out[3 * nc + 6] = db_row * inv

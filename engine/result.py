@@ -10,7 +10,18 @@ import numpy as np
 from engine.brakes import BrakeTables, G, brake_tables, cylinder_fractions
 from engine.consist import Consist
 from engine.devices import coupling_energy, coupling_forces
-from engine.motion import BRAKE_REGULARISATION_M_S, Train, speeds
+from engine.motion import (
+    BRAKE_REGULARISATION_M_S,
+    V_CHANNEL,
+    V_DB,
+    V_DB_FROM,
+    V_DB_TO,
+    V_P,
+    V_PDB,
+    V_TE,
+    Train,
+    speeds,
+)
 from engine.plausibility import plausibility
 from engine.route import elevation
 from engine.steps import (
@@ -25,23 +36,37 @@ from engine.steps import (
     S_MAX_DECEL,
     S_MAX_DECEL_T,
 )
+from engine.traction import (
+    CHANNEL_HEAD,
+    CHANNEL_REMOTE,
+    N_COMMAND,
+    N_HEAD_T,
+    N_REMOTE_T,
+    N_START,
+    locomotive_forces,
+    notches_at,
+)
 
 RESULT_SCHEMA_VERSION = 1
 
 # The layout of the series (MODEL.md §8): besides ``t_s``, one row per coupling of each of
-# these, one row per vehicle of each of those, and one value per sample (like ``t_s``) of
-# the train's own. Storage, the series endpoint and the service's size limit read it from
-# here.
+# these, one row per vehicle of each of those, one row per locomotive (a vehicle with
+# traction, in the order of the result's ``locomotives``) of these, and one value per
+# sample (like ``t_s``) of the train's own. Storage, the series endpoint and the service's
+# size limit read it from here.
 COUPLING_SERIES = ("stroke_mm", "force_kn")
 VEHICLE_SERIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
+LOCOMOTIVE_SERIES = ("notch", "tractive_force_kn")
 TRAIN_SERIES = ("lead_position_m",)
 
 
-def series_values(n_vehicles: int, samples: int) -> int:
-    """How many numbers the series of a train of `n_vehicles` holds over `samples` times."""
+def series_values(n_vehicles: int, samples: int, n_locomotives: int = 0) -> int:
+    """How many numbers the series of a train of `n_vehicles`, `n_locomotives` of them
+    with traction, holds over `samples` times."""
     per_sample = (
         len(COUPLING_SERIES) * max(n_vehicles - 1, 0)
         + len(VEHICLE_SERIES) * n_vehicles
+        + len(LOCOMOTIVE_SERIES) * n_locomotives
         + len(TRAIN_SERIES)
     )
     return samples * per_sample
@@ -54,17 +79,23 @@ class Result:
     summary : dict      MODEL.md §8 ``summary`` (times [s], distances [m], ...)
     couplings : list    one dict per coupling: peaks [kN] and their times [s], strokes [mm],
                         friction energy [kJ]
+    locomotives : list  one dict per vehicle with traction, front to rear: its number
+                        (1-based), name and whether it is remote; the rows of the
+                        locomotive series
     series : dict       numpy arrays: ``t_s`` (m,), ``stroke_mm`` and ``force_kn``
                         (n-1, m), ``speed_kmh``, ``brake_force_kn``, ``cylinder_fraction``
-                        (n, m), ``lead_position_m`` (m,): the track position of the lead's
-                        front [m]
-    energy : dict       the terms of the energy balance [J]
+                        (n, m), ``notch`` [-] and ``tractive_force_kn`` (positive:
+                        traction, negative: dynamic brake) (locomotives, m),
+                        ``lead_position_m`` (m,): the track position of the lead's front [m]
+    energy : dict       the terms of the energy balance [J]: the initial kinetic energy and
+                        the traction work went into all the others
     """
 
     summary: dict[str, Any]
     couplings: list[dict[str, Any]]
     series: dict[str, np.ndarray] = field(repr=False)
     energy: dict[str, float] = field(default_factory=dict)
+    locomotives: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def warnings(self) -> list[str]:
@@ -76,10 +107,47 @@ class Result:
             "schema_version": RESULT_SCHEMA_VERSION,
             "summary": self.summary,
             "couplings": self.couplings,
+            "locomotives": self.locomotives,
         }
         if series:
             out["series"] = {key: value.tolist() for key, value in self.series.items()}
         return out
+
+
+ENERGY_SUPPLIED = ("initial_kinetic_j", "traction_work_j")
+"""The terms of `Result.energy` that went into the train; every other term is where it went."""
+
+
+def _locomotive_series(train: Train, times: np.ndarray, speed: np.ndarray) -> dict:
+    """Notch and tractive force [kN] (forward positive: traction; negative: dynamic brake)
+    of each locomotive at the sample times, from the notch table and the sampled speeds."""
+    table = train.notches.table
+    channels = {}
+    for channel, row in ((CHANNEL_HEAD, N_HEAD_T), (CHANNEL_REMOTE, N_REMOTE_T)):
+        out = np.empty((2, times.size))
+        channels[channel] = notches_at(
+            times, table[row], table[N_COMMAND], table[N_START], train.notches.lag_s, out
+        )
+    locos = train.locomotives
+    notch = np.empty((locos.size, times.size))
+    force = np.empty((locos.size, times.size))
+    for r, i in enumerate(locos):
+        row = train.vehicles[i]
+        z, dz = channels[int(row[V_CHANNEL])]
+        notch[r] = z
+        locomotive_forces(
+            z,
+            dz,
+            np.ascontiguousarray(speed[i]),
+            row[V_TE],
+            row[V_P],
+            row[V_DB],
+            row[V_PDB],
+            row[V_DB_FROM],
+            row[V_DB_TO],
+            force[r],
+        )
+    return {"notch": notch, "tractive_force_kn": force * 1e-3}
 
 
 def worst_couplings(couplings: list[dict[str, Any]]) -> dict[str, dict[str, Any] | None]:
@@ -168,11 +236,13 @@ def build_result(
         "brake_force_kn": brake_force * 1e-3,
         "cylinder_fraction": fraction,
     }
+    by_locomotive = _locomotive_series(train, times, speed)
     by_train = {"lead_position_m": consist.scenario.track_start_m + states[:, 2 * nc + 1]}
     series = {
         "t_s": times,
         **{key: by_coupling[key] for key in COUPLING_SERIES},
         **{key: by_vehicle[key] for key in VEHICLE_SERIES},
+        **{key: by_locomotive[key] for key in LOCOMOTIVE_SERIES},
         **{key: by_train[key] for key in TRAIN_SERIES},
     }
 
@@ -197,18 +267,23 @@ def build_result(
         "spring_energy_j": spring,
         "resistance_work_j": float(Yf[3 * nc + 3]),
         "curving_work_j": float(Yf[3 * nc + 4]),
+        "dynamic_brake_work_j": float(Yf[3 * nc + 6]),
         "gradient_work_j": gravity,
+        "traction_work_j": float(Yf[3 * nc + 5]),
     }
-    accounted = sum(value for key, value in energy.items() if key != "initial_kinetic_j")
-    reference = max(kinetic0, max(abs(v) for v in energy.values()), 1.0)
-    residual = (kinetic0 - accounted) / reference
+    supplied = kinetic0 + energy["traction_work_j"]
+    accounted = sum(value for key, value in energy.items() if key not in ENERGY_SUPPLIED)
+    reference = max(supplied, max(abs(v) for v in energy.values()), 1.0)
+    residual = (supplied - accounted) / reference
 
-    # ----- phases (the paper's 0.9 s / 4.5 s / 5.4 s marks)
+    # ----- phases (the paper's 0.9 s / 4.5 s / 5.4 s marks; none in a trip without air brake)
     braked = brakes.curve_index >= 0
     valve = consist.brake_system.valve_vehicle - 1
     full_at = brakes.start_s + brakes.full_s
     phases = {
-        "wave_at_last_vehicle_s": float(brakes.start_s.max()),
+        "wave_at_last_vehicle_s": (
+            float(brakes.start_s.max()) if consist.scenario.air_brake else None
+        ),
         "first_full_pressure_s": (
             float(full_at[valve])
             if braked[valve]
@@ -257,4 +332,14 @@ def build_result(
         "warnings": warnings,
         "plausibility": findings,
     }
-    return Result(summary=summary, couplings=couplings, series=series, energy=energy)
+    locomotives = [
+        {"vehicle": int(i) + 1, "name": names[i], "remote": consist.vehicles[i].remote}
+        for i in train.locomotives
+    ]
+    return Result(
+        summary=summary,
+        couplings=couplings,
+        series=series,
+        energy=energy,
+        locomotives=locomotives,
+    )

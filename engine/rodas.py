@@ -96,6 +96,8 @@ def rodas_advance(
     gradient_from,
     gradient_sin,
     curves,
+    notch,
+    lag,
     dt,
     samples,
     counters,
@@ -135,8 +137,10 @@ def rodas_advance(
     work = np.zeros((3, n + 1))
     work_solve = np.zeros((5, n))
     ct, cf, co = curve_times, curve_fractions, curve_offsets
-    mp, gf, gs, cv = midpoint, gradient_from, gradient_sin, curves
-    evaluate(t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, cv, f0, jac0, ft0, work)
+    mp, gf, gs, cv, nt, lg = midpoint, gradient_from, gradient_sin, curves, notch, lag
+    evaluate(
+        t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, cv, nt, lg, f0, jac0, ft0, work
+    )
     counters[C_EVALS] += 1
     rejected = ctrl[CTRL_REJECTED] > 0.5
     h_acc = ctrl[CTRL_H_ACC]
@@ -197,6 +201,8 @@ def rodas_advance(
                     gf,
                     gs,
                     cv,
+                    nt,
+                    lg,
                     fs,
                     jacs,
                     fts,
@@ -244,6 +250,8 @@ def rodas_advance(
                 gf,
                 gs,
                 cv,
+                nt,
+                lg,
                 f1,
                 jac1,
                 ft1,
@@ -300,6 +308,8 @@ def rodas_advance(
                     gf,
                     gs,
                     cv,
+                    nt,
+                    lg,
                     f0,
                     jac0,
                     ft0,

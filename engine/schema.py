@@ -215,6 +215,73 @@ class Brake(_Model):
         return self
 
 
+class Traction(_Model):
+    """A locomotive's tractive effort (SPEC §8.1): at notch n of 8,
+    F = min((n/8)·Te_max, (n/8)²·P_max/v), forward."""
+
+    max_effort_kn: float = quantity(
+        ge=1,
+        le=2000,
+        unit="kN",
+        description="Te_max, the effort of notch 8 up to the speed where the power limit "
+        "takes over (benchmark: 600 and 850 kN); six-axle heavy-haul locomotives reach about "
+        "900 kN, no single unit 2000",
+    )
+    max_power_kw: float = quantity(
+        ge=10,
+        le=20000,
+        unit="kW",
+        description="P_max, the power of notch 8 at the rail (benchmark: 3207 kW); "
+        "diesel-electric locomotives have 1000–4500 kW, the strongest electric ones about "
+        "10 000",
+    )
+
+
+class DynamicBrake(_Model):
+    """A locomotive's dynamic brake (SPEC §8.2): notches 1–8, zero at standstill, rising
+    linearly up to full_force_from_kmh; notches 7–8 hold max_force_kn up to
+    full_force_to_kmh; the power limit above."""
+
+    max_force_kn: float = quantity(
+        ge=1,
+        le=1500,
+        unit="kN",
+        description="DB_max, the force of notches 7–8 in the full-force band (benchmark: "
+        "325 and 472 kN); six-axle locomotives give up to about 500 kN",
+    )
+    max_power_kw: float = quantity(
+        ge=10,
+        le=20000,
+        unit="kW",
+        description="P_db, the power the brake can take: F·v stays below it (benchmark: "
+        "3600 and 5500 kW); about the traction power or somewhat more",
+    )
+    full_force_from_kmh: float = quantity(
+        gt=0,
+        le=100,
+        unit="km/h",
+        description="speed by which the force has risen linearly from zero at standstill to "
+        "its level (benchmark: 1.39 m/s = 5.004 km/h); motors excite too weakly below it",
+    )
+    full_force_to_kmh: float = quantity(
+        gt=0,
+        le=300,
+        unit="km/h",
+        description="speed up to which notches 7–8 hold max_force_kn; above it the power "
+        "limit (benchmark: 11.94 m/s = 42.984 km/h); above full_force_from_kmh",
+    )
+
+    @model_validator(mode="after")
+    def _band(self) -> DynamicBrake:
+        if self.full_force_to_kmh <= self.full_force_from_kmh:
+            raise _rule(
+                f"must be above full_force_from_kmh ({self.full_force_to_kmh:g} km/h <= "
+                f"{self.full_force_from_kmh:g} km/h)",
+                "full_force_to_kmh",
+            )
+        return self
+
+
 class Vehicle(_Model):
     """Vehicle i (1-based, from the front; vehicle 1 leads)."""
 
@@ -241,6 +308,30 @@ class Vehicle(_Model):
     resistance: Resistance = Field(
         default_factory=Resistance, description="absent: no running resistance"
     )
+    traction: Traction = Field(
+        None, description="absent: no traction (wagons, coaches, an unpowered locomotive)"
+    )
+    dynamic_brake: DynamicBrake = Field(
+        None,
+        description="absent: no dynamic brake; it brakes with the traction motors, so it "
+        "needs traction",
+    )
+    remote: bool = Field(
+        False,
+        description="true: a remote (distributed power) locomotive, which receives the "
+        "driver's commands scenario.driver.remote_delay_s later (SPEC §9.5); needs traction",
+    )
+
+    @model_validator(mode="after")
+    def _locomotive(self) -> Vehicle:
+        if self.dynamic_brake is not None and self.traction is None:
+            raise _rule(
+                "a dynamic brake brakes with the traction motors: give traction too",
+                "dynamic_brake",
+            )
+        if self.remote and self.traction is None:
+            raise _rule("a remote locomotive needs traction", "remote")
+        return self
 
 
 # --------------------------------------------------------------------------- couplings
@@ -577,6 +668,110 @@ class Track(_Model):
 MAX_SAMPLES = 2_000_000
 """Samples of the series over max_duration_s the engine allocates at most."""
 
+NOTCHES = 8
+"""Notches of a locomotive's controller, traction and dynamic brake alike (SPEC §8)."""
+NOTCH_TIME_MAX_S = 1e5
+MAX_NOTCH_CHANGES = 1_000_000
+"""Command changes over max_duration_s, the repeated block unrolled, at most: each is a
+break point the solver steps onto."""
+_NOTCH_TIME = Annotated[float, Field(ge=0, le=NOTCH_TIME_MAX_S)]
+_NOTCH = Annotated[float, Field(ge=-NOTCHES, le=NOTCHES)]
+_NOTCH_ROW = Annotated[tuple[_NOTCH_TIME, _NOTCH], BeforeValidator(_pair)]
+
+
+class NotchRepeat(_Model):
+    """A block of the schedule repeated to the end of the run (SPEC §9.2)."""
+
+    start_s: float = quantity(
+        ge=0,
+        le=NOTCH_TIME_MAX_S,
+        unit="s",
+        description="where the block starts: from here on the command at t is the one at "
+        "start_s + ((t − start_s) mod period_s)",
+    )
+    period_s: float = quantity(
+        ge=1,
+        le=NOTCH_TIME_MAX_S,
+        unit="s",
+        description="length of the block (benchmark: 408 and 118 s); at least 1 s, shorter "
+        "than any driver's cycle of notches",
+    )
+
+
+class Driver(_Model):
+    """The driver's notch against time (SPEC §9): head-end locomotives take each command at
+    once, remote ones remote_delay_s later; each follows it with a first-order lag."""
+
+    notches: list[_NOTCH_ROW] = Field(
+        min_length=1,
+        description="[time in s (0–1e5, a day), notch (−8…8: positive traction, negative "
+        "dynamic brake, 0 idle; fractions blend the neighbouring notches)], times "
+        "increasing; each row holds to the next, notch 0 before the first",
+        json_schema_extra={"x-unit": ["s", "-"]},
+    )
+    repeat: NotchRepeat = Field(None, description="absent: the last row holds to the end")
+    lag_s: float = quantity(
+        0.0,
+        ge=0,
+        le=60,
+        unit="s",
+        description="tau of each locomotive's response dz/dt = (u − z)/tau to the command u "
+        "(SPEC §9.4: [T] takes 5 s); 0: the notch steps with the command; a load regulator "
+        "takes seconds, not minutes",
+    )
+    remote_delay_s: float = quantity(
+        3.0,
+        ge=0,
+        le=60,
+        unit="s",
+        description="delay of the commands to remote locomotives (SPEC §9.5: 3 s); "
+        "distributed-power radio links take seconds",
+    )
+
+    def command_at(self, t: float) -> float:
+        """The printed command in effect at t (0 before the first row), repeat aside."""
+        command = 0.0
+        for time, notch in self.notches:
+            if time <= t:
+                command = notch
+        return command
+
+    @model_validator(mode="after")
+    def _rules(self) -> Driver:
+        for k in range(1, len(self.notches)):
+            t, before = self.notches[k][0], self.notches[k - 1][0]
+            if t <= before:
+                raise _rule(f"times must increase ({t:g} s after {before:g} s)", "notches", k, 0)
+        if self.repeat is not None:
+            start, end = self.repeat.start_s, self.repeat.start_s + self.repeat.period_s
+            for k, (t, notch) in enumerate(self.notches):
+                if t > end:
+                    raise _rule(
+                        f"a row after the repeated block (ends at {end:g} s) would never act",
+                        "notches",
+                        k,
+                        0,
+                    )
+                if t == end and notch != self.command_at(start):
+                    raise _rule(
+                        f"the row that closes the repeated block must give its first notch "
+                        f"({self.command_at(start):g}), as the block starts again there",
+                        "notches",
+                        k,
+                        1,
+                    )
+        return self
+
+    def changes_within(self, t_end: float) -> int:
+        """Rows of the schedule up to t_end, the repeated block unrolled (an upper bound of
+        the command changes)."""
+        if self.repeat is None:
+            return len(self.notches)
+        start, period = self.repeat.start_s, self.repeat.period_s
+        block = sum(1 for t, _ in self.notches if start <= t < start + period) + 1
+        cycles = max(0.0, math.ceil((t_end - start) / period))
+        return len(self.notches) + int(cycles) * block
+
 
 class Scenario(_Model):
     """Initial state and end of the run (MODEL.md §5)."""
@@ -589,6 +784,11 @@ class Scenario(_Model):
     )
     brake_start_s: float = quantity(
         0.0, ge=0, le=1e5, unit="s", description="time the brake valve opens"
+    )
+    air_brake: bool = Field(
+        True,
+        description="false: a trip without air brake: the brake valve never opens "
+        "(brake_start_s is not used)",
     )
     end: Literal["standstill", "duration"] = Field(
         "standstill", description="stop at standstill, or after duration_s"
@@ -611,11 +811,26 @@ class Scenario(_Model):
         description="sampling interval of the series; 0.1 ms resolves any buffer impact",
     )
     track: Track = Field(default_factory=Track, description="absent: level straight track")
+    driver: Driver = Field(None, description="absent: no driver: every locomotive idles at notch 0")
 
     @model_validator(mode="after")
     def _rules(self) -> Scenario:
         if self.end == "duration" and self.duration_s is None:
             raise _rule('required when end is "duration"', "duration_s")
+        if self.driver is not None and self.end == "standstill" and self.initial_speed_kmh == 0:
+            raise _rule(
+                'a train that starts at rest stands at t = 0: a trip from rest ends at "duration"',
+                "end",
+            )
+        if self.driver is not None:
+            changes = self.driver.changes_within(self.max_duration_s)
+            if changes > MAX_NOTCH_CHANGES:
+                raise _rule(
+                    f"the schedule changes the notch up to {changes:,} times over "
+                    f"max_duration_s (at most {MAX_NOTCH_CHANGES:,})",
+                    "driver",
+                    "notches",
+                )
         samples = self.max_duration_s / self.output_interval_s
         if samples > MAX_SAMPLES:
             raise _rule(
@@ -956,7 +1171,7 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
     if kind == _RULE:
         return ctx["message"]
     if kind == "missing" and len(loc) >= 3 and _is_point(loc[:-1]):
-        return "must be a pair [seconds, fraction] of finite numbers"
+        return _pair_message(loc[:-1])
     if kind == "missing":
         return "field required"
     if kind == "extra_forbidden":
@@ -975,11 +1190,18 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
         model, name = _field_at(root, loc)
         bounds = _range_text(model, name)
         if len(loc) >= 3 and _is_point(loc[:-1]) and loc[-1] in (0, 1):
-            what = (
-                f"time must be >= 0 and <= {CURVE_TIME_MAX_S:g} s"
-                if loc[-1] == 0
-                else "fraction must be in [0, 1]"
-            )
+            if loc[-3] == "notches":
+                what = (
+                    f"time must be >= 0 and <= {NOTCH_TIME_MAX_S:g} s"
+                    if loc[-1] == 0
+                    else f"notch must be in [-{NOTCHES}, {NOTCHES}]"
+                )
+            else:
+                what = (
+                    f"time must be >= 0 and <= {CURVE_TIME_MAX_S:g} s"
+                    if loc[-1] == 0
+                    else "fraction must be in [0, 1]"
+                )
             return f"{what}, got {_shown(value)}"
         if bounds is None:  # no field of a model: a bound inside a list item
             symbol = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(
@@ -1007,7 +1229,7 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return f"must be an object, got {_type_name(value)}"
     if kind in ("tuple_type", "too_long") or (kind == "too_short" and _is_point(loc)):
-        return "must be a pair [seconds, fraction] of finite numbers"
+        return _pair_message(loc)
     if kind == "list_type" or kind == "too_short":
         if loc == ("vehicles",):
             return "must be a non-empty array of vehicles"
@@ -1015,8 +1237,17 @@ def _message(error: dict[str, Any], root: type[BaseModel]) -> str:
     return error["msg"]
 
 
+_PAIRS = {"points": "[seconds, fraction]", "notches": "[seconds, notch]"}
+"""The lists of pairs and what their two numbers are (fill-curve points, notch rows)."""
+
+
 def _is_point(loc: Path) -> bool:
-    return len(loc) >= 2 and loc[-2] == "points" and isinstance(loc[-1], int)
+    return len(loc) >= 2 and loc[-2] in _PAIRS and isinstance(loc[-1], int)
+
+
+def _pair_message(loc: Path) -> str:
+    pair = _PAIRS.get(loc[-2], _PAIRS["points"]) if len(loc) >= 2 else _PAIRS["points"]
+    return f"must be a pair {pair} of finite numbers"
 
 
 def _issues(err: ValidationError, root: type[BaseModel]) -> list[ConsistIssue]:

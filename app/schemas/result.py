@@ -94,6 +94,18 @@ class CouplingMaxima(_Doc):
     friction_energy_kj: float = Field(description="energy dissipated by friction [kJ]")
 
 
+class Locomotive(_Doc):
+    """A vehicle with traction; the rows of the series ``notch`` and ``tractive_force_kn``
+    are the result's locomotives in this order."""
+
+    vehicle: int = Field(description="vehicle number (1-based, from the front)")
+    name: str = Field(description="the vehicle's name")
+    remote: bool = Field(
+        description="a remote (distributed power) locomotive, which takes the driver's "
+        "commands scenario.driver.remote_delay_s later"
+    )
+
+
 class WorstForce(BaseModel):
     """The largest force of one kind over every coupling of a run."""
 
@@ -130,6 +142,10 @@ class ResultModel(_Doc):
     schema_version: int = 1
     summary: Summary
     couplings: list[CouplingMaxima]
+    locomotives: list[Locomotive] = Field(
+        default_factory=list,
+        description="the vehicles with traction, front to rear; absent in runs stored before trips",
+    )
     worst: WorstForces | None = Field(
         None,
         description="worst compression and tension of the run; added by the service to "

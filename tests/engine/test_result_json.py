@@ -13,7 +13,7 @@ import pytest
 import engine
 from tests.engine.conftest import load_mixed
 
-ROOT_KEYS = {"schema_version", "summary", "couplings"}
+ROOT_KEYS = {"schema_version", "summary", "couplings", "locomotives"}
 SUMMARY_KEYS = {
     "end_time_s",
     "stopping_time_s",
@@ -46,6 +46,8 @@ SERIES_KEYS = {
     "speed_kmh",
     "brake_force_kn",
     "cylinder_fraction",
+    "notch",
+    "tractive_force_kn",
     "lead_position_m",
 }
 
@@ -86,6 +88,9 @@ def test_series_shapes_and_json(mixed_result):
     assert s["stroke_mm"].shape == (n - 1, m) and s["force_kn"].shape == (n - 1, m)
     for key in ("speed_kmh", "brake_force_kn", "cylinder_fraction"):
         assert s[key].shape == (n, m)
+    for key in ("notch", "tractive_force_kn"):  # one row per locomotive: none here
+        assert s[key].shape == (0, m)
+    assert s["lead_position_m"].shape == (m,)
     assert m == pytest.approx(mixed_result.summary["end_time_s"] / 0.01 + 1, abs=1.0)
 
     plain = json.loads(json.dumps(mixed_result.to_dict()))
