@@ -427,7 +427,9 @@ def test_validate_accepts_a_good_consist_with_its_warnings(client: httpx.Client)
     assert "wheels would lock" in report["warnings"][0]
     assert "cut to max_duration_s" in report["warnings"][1]
     assert client.get(f"{API}/simulations").json()["total"] == stored
-    assert report["warnings"] == engine.simulate(consist, series=False).warnings
+    # the run carries them first; it may add its own (plausibility, found by running)
+    carried = engine.simulate(consist, series=False).warnings
+    assert carried[: len(report["warnings"])] == report["warnings"]
 
 
 def test_validate_names_service_limits_and_unreadable_bodies(client: httpx.Client) -> None:

@@ -94,13 +94,14 @@ def test_solver_failure_is_reported_with_its_message(client: httpx.Client) -> No
     assert now.status_code == 500 and "step size fell below" in now.json()["detail"]
 
 
-def test_sigkilled_worker_fails_the_run_and_pool_recovers(client: httpx.Client) -> None:
+def test_sigkilled_worker_is_replaced_and_its_run_computed_again(client: httpx.Client) -> None:
+    # Killed once, the run is computed again on a fresh worker; killed twice it fails
+    # (tests/app/test_faults.py).
     run_id = submit(client, _slow(3.0, 107.0))["id"]
     wait_for(client, run_id, until=lambda r: r["status"] == "running")
     os.kill(_worker_pid(client, run_id), signal.SIGKILL)
     run = wait_for(client, run_id)
-    assert run["status"] == "failed"
-    assert "killed by SIGKILL" in run["error"]
+    assert run["status"] == "succeeded", run
     _pool_recovers(client, 108.0)
 
 

@@ -362,10 +362,14 @@ def test_text_no_database_can_store_is_422_and_never_a_500(api: httpx.Client) ->
     raw = json.dumps({"consist": consist, "description": "x"}).replace('"x"', '"\\ud800"')
     problem = detail(api.post("/trains", content=raw.encode()))[0]
     assert problem["path"] == "description" and "surrogate" in problem["msg"]
-    named = small_consist(2, name="nul\u0000name")  # the engine takes it; the library's name not
+    named = small_consist(2, name="nul\u0000name")  # the engine refuses it too
     problem = detail(api.post("/trains", json={"consist": named}))[0]
+    assert (problem["path"], problem["msg"]) == (
+        "consist.name",
+        "must not contain a NUL character",
+    )
+    problem = detail(api.post("/trains", json={"consist": named, "name": "storable"}))[0]
     assert problem["path"] == "consist.name"
-    assert create(api, named, name="a storable name")["latest"]["consist"] == named
     assert api.get("/trains", params={"q": "a\u0000", "tag": "b\u0000"}).json()["total"] == 0
     assert api.get("/trains/ab%00cd").status_code == 404
     assert api.get("/trains/ab%00cd/versions/1").status_code == 404
