@@ -148,17 +148,26 @@ class RunManager:
             stored = [(run.id, run.consist) for run in pending]
         submitted = 0
         for run_id, data in stored:
-            consist = self._revalidate(run_id, data)
-            if consist is None:
-                continue
+            # one try per run: a failure with one (storing its failure, handing it over)
+            # releases that run and goes on with the rest; else the claimed runs behind it
+            # would stay owned by this live instance, which never claims its own again
             try:
+                consist = self._revalidate(run_id, data)
+                if consist is None:
+                    continue
                 self.submit(run_id, consist)
                 submitted += 1
             except Exception:
                 log.exception("could not hand run %s to the executor; released it", run_id)
-                with self.sessions() as session:
-                    runs.disown(session, run_id=run_id, instance=self.instance_id)
+                self._release(run_id)
         return submitted
+
+    def _release(self, run_id: str) -> None:
+        try:
+            with self.sessions() as session:
+                runs.disown(session, run_id=run_id, instance=self.instance_id)
+        except Exception:  # the database is away: the lease lapses and another takes it
+            log.exception("could not release run %s", run_id)
 
     def _revalidate(self, run_id: str, data: Any) -> engine.Consist | None:
         """The stored consist of a claimed run, validated; None, and the run failed, if

@@ -166,3 +166,41 @@ def test_stored_consists_are_validated_before_they_are_queued_again(tmp_path: Pa
     assert failed.status == "failed"
     assert failed.error.startswith("the stored consist is not valid for this version of the engine")
     assert "vehicles[1].mass_t" in failed.error
+
+
+def test_a_run_that_cannot_be_failed_is_released_and_the_rest_still_go(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Taking over runs: storing one run's failure raises (the database hiccups). That run
+    is released (any instance may take it) and the runs claimed behind it are still
+    handed over; before, they stayed owned by this live instance, which never claims its
+    own runs again, queued and never computed."""
+    sql = db.make_engine(f"sqlite:///{tmp_path / 'ltdsim.sqlite'}")
+    db.upgrade(sql)
+    sessions = db.make_sessionmaker(sql)
+    stale = copy.deepcopy(small_consist(2, speed_kmh=41.0))
+    stale["vehicles"][1]["mass_t"] = -5
+    with sessions() as session:
+        stale_id = runs.create_run(session, consist=stale, client=None, owner="a").id
+        good_ids = [
+            runs.create_run(
+                session, consist=small_consist(2, speed_kmh=40.0 + k), client=None, owner="a"
+            ).id
+            for k in range(2)
+        ]
+
+    def hiccup(session: Any, **kwargs: Any) -> None:
+        raise RuntimeError("database hiccup")
+
+    monkeypatch.setattr(runs, "store_failure", hiccup)
+    recorder = _Recorder()
+    manager = RunManager(sessions, recorder, instance_id="a")
+    try:
+        assert manager.start() == 2
+    finally:
+        manager.stop()
+        with sessions() as session:
+            released = runs.get_run(session, run_id=stale_id)
+        sql.dispose()
+    assert sorted(recorder.submitted) == sorted(good_ids)
+    assert released.owner is None and released.status == "queued"
