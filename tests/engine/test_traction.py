@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import engine
+from engine.bench import peak_deviation
 from engine.brakes import G
 from engine.motion import build_train, jacobian_matrix
 from engine.traction import (
@@ -18,7 +19,7 @@ from engine.traction import (
     traction_force,
     unrolled_commands,
 )
-from tests.engine.conftest import consist, evaluate_at, vehicle
+from tests.engine.conftest import consist, evaluate_at, vehicle, with_solver
 
 # Table 6 of the benchmark (SPEC §2): Te_max [kN], P_max [kW], DB_max [kN], P_db [kW]
 LOCO1 = {"max_effort_kn": 600.0, "max_power_kw": 3207.0}
@@ -518,3 +519,28 @@ def test_time_derivative_of_the_lagging_notch(loco_train, t):
     fd = (evaluate_at(train, t + h, Y)[0] - evaluate_at(train, t - h, Y)[0]) / (2 * h)
     assert np.abs(dYdt).max() > 0
     assert dYdt == pytest.approx(fd, rel=1e-6, abs=1e-6 * np.abs(fd).max())
+
+
+def test_the_compiled_trip_agrees_with_scipy_radau():
+    """The compiled kernel (steps on the notch changes, left limits there) against scipy's
+    Radau at a 100x tighter tolerance, which steps over them: the lead speed to 1e-6 of its
+    top (observed 6e-8) and each coupling peak to 1e-4 (observed 4e-5; the bench holds
+    peaks to 1e-2 at this rtol)."""
+    data = trip(
+        [
+            locomotive(dynamic_brake=DB1, resistance=LEAD_LOCO1_DAVIS),
+            vehicle(128.0, 15.0),
+            locomotive(dynamic_brake=DB1, remote=True),
+            vehicle(128.0, 15.0),
+        ],
+        [[2, 2], [10, 5], [30, 8], [45, 0], [50, -4], [60, -8]],
+        duration_s=80.0,
+        lag_s=LAG_S,
+        output_interval_s=0.1,
+        gradient=[{"from_m": -1000.0, "permille": -5.0}],
+    )
+    compiled = engine.simulate(data)
+    reference = engine.simulate(with_solver(data, "scipy-radau", 1e-8))
+    v, v_ref = compiled.series["speed_kmh"][0], reference.series["speed_kmh"][0]
+    assert v == pytest.approx(v_ref, abs=1e-6 * v_ref.max())
+    assert peak_deviation(compiled, reference) < 1e-4
