@@ -117,7 +117,8 @@ def validate(
             )
         )
     samples = math.floor(consist.t_end_s / scenario.output_interval_s) + 1
-    values = series_values(n, samples)
+    locomotives = sum(1 for vehicle in consist.vehicles if vehicle.traction is not None)
+    values = series_values(n, samples, locomotives)
     if values > max_series_values:
         problems.append(
             issue(
