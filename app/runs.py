@@ -13,7 +13,7 @@ from typing import Any
 
 from sqlalchemy import delete, func, or_, select, text, update
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session, defer
+from sqlalchemy.orm import Session, defer, object_session
 
 from app.models import UNFINISHED, Instance, Run, utcnow
 from app.storage import SERIES_FORMAT, content_hash, decode_series, encode_series
@@ -67,8 +67,28 @@ def find_succeeded(session: Session, *, content_hash: str) -> Run | None:
     ).first()
 
 
+def end_read(session: Session) -> None:
+    """Give the session's connection back to the pool now that a read is done; what it
+    loaded stays usable (sessions do not expire on commit), a deferred column loads later
+    on a connection of its own.
+
+    A request's session lives until its answer is written, and FastAPI validates the
+    answer of a plain ``def`` route in the threadpool again, after the route: under load,
+    the requests holding every connection of the pool waited there for a thread while
+    every thread waited for a connection, until the pool's 30 s timeout made them all
+    503s (found by `ltdsim bench --service`). Only a session with nothing pending of its
+    own is committed; a caller that writes in the same transaction reads before it writes.
+    """
+    if session.in_transaction() and not (session.new or session.dirty or session.deleted):
+        session.commit()
+
+
 def get_run(session: Session, *, run_id: str) -> Run | None:
-    return session.scalars(select(Run).where(Run.id == run_id)).first()
+    """The run ``run_id`` (its series deferred), or None; the connection is given back
+    (`end_read`)."""
+    run = session.scalars(select(Run).where(Run.id == run_id)).first()
+    end_read(session)
+    return run
 
 
 def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], int]:
@@ -89,6 +109,7 @@ def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], 
         .limit(limit)
         .offset(offset)
     ).all()
+    end_read(session)
     return list(rows), total
 
 
@@ -309,6 +330,12 @@ def delete_run(session: Session, *, run_id: str) -> None:
 
 
 def run_series(run: Run) -> dict[str, Any]:
-    if run.series is None:
+    """The stored series of ``run`` as arrays ({} without one); loading the deferred blob
+    takes a connection, given back at once (`end_read`)."""
+    blob = run.series
+    session = object_session(run)
+    if session is not None:
+        end_read(session)
+    if blob is None:
         return {}
-    return decode_series(run.series)
+    return decode_series(blob)

@@ -8,6 +8,7 @@ per-client quota with a Retry-After that the clients followed.
 
 from __future__ import annotations
 
+import asyncio
 import json
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
@@ -18,7 +19,7 @@ import pytest
 
 from app import loadtest
 from app.cli import main
-from tests.app.conftest import fresh_postgres_database, small_consist
+from tests.app.conftest import fresh_postgres_database, small_consist, wait_for
 from tests.support.server import ServerProcess
 
 
@@ -81,6 +82,39 @@ def test_a_burst_of_submissions_gets_exactly_the_quota(tmp_path, backend: str) -
             assert all(a.headers.get("retry-after") == "1" for a in answers if a.status_code == 429)
             listed = client.get("/api/v1/simulations", params={"limit": 100}).json()
             assert listed["total"] == 3
+
+
+@pytest.mark.timeout(180)
+def test_many_reads_at_once_never_exhaust_the_connection_pool(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """300 reads of finished runs at once (status, list, series): every one answered 200.
+
+    Each request's session used to keep its connection until the answer was written, and
+    FastAPI validates the answer of a plain ``def`` route in the threadpool again: with
+    more requests than connections (15 on SQLite), those holding every connection waited
+    for a thread while every thread waited for a connection, until the pool's 30 s timeout
+    answered 503 to all of them."""
+    with ServerProcess(tmp_path, {"LTDSIM_WORKERS": "1"}) as server:
+        with httpx.Client(base_url=server.base_url, timeout=30) as client:
+            ids = []
+            for k in range(3):
+                body = small_consist(3, speed_kmh=70.0 + k, name=f"read {k}")
+                ids.append(client.post("/api/v1/simulations", json=body).json()["id"])
+            for run_id in ids:
+                assert wait_for(client, run_id)["status"] == "succeeded"
+        urls = [f"/api/v1/simulations/{ids[k % 3]}" for k in range(200)]
+        urls += ["/api/v1/simulations"] * 60
+        urls += [f"/api/v1/simulations/{ids[k % 3]}/series" for k in range(40)]
+
+        async def read_all() -> list[int]:
+            limits = httpx.Limits(max_connections=400, max_keepalive_connections=400)
+            async with httpx.AsyncClient(
+                base_url=server.base_url, timeout=120, limits=limits
+            ) as reader:
+                answers = await asyncio.gather(*(reader.get(url) for url in urls))
+            return [answer.status_code for answer in answers]
+
+        codes = asyncio.run(read_all())
+        assert codes == [200] * len(urls), sorted(set(codes))
 
 
 def test_bench_service_cli_prints_the_figures_as_json(capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
