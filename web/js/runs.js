@@ -72,6 +72,43 @@ function worstCell(run, which) {
   return cell;
 }
 
+// Findings that mean the result leaves what its model stands for (a stroke past its limit, a
+// force above the admissible level, a deceleration the adhesion cannot give): the cell is
+// marked, so that such a run stands out in the list. `solid` and the standstill note are
+// counted but not marked: a buffer going solid is within its model.
+const SEVERE_FINDINGS = new Set([
+  "past_stroke_limit",
+  "compression_above_limit",
+  "tension_above_limit",
+  "deceleration_above_adhesion",
+]);
+
+/** The warnings cell: their count, the messages in its tooltip, marked when one is severe. */
+function warningsCell(run) {
+  const cell = h("td", { class: "num", dataset: { warnings: "" } });
+  if (run.status !== "succeeded") return cell;
+  const s = run.summary || {};
+  const warnings = s.warnings || [];
+  const findings = s.plausibility || [];
+  const severe = findings.filter((f) => SEVERE_FINDINGS.has(f.code));
+  cell.dataset.warnings = String(warnings.length);
+  cell.dataset.codes = [...new Set(findings.map((f) => f.code))].join(" ");
+  if (!warnings.length) {
+    cell.textContent = "none";
+    cell.classList.add("hint");
+    return cell;
+  }
+  cell.classList.add("run-warnings");
+  if (severe.length) cell.classList.add("severe");
+  cell.textContent = `${severe.length ? "⚠ " : ""}${warnings.length}`;
+  cell.title = warnings.join("\n");
+  cell.setAttribute(
+    "aria-label",
+    `${warnings.length} warning${warnings.length === 1 ? "" : "s"}: ${warnings.join("; ")}`,
+  );
+  return cell;
+}
+
 export async function mountRunList(root, { openEditorWith, compare }) {
   const gen = ++generation;
   const selected = new Set();
@@ -137,6 +174,14 @@ export async function mountRunList(root, { openEditorWith, compare }) {
                 "Worst tension",
               ),
               h("th", { class: "num" }, "Energy residual"),
+              h(
+                "th",
+                {
+                  class: "num",
+                  title: "plausibility warnings; the messages are in each cell's tooltip",
+                },
+                "Warnings",
+              ),
               h("th", {}, ""),
             ),
           ),
@@ -214,6 +259,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
           ? Number(s.energy_balance_residual).toExponential(1)
           : "",
       ),
+      warningsCell(run),
       h(
         "td",
         { class: "actions" },
@@ -265,7 +311,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         h(
           "tr",
           {},
-          h("td", { colspan: 11, class: "error-text" }, `Could not list runs: ${err.message}`),
+          h("td", { colspan: 12, class: "error-text" }, `Could not list runs: ${err.message}`),
         ),
       );
       return;
@@ -278,7 +324,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         h(
           "tr",
           {},
-          h("td", { colspan: 11, class: "hint" }, "No runs yet: build a train and press Run."),
+          h("td", { colspan: 12, class: "hint" }, "No runs yet: build a train and press Run."),
         ),
       );
     for (const run of items) tbody.append(row(run));
