@@ -147,6 +147,11 @@ def count_unfinished(session: Session, *, client: str | None) -> int:
     )
 
 
+def count_queued(session: Session) -> int:
+    """Runs waiting for a worker, of every client and instance (LTDSIM_MAX_QUEUED)."""
+    return session.scalar(select(func.count()).select_from(Run).where(Run.status == "queued")) or 0
+
+
 def mark_progress(session: Session, *, run_id: str, fraction: float, starting: bool) -> None:
     """Progress 0..1 of a run; the first call (``starting``) also marks it running."""
     values: dict[str, Any] = {"status": "running", "progress": min(max(fraction, 0.0), 1.0)}

@@ -9,7 +9,11 @@ computing through the run manager (app.jobs.manager).
 
 from __future__ import annotations
 
+import math
 import threading
+import time
+import weakref
+from contextlib import ExitStack
 from typing import Any
 
 import numpy as np
@@ -44,6 +48,97 @@ class TooManyRuns(Exception):
         )
         self.limit = limit
         self.retry_after_s = retry_after_s
+
+
+# What the 503 of a full queue tells a client to wait [s]: the queue drains at the workers'
+# pace, runs of seconds to minutes each, and a full queue is a backlog of hundreds of them.
+# Five seconds keeps thousands of waiting clients from hammering the service.
+QUEUE_RETRY_AFTER_S = 5
+
+
+class QueueFull(Exception):
+    """``limit`` runs are queued already, of all clients (LTDSIM_MAX_QUEUED): the service
+    as a whole is busy, not this client; it may try again after ``retry_after_s``."""
+
+    def __init__(self, limit: int, retry_after_s: int = QUEUE_RETRY_AFTER_S):
+        super().__init__(
+            f"the service has {limit} simulations queued already, its most "
+            "(LTDSIM_MAX_QUEUED); try again later"
+        )
+        self.limit = limit
+        self.retry_after_s = retry_after_s
+
+
+class RateLimited(Exception):
+    """The client submitted LTDSIM_RATE_LIMIT_PER_MIN runs within the last minute (its
+    bucket is empty); its next token is free after ``retry_after_s`` whole seconds."""
+
+    def __init__(self, per_min: float, retry_after_s: int):
+        super().__init__(
+            f"this client submitted more than {per_min:g} simulations a minute "
+            "(LTDSIM_RATE_LIMIT_PER_MIN); try again later"
+        )
+        self.retry_after_s = retry_after_s
+
+
+class RateLimiter:
+    """A token bucket per client, in this process: ``per_min`` tokens a minute, at most
+    ``per_min`` saved up (a minute's burst). Thread-safe (submissions run in the
+    threadpool). Instances do not share buckets: N replicas allow N times the rate."""
+
+    def __init__(self, per_min: float, *, clock=time.monotonic):  # type: ignore[no-untyped-def]
+        self.per_min = per_min
+        self.capacity = max(per_min, 1.0)
+        self._per_s = per_min / 60.0
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._buckets: dict[str, tuple[float, float]] = {}  # client: (tokens, at)
+
+    def take(self, client: str) -> None:
+        """One token of ``client``'s bucket, or RateLimited with the wait until one is free."""
+        now = self._clock()
+        with self._lock:
+            tokens, at = self._buckets.get(client, (self.capacity, now))
+            tokens = min(self.capacity, tokens + (now - at) * self._per_s)
+            if tokens < 1.0:
+                self._buckets[client] = (tokens, now)
+                raise RateLimited(self.per_min, max(1, math.ceil((1.0 - tokens) / self._per_s)))
+            self._buckets[client] = (tokens - 1.0, now)
+            if len(self._buckets) > 10_000:
+                self._forget_full(now)
+
+    def _forget_full(self, now: float) -> None:
+        # A bucket that has filled up again is the same as none: dropping those bounds the
+        # memory to the clients of the last minute.
+        full_after_s = self.capacity / self._per_s
+        self._buckets = {
+            client: (tokens, at)
+            for client, (tokens, at) in self._buckets.items()
+            if now - at < full_after_s
+        }
+
+
+# The rate limiter of each service instance (its run manager); weak, so that an app's
+# buckets go with it (the tests run several apps in one process).
+_RATE_LIMITERS: weakref.WeakKeyDictionary[RunManager, RateLimiter] = weakref.WeakKeyDictionary()
+_RATE_LIMITERS_LOCK = threading.Lock()
+
+
+def _rate_limiter(manager: RunManager, per_min: float) -> RateLimiter:
+    with _RATE_LIMITERS_LOCK:
+        limiter = _RATE_LIMITERS.get(manager)
+        if limiter is None or limiter.per_min != per_min:
+            limiter = _RATE_LIMITERS[manager] = RateLimiter(per_min)
+        return limiter
+
+
+# Taken, after the client's own, by a submission that finds the queue near its bound
+# (create_simulation); the reserved name cannot be a client's ("key:..." or "addr:...").
+_QUEUE_LOCK = threading.Lock()
+_QUEUE_LOCK_NAME = "queue"
+# Below this many free places, count and insert become one step for all clients; above,
+# concurrent submissions (at most the threadpool's 40 per instance) cannot fill them.
+_QUEUE_SLACK = 64
 
 
 # Submissions of one client, one at a time in this process (create_simulation); striped,
@@ -114,15 +209,30 @@ def create_simulation(
     ``consist`` (its validation, `consist_for_queue`) to the workers, unless an identical
     consist's result is reused. Blocks on the database: call it off the event loop.
 
-    Raises TooManyRuns when the client is at LTDSIM_MAX_CONCURRENT_PER_CLIENT. The count
-    and the insert are one step per client (`_submission_lock`, `runs.lock_submissions`):
-    without it, a client posting many runs at once had them all counted before any was
-    stored, and got them all accepted whatever its quota.
+    Raises RateLimited beyond LTDSIM_RATE_LIMIT_PER_MIN, TooManyRuns when the client is at
+    LTDSIM_MAX_CONCURRENT_PER_CLIENT, QueueFull when LTDSIM_MAX_QUEUED runs are queued;
+    each before anything is stored. The count and the insert are one step per client
+    (`_submission_lock`, `runs.lock_submissions`): without it, a client posting many runs
+    at once had them all counted before any was stored, and got them all accepted whatever
+    its quota. Near the queue's bound they are one step for all clients too (the same
+    locks under a reserved name), taken after the client's (one order: no deadlock); far
+    from it every client submits in parallel.
     """
-    with _submission_lock(client), manager.sessions() as session:
+    if settings.rate_limit_per_min > 0:
+        _rate_limiter(manager, settings.rate_limit_per_min).take(client)
+    with ExitStack() as held:
+        held.enter_context(_submission_lock(client))
+        session = held.enter_context(manager.sessions())
         runs.lock_submissions(session, client=client)
         if runs.count_unfinished(session, client=client) >= settings.max_concurrent_per_client:
             raise TooManyRuns(settings.max_concurrent_per_client)
+        queued = runs.count_queued(session)
+        if queued >= settings.max_queued - _QUEUE_SLACK:
+            held.enter_context(_QUEUE_LOCK)
+            runs.lock_submissions(session, client=_QUEUE_LOCK_NAME)
+            queued = runs.count_queued(session)  # as it is now that no one else counts
+        if queued >= settings.max_queued:
+            raise QueueFull(settings.max_queued)
         run = runs.create_run(
             session, consist=data, client=client, reuse=reuse, owner=manager.instance_id
         )

@@ -12,8 +12,28 @@ from functools import cached_property
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+def _parse_key_hashes(value: str) -> list[bytes]:
+    """The digests of ``sha256:<hex>,...``; ValueError naming the first malformed entry."""
+    digests = []
+    for entry in (part.strip() for part in value.split(",")):
+        if not entry:
+            continue
+        kind, _, hex_digest = entry.partition(":")
+        try:
+            digest = bytes.fromhex(hex_digest)
+        except ValueError:
+            digest = b""
+        if kind != "sha256" or len(digest) != 32:
+            raise ValueError(
+                "each entry of LTDSIM_API_KEY_HASHES is sha256:<64 hex digits> as "
+                f"`ltdsim hash-key` prints it, not {entry[:10]!r}..."
+            )
+        digests.append(digest)
+    return digests
 
 
 class Settings(BaseSettings):
@@ -55,12 +75,29 @@ class Settings(BaseSettings):
     max_concurrent_per_client: int = Field(
         20, ge=1, description="most queued + running runs per client (API key or address)"
     )
+    max_queued: int = Field(
+        1000,
+        ge=1,
+        description="most queued runs in the database, of all clients and instances; beyond, "
+        "a submission gets 503 with Retry-After",
+    )
+    rate_limit_per_min: float = Field(
+        0.0,
+        ge=0,
+        description="submissions per client per minute, in bursts of up to as many, in each "
+        "instance; beyond: 429 with Retry-After. 0: no limit",
+    )
     sync_max_vehicles: int = Field(50, ge=1, description="most vehicles for POST /simulate")
     sync_max_simulated_s: float = Field(
         300.0, gt=0, description="longest simulated time for POST /simulate [s]"
     )
     cors_origins: str = Field("", description="comma-separated origins allowed by CORS")
     api_keys: str = Field("", description="comma-separated API keys; empty: open service")
+    api_key_hashes: str = Field(
+        "",
+        description="comma-separated sha256:<hex> of API keys (`ltdsim hash-key`), accepted "
+        "as the keys in api_keys are, without the keys themselves in the settings",
+    )
     log_level: str = "info"
     instance_id: str = Field(
         default_factory=socket.gethostname,
@@ -79,6 +116,23 @@ class Settings(BaseSettings):
     @cached_property
     def api_key_list(self) -> list[str]:
         return [key.strip() for key in self.api_keys.split(",") if key.strip()]
+
+    @field_validator("api_key_hashes")
+    @classmethod
+    def _hashes_well_formed(cls, value: str) -> str:
+        # Checked as the settings are read: a typo stops the start-up with this message
+        # rather than locking every client out.
+        _parse_key_hashes(value)
+        return value
+
+    @cached_property
+    def api_key_digest_list(self) -> list[bytes]:
+        """The SHA-256 digests of api_key_hashes."""
+        return _parse_key_hashes(self.api_key_hashes)
+
+    @property
+    def needs_api_key(self) -> bool:
+        return bool(self.api_key_list or self.api_key_digest_list)
 
     @cached_property
     def cors_origin_list(self) -> list[str]:

@@ -58,6 +58,7 @@ _REJECTED = {
 }
 # The routes of stored runs read or write the database (not /validate nor /simulate).
 _NOT_FOUND = {404: error("no such run"), **DATABASE_UNAVAILABLE}
+_RETRY_AFTER = {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}}
 _NOT_SUCCEEDED = {409: error("the run has not succeeded (yet): its status and error")}
 
 
@@ -113,11 +114,19 @@ def _succeeded_or_409(run: Run) -> None:
         **DATABASE_UNAVAILABLE,
         429: {
             **error(
-                "too many queued or running runs of this client (LTDSIM_MAX_CONCURRENT_PER_CLIENT)"
+                "too many queued or running runs of this client "
+                "(LTDSIM_MAX_CONCURRENT_PER_CLIENT), or too many submissions of it in the "
+                "last minute (LTDSIM_RATE_LIMIT_PER_MIN); nothing was stored"
             ),
-            "headers": {
-                "Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}
-            },
+            "headers": _RETRY_AFTER,
+        },
+        # Listed after DATABASE_UNAVAILABLE so that one entry names both causes of a 503.
+        503: {
+            **error(
+                "the service cannot take the run now: LTDSIM_MAX_QUEUED runs are queued "
+                "already (nothing was stored), or the database is unavailable"
+            ),
+            "headers": _RETRY_AFTER,
         },
     },
 )
@@ -144,9 +153,17 @@ async def create_simulation(
             client=client,
             reuse=reuse,
         )
-    except service.TooManyRuns as exc:
+    except (service.TooManyRuns, service.RateLimited) as exc:
         raise HTTPException(
             status.HTTP_429_TOO_MANY_REQUESTS,
+            str(exc),
+            headers={"Retry-After": str(exc.retry_after_s)},
+        ) from None
+    except service.QueueFull as exc:
+        # 503, not 429: the service as a whole is busy, whoever asks; this client has done
+        # nothing wrong and another client would be refused the same.
+        raise HTTPException(
+            status.HTTP_503_SERVICE_UNAVAILABLE,
             str(exc),
             headers={"Retry-After": str(exc.retry_after_s)},
         ) from None
