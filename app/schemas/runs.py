@@ -29,7 +29,7 @@ def worst_forces(couplings: list[dict[str, Any]] | None) -> WorstForces | None:
             time_s=coupling[f"max_{kind}_time_s"],
         )
         for kind, coupling in worst_couplings(couplings).items()
-        if coupling is not None  # None only for a train without couplings, excluded above
+        if coupling is not None  # None: no coupling carried a force of that kind
     }
     return WorstForces(**forces)
 

@@ -213,3 +213,19 @@ def test_cli_unknown_preset_exits_2():
     done = ltdsim("preset", "no-such-train")
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
+
+
+def test_a_kind_of_force_no_coupling_carried_has_no_worst():
+    """The worst-coupling rule (engine.result.worst_couplings): the largest force of each
+    kind, the first of equals; none when every coupling carried zero of it, rather than
+    naming coupling 1 for a 0 kN "worst tension"."""
+    from engine.result import worst_couplings
+
+    couplings = [
+        {"index": 1, "max_compression_kn": 5.0, "max_tension_kn": 0.0},
+        {"index": 2, "max_compression_kn": 7.0, "max_tension_kn": 0.0},
+        {"index": 3, "max_compression_kn": 7.0, "max_tension_kn": 0.0},
+    ]
+    worst = worst_couplings(couplings)
+    assert worst["compression"]["index"] == 2 and worst["tension"] is None
+    assert worst_couplings([]) == {"compression": None, "tension": None}

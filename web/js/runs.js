@@ -67,7 +67,9 @@ function worstCell(run, which) {
   const cell = h("td", { class: "num", dataset: { worst: which } });
   if (run.status !== "succeeded") return cell;
   const c = run.worst ? run.worst[which] : null;
-  cell.textContent = c ? `${fmt(c.kn, 1, "kN")} · device ${c.index}` : "no couplings";
+  // no worst at all: a single vehicle; no worst of one kind: no coupling carried that force
+  const none = run.worst ? `no ${which}` : "no couplings";
+  cell.textContent = c ? `${fmt(c.kn, 1, "kN")} · device ${c.index}` : none;
   if (c && c.time_s !== null) cell.title = `device ${c.index}, at ${fmt(c.time_s, 2, "s")}`;
   return cell;
 }
