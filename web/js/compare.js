@@ -3,7 +3,7 @@
 import { api } from "./api.js";
 import { clear, fmt, h, toast } from "./dom.js";
 import { describePath, parsePath } from "./model.js";
-import { plotCompareBars, plotCompareLines } from "./plots.js";
+import { linkTimeAxes, plotCompareBars, plotCompareLines, setTimeRange } from "./plots.js";
 import { servedWorst } from "./runs.js";
 
 const MAX_POINTS = 1500;
@@ -104,11 +104,64 @@ function moreNote(diffs) {
     : null;
 }
 
+/**
+ * The key a coupling is matched by across trains. "position": its number from the front, so
+ * device 5 is device 5 in every train. "name": the names of the vehicles it joins, so that a
+ * train with a locomotive more in front still compares wagon with wagon; a pair of names
+ * that repeats along a train is numbered by occurrence ("wagon–wagon #3").
+ */
+export function couplingKeys(couplings, align) {
+  if (align !== "name") return couplings.map((c) => `device ${c.index}`);
+  const seen = new Map();
+  return couplings.map((c) => {
+    const pair = (c.between || []).join("–") || `device ${c.index}`;
+    const n = (seen.get(pair) || 0) + 1;
+    seen.set(pair, n);
+    return n === 1 ? pair : `${pair} #${n}`;
+  });
+}
+
+/** The keys of all trains in order (the first train's, then any the others add), and per
+ * run a Map key → coupling index. */
+function alignCouplings(runs, align) {
+  const order = [];
+  const known = new Set();
+  const maps = runs.map((r) => {
+    const couplings = r.result.couplings || [];
+    const keys = couplingKeys(couplings, align);
+    const map = new Map();
+    keys.forEach((key, k) => {
+      map.set(key, couplings[k].index);
+      if (!known.has(key)) {
+        known.add(key);
+        order.push(key);
+      }
+    });
+    return map;
+  });
+  return { order, maps };
+}
+
+/** Difference to the first run: Δ and % (null where either value is not a number, or % of
+ * zero). Numbers only: a text field that differs has no Δ. */
+export function delta(value, reference) {
+  if (!Number.isFinite(value) || !Number.isFinite(reference)) return null;
+  const d = value - reference;
+  return { d, pct: reference !== 0 ? (100 * d) / Math.abs(reference) : null };
+}
+
+function signed(x, digits) {
+  const text = fmt(Math.abs(x), digits);
+  if (Number(Math.abs(x).toFixed(digits)) === 0) return text;
+  return `${x < 0 ? "−" : "+"}${text}`;
+}
+
 let generation = 0;
 
 export async function mountCompare(root, ids) {
   const gen = ++generation;
   clear(root);
+  delete root.dataset.timeWindow; // set again once this view's plots show their window
   if (ids.length < 2) {
     root.append(
       h(
@@ -150,33 +203,75 @@ export async function mountCompare(root, ids) {
   labels(runs, diffs).forEach((label, k) => {
     runs[k].label = label;
   });
-  const nDevices = Math.max(...runs.map((r) => r.result.couplings.length));
   const worst = servedWorst(runs[0].result).compression;
+  const ref = runs[0];
+  // the first run is the reference of the Δ columns and of the time windows: its window is
+  // the service's (result.figure_window, the rule of the run view and the report)
+  const { window_s: window, opens_on_window: opens } = ref.result.figure_window || {};
+  const end = Math.max(...runs.map((r) => r.result.summary.end_time_s || 0));
+  const align = h(
+    "select",
+    {
+      id: "compare-align",
+      "aria-label": "match couplings by",
+      title:
+        "how the couplings of trains of different lengths are matched: by their number from the front, or by the names of the vehicles they join",
+    },
+    h("option", { value: "position" }, "position from the front"),
+    h("option", { value: "name" }, "vehicle name"),
+  );
   const quantity = h(
     "select",
     { id: "compare-quantity", "aria-label": "quantity" },
     h("option", { value: "force_kn" }, "force [kN]"),
     h("option", { value: "stroke_mm" }, "stroke [mm]"),
   );
-  const device = h(
-    "select",
-    { id: "compare-device", "aria-label": "device" },
-    Array.from({ length: nDevices }, (_, k) =>
-      h("option", { value: k + 1, selected: worst && worst.index === k + 1 }, `device ${k + 1}`),
-    ),
-  );
+  const device = h("select", { id: "compare-device", "aria-label": "device" });
   const elSeries = h("div", { class: "plot", id: "plot-compare-series" });
   const elSpeed = h("div", { class: "plot", id: "plot-compare-speed" });
   const elComp = h("div", { class: "plot", id: "plot-compare-compression" });
   const elTens = h("div", { class: "plot", id: "plot-compare-tension" });
+  const windowBar = h("div", { class: "toolbar", id: "compare-windows" });
 
-  const row = (label, f, { diff, title } = {}) =>
-    h(
+  // Each row: the runs' values, then Δ and % of each further run against the first. `value`
+  // gives the number the Δ is taken of (null: no Δ, e.g. a text field); `text` the cell.
+  const others = runs.slice(1);
+  const deltaHead = (r) => (runs.length > 2 ? ` ${short(r.label, 16)}` : "");
+  const row = (label, { text, value, digits = 1, unit = "", diff, title }) => {
+    const cells = runs.map((r) => h("td", { class: "num" }, text(r)));
+    for (const r of others) {
+      const d = value ? delta(value(r), value(ref)) : null;
+      cells.push(
+        h(
+          "td",
+          { class: "num delta", dataset: { delta: d ? String(d.d) : "" } },
+          d ? signed(d.d, digits) + (unit ? ` ${unit}` : "") : "",
+        ),
+        h(
+          "td",
+          { class: "num delta", dataset: { pct: d && d.pct !== null ? String(d.pct) : "" } },
+          d && d.pct !== null ? `${signed(d.pct, 1)} %` : "",
+        ),
+      );
+    }
+    return h(
       "tr",
       { dataset: diff ? { diff } : {} },
       h("th", { scope: "row", title }, label),
-      runs.map((r) => h("td", { class: "num" }, f(r))),
+      cells,
     );
+  };
+  const number = (x) => (typeof x === "number" && Number.isFinite(x) ? x : null);
+  const summaryRow = (label, key, digits, unit, empty) =>
+    row(label, {
+      text: (r) =>
+        Number.isFinite(r.result.summary[key])
+          ? fmt(r.result.summary[key], digits, unit)
+          : empty || "—",
+      value: (r) => number(r.result.summary[key]),
+      digits,
+      unit,
+    });
   clear(root).append(
     h(
       "section",
@@ -202,42 +297,64 @@ export async function mountCompare(root, ids) {
                   h("a", { href: `#/runs/${encodeURIComponent(r.run.id)}` }, r.label),
                 ),
               ),
+              others.map((r) => [
+                h(
+                  "th",
+                  { class: "delta", title: `${r.label} minus ${ref.label}` },
+                  `Δ${deltaHead(r)}`,
+                ),
+                h(
+                  "th",
+                  { class: "delta", title: `${r.label} against ${ref.label}, in % of it` },
+                  `%${deltaHead(r)}`,
+                ),
+              ]),
             ),
           ),
           h(
             "tbody",
             {},
-            row("stopping distance", (r) =>
-              Number.isFinite(r.result.summary.stopping_distance_m)
-                ? fmt(r.result.summary.stopping_distance_m, 1, "m")
-                : "not stopped",
-            ),
-            row("stopping time", (r) => fmt(r.result.summary.stopping_time_s, 2, "s")),
-            row("simulated time", (r) => fmt(r.result.summary.end_time_s, 2, "s")),
-            row("max deceleration", (r) => fmt(r.result.summary.max_deceleration_m_s2, 2, "m/s²")),
+            summaryRow("stopping distance", "stopping_distance_m", 1, "m", "not stopped"),
+            summaryRow("stopping time", "stopping_time_s", 2, "s"),
+            summaryRow("simulated time", "end_time_s", 2, "s"),
+            summaryRow("max deceleration", "max_deceleration_m_s2", 2, "m/s²"),
             ["compression", "tension"].map((which) =>
-              row(`worst ${which}`, (r) => {
-                const w = servedWorst(r.result)[which];
-                return w ? `${fmt(w.kn, 1, "kN")} (device ${w.index})` : "—";
+              row(`worst ${which}`, {
+                text: (r) => {
+                  const w = servedWorst(r.result)[which];
+                  return w ? `${fmt(w.kn, 1, "kN")} (device ${w.index})` : "—";
+                },
+                value: (r) => {
+                  const w = servedWorst(r.result)[which];
+                  return w ? number(w.kn) : null;
+                },
+                unit: "kN",
               }),
             ),
-            diffs.fields
-              .slice(0, MAX_FIELD_ROWS)
-              .map((d) =>
-                row(d.key, (r) => short(d.values[runs.indexOf(r)], 40), { diff: "field" }),
-              ),
+            diffs.fields.slice(0, MAX_FIELD_ROWS).map((d) =>
+              row(d.key, {
+                text: (r) => short(d.values[runs.indexOf(r)], 40),
+                value: (r) => number(d.values[runs.indexOf(r)]),
+                digits: 3,
+                diff: "field",
+              }),
+            ),
             diffs.vehicleCounts
-              ? row("vehicles", (r) => `${diffs.vehicleCounts[runs.indexOf(r)]}`, { diff: "count" })
+              ? row("vehicles", {
+                  text: (r) => `${diffs.vehicleCounts[runs.indexOf(r)]}`,
+                  value: (r) => diffs.vehicleCounts[runs.indexOf(r)],
+                  digits: 0,
+                  diff: "count",
+                })
               : null,
             diffs.vehicles.slice(0, MAX_VEHICLE_ROWS).map((d) =>
-              row(
-                describePath(parsePath(d.key), null),
-                (r) => short(d.values[runs.indexOf(r)], 40),
-                {
-                  diff: "vehicle",
-                  title: d.key,
-                },
-              ),
+              row(describePath(parsePath(d.key), null), {
+                text: (r) => short(d.values[runs.indexOf(r)], 40),
+                value: (r) => number(d.values[runs.indexOf(r)]),
+                digits: 3,
+                diff: "vehicle",
+                title: d.key,
+              }),
             ),
           ),
         ),
@@ -246,6 +363,12 @@ export async function mountCompare(root, ids) {
       !diffs.fields.length && !diffs.vehicleCounts && !diffs.vehicles.length
         ? h("p", { class: "hint" }, "The trains are identical.")
         : null,
+      h(
+        "div",
+        { class: "toolbar" },
+        h("label", { class: "inline", for: "compare-align" }, "Match couplings by"),
+        align,
+      ),
     ),
     h(
       "div",
@@ -263,35 +386,108 @@ export async function mountCompare(root, ids) {
           h("label", { class: "inline", for: "compare-device" }, "of"),
           device,
         ),
+        windowBar,
         elSeries,
       ),
       h("div", { class: "card plot-card" }, elSpeed),
     ),
   );
-  plotCompareBars(elComp, runs, "compression");
-  plotCompareBars(elTens, runs, "tension");
-  const drawSeries = () => {
+
+  // The couplings as the chosen alignment matches them: the bars are drawn over the keys,
+  // the device chooser lists them, and a run without a key has no bar and no line there.
+  let aligned = alignCouplings(runs, align.value);
+  const drawBars = () => {
+    const view = runs.map((r, k) => ({
+      label: r.label,
+      result: {
+        couplings: aligned.order
+          .filter((key) => aligned.maps[k].has(key))
+          .map((key) => {
+            const index = aligned.maps[k].get(key);
+            const c = r.result.couplings.find((x) => x.index === index);
+            return { ...c, index: align.value === "name" ? key : index };
+          }),
+      },
+    }));
+    plotCompareBars(elComp, view, "compression");
+    plotCompareBars(elTens, view, "tension");
+  };
+  const fillDevices = (keep) => {
+    clear(device);
+    const first = aligned.maps[0];
+    const worstKey = worst ? [...first].find(([, i]) => i === worst.index)?.[0] : null;
+    for (const key of aligned.order)
+      device.append(
+        h("option", { value: key, selected: keep ? key === keep : key === worstKey }, key),
+      );
+  };
+  // the time window shown, kept when the series is redrawn (Plotly.react takes the layout's
+  // autorange otherwise); null: the whole run
+  let range = opens && window ? [0, window] : null;
+  const drawSeries = async () => {
     const q = quantity.value;
-    const index = Number(device.value);
-    plotCompareLines(elSeries, runs, {
-      title: `${q === "force_kn" ? "Force" : "Stroke"} of device ${index}`,
+    const key = device.value;
+    await plotCompareLines(elSeries, runs, {
+      title: `${q === "force_kn" ? "Force" : "Stroke"} of ${key}`,
       ytitle: q === "force_kn" ? "force [kN]" : "stroke [mm]",
       unit: q === "force_kn" ? "kN" : "mm",
       pick: (r) => {
+        const index = aligned.maps[runs.indexOf(r)].get(key);
         const k = (r.series.couplings || r.result.couplings.map((c) => c.index)).indexOf(index);
-        return k >= 0 ? r.series[q][k] : [];
+        return index !== undefined && k >= 0 ? r.series[q][k] : [];
       },
     });
+    if (range) await setTimeRange([elSeries], range);
   };
   quantity.addEventListener("change", drawSeries);
   device.addEventListener("change", drawSeries);
-  drawSeries();
-  plotCompareLines(elSpeed, runs, {
+  align.addEventListener("change", () => {
+    aligned = alignCouplings(runs, align.value);
+    fillDevices(null);
+    drawBars();
+    drawSeries();
+  });
+  fillDevices(null);
+  drawBars();
+  await drawSeries();
+  await plotCompareLines(elSpeed, runs, {
     title: "Speed of the lead vehicle",
     ytitle: "speed [km/h]",
     unit: "km/h",
     pick: (r) => (r.series.speed_kmh || [[]])[0],
   });
+  const link = linkTimeAxes([elSeries, elSpeed], (shown) => {
+    range = shown;
+    root.dataset.timeWindow = shown ? shown.map((x) => Math.round(x)).join("–") : "whole";
+  });
+  // the run view's buttons (runs.js windowButtons): the service's window, twice that, all
+  if (window) {
+    const choices = [
+      [`0–${window} s`, [0, window]],
+      [`0–${2 * window} s`, [0, 2 * window]],
+      ["whole run", null],
+    ].filter(([, r]) => !r || r[1] < end);
+    for (const [label, choice] of choices)
+      windowBar.append(
+        h(
+          "button",
+          {
+            type: "button",
+            class: "ghost",
+            dataset: { window: choice ? choice.join("–") : "whole" },
+            onclick: async () => {
+              delete root.dataset.timeWindow;
+              range = choice;
+              await link.setRange(choice);
+              root.dataset.timeWindow = choice ? choice.join("–") : "whole";
+            },
+          },
+          label,
+        ),
+      );
+  }
+  if (range) await link.setRange(range);
+  root.dataset.timeWindow = range ? range.join("–") : "whole";
   if (runs.some((r) => r.run.status !== "succeeded"))
     toast("Some runs have not succeeded", "error");
 }
