@@ -1,4 +1,4 @@
-"""The `ltdsim` command: simulate, presets, bench, serve."""
+"""The `ltdsim` command: simulate, presets, bench, serve, hash-key."""
 
 from __future__ import annotations
 
@@ -96,6 +96,22 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_hash_key(_args: argparse.Namespace) -> int:
+    """The ``sha256:<hex>`` of the key on standard input, for LTDSIM_API_KEY_HASHES.
+
+    From standard input, not an argument: a key on the command line stays in the shell's
+    history and is visible to every user in the process list. One trailing newline (of
+    ``echo`` or a terminal) is not part of the key."""
+    import hashlib
+
+    key = sys.stdin.buffer.read().removesuffix(b"\n").removesuffix(b"\r")
+    if not key.strip():
+        print("hash-key: no key on standard input", file=sys.stderr)
+        return EXIT_INVALID
+    print("sha256:" + hashlib.sha256(key).hexdigest())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ltdsim", description="Longitudinal dynamic forces in a braking train."
@@ -136,6 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default=None, help="bind address (default from settings: 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="port (default from settings: 8000)")
     p.set_defaults(func=_cmd_serve)
+
+    p = sub.add_parser(
+        "hash-key", help="print the hash of an API key read from stdin, for LTDSIM_API_KEY_HASHES"
+    )
+    p.set_defaults(func=_cmd_hash_key)
     return parser
 
 

@@ -9,8 +9,11 @@ error with its body; ``/docs`` and ``/redoc`` load Swagger UI and ReDoc from the
 from __future__ import annotations
 
 import asyncio
+import base64
 import functools
+import hashlib
 import logging
+import re
 from collections.abc import Iterator
 from contextlib import asynccontextmanager
 from importlib import resources
@@ -24,6 +27,7 @@ from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import __version__, db
 from app.api.deps import get_client
@@ -98,6 +102,81 @@ _EMPTY_SVG = b"data:image/svg+xml,%3Csvg xmlns='http://www.w3.org/2000/svg'/%3E"
 def _offline_redoc_js() -> bytes:
     bundle = (_docs_assets() / "redoc.standalone.js").read_bytes()
     return bundle.replace(_REDOC_CDN_LOGO, _EMPTY_SVG)
+
+
+# ---- security headers (docs/security.md)
+
+# The dashboard and the API: scripts only from files of this origin, no inline script, no
+# eval. Inline styles are allowed: plotly.js sets style attributes and inserts <style>
+# elements as it draws (a style can restyle the page, not run code). Images as data: and
+# blob: URLs are plotly's "download plot" and its textures. Nothing may frame the pages.
+CSP = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data: blob:; font-src 'self' data:; connect-src 'self'; "
+    "object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'"
+)
+# /docs and /redoc: FastAPI's pages start Swagger UI with an inline script, which is
+# allowed by its hash only (`_with_inline_scripts`), not by 'unsafe-inline'; ReDoc's
+# styled components insert <style> elements and its search runs in a blob: worker.
+DOCS_CSP = (
+    "default-src 'self'; script-src 'self'{hashes}; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data: blob:; worker-src 'self' blob:; connect-src 'self'; "
+    "object-src 'none'; base-uri 'none'; frame-ancestors 'none'"
+)
+# A run's HTML report is self-contained: plotly.js and its figures are inline scripts, and
+# it carries what clients posted (train names). Served, it runs sandboxed in an origin of
+# its own, without this origin's storage (the dashboard's API key) or its API; saved and
+# opened as a file it is the same document.
+REPORT_CSP = (
+    "sandbox allow-scripts allow-downloads; default-src 'none'; script-src 'unsafe-inline'; "
+    "style-src 'unsafe-inline'; img-src data: blob:; font-src data:; frame-ancestors 'none'"
+)
+_REPORT_PATH = re.compile(r"^/api/v1/simulations/[^/]+/report$")
+_SECURITY_HEADERS = (
+    (b"x-content-type-options", b"nosniff"),
+    (b"referrer-policy", b"no-referrer"),
+    (b"x-frame-options", b"DENY"),  # frame-ancestors for browsers without CSP 2
+)
+_INLINE_SCRIPT = re.compile(r"<script>(.*?)</script>", re.S)
+
+
+class SecurityHeaders:
+    """Adds the security headers to every response, and the CSP for its path unless the
+    route set one of its own. Plain ASGI: it wraps only ``http.response.start``, so
+    streamed answers (series, NDJSON) stream as before."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path = scope.get("path", "")
+        csp = (REPORT_CSP if _REPORT_PATH.match(path) else CSP).encode()
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers", []))
+                names = {name.lower() for name, _ in headers}
+                headers += [(n, v) for n, v in _SECURITY_HEADERS if n not in names]
+                if b"content-security-policy" not in names:
+                    headers.append((b"content-security-policy", csp))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
+
+
+def _with_inline_scripts(page: HTMLResponse) -> HTMLResponse:
+    """``page`` with DOCS_CSP allowing exactly its own inline scripts, by their SHA-256."""
+    scripts = _INLINE_SCRIPT.findall(bytes(page.body).decode())
+    hashes = "".join(
+        f" 'sha256-{base64.b64encode(hashlib.sha256(s.encode()).digest()).decode()}'"
+        for s in scripts
+    )
+    page.headers["Content-Security-Policy"] = DOCS_CSP.format(hashes=hashes)
+    return page
 
 
 # FastAPI's names for what the spec declares, replaced by the bodies the service sends.
@@ -276,7 +355,7 @@ def openapi_schema(app: FastAPI, settings: Settings) -> dict[str, Any]:
     _json_errors(schema)
     _truthful_422(schema)
     _truthful_limits(schema, settings)
-    _truthful_security(schema, api_keys=bool(settings.api_key_list))
+    _truthful_security(schema, api_keys=settings.needs_api_key)
     for operation in _operations(schema):  # in order of status code, as a reader looks
         operation["responses"] = dict(sorted(operation["responses"].items()))
     return schema
@@ -326,6 +405,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.state.api_prefix = API_PREFIX
     app.state.drain_s = 0.0  # how long the running runs get at shutdown (app.server)
 
+    app.add_middleware(SecurityHeaders)
     if settings.cors_origin_list:
         app.add_middleware(
             CORSMiddleware,
@@ -334,6 +414,13 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
             allow_headers=["*"],
             expose_headers=["Location"],
         )
+
+    @app.exception_handler(Exception)
+    async def _internal_error(request: Request, exc: Exception) -> JSONResponse:
+        # A bug: the traceback goes to the log, never to the client (it would show code,
+        # paths and maybe data of other runs); the client gets a fixed message as JSON.
+        log.error("%s %s: internal error", request.method, request.url.path, exc_info=exc)
+        return JSONResponse(status_code=500, content={"detail": "internal server error"})
 
     @app.exception_handler(ConsistRejected)
     async def _consist_rejected(_request: Request, exc: ConsistRejected) -> JSONResponse:
@@ -393,26 +480,30 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     @app.get("/docs", include_in_schema=False)
     def _swagger_ui(request: Request) -> HTMLResponse:
         root = request.scope.get("root_path", "")
-        return get_swagger_ui_html(
-            openapi_url=f"{root}{app.openapi_url}",
-            title=f"{app.title} - Swagger UI",
-            swagger_js_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui-bundle.js",
-            swagger_css_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui.css",
-            swagger_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
-            oauth2_redirect_url=None,  # no OAuth here: bearer keys only
-            # no badge that sends the spec's URL to validator.swagger.io
-            swagger_ui_parameters={"validatorUrl": None},
+        return _with_inline_scripts(
+            get_swagger_ui_html(
+                openapi_url=f"{root}{app.openapi_url}",
+                title=f"{app.title} - Swagger UI",
+                swagger_js_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui-bundle.js",
+                swagger_css_url=f"{root}{DOCS_ASSETS_URL}/swagger-ui.css",
+                swagger_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+                oauth2_redirect_url=None,  # no OAuth here: bearer keys only
+                # no badge that sends the spec's URL to validator.swagger.io
+                swagger_ui_parameters={"validatorUrl": None},
+            )
         )
 
     @app.get("/redoc", include_in_schema=False)
     def _redoc(request: Request) -> HTMLResponse:
         root = request.scope.get("root_path", "")
-        return get_redoc_html(
-            openapi_url=f"{root}{app.openapi_url}",
-            title=f"{app.title} - ReDoc",
-            redoc_js_url=f"{root}{DOCS_ASSETS_URL}/redoc.standalone.js",
-            redoc_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
-            with_google_fonts=False,
+        return _with_inline_scripts(
+            get_redoc_html(
+                openapi_url=f"{root}{app.openapi_url}",
+                title=f"{app.title} - ReDoc",
+                redoc_js_url=f"{root}{DOCS_ASSETS_URL}/redoc.standalone.js",
+                redoc_favicon_url=f"{root}{DOCS_ASSETS_URL}/favicon.png",
+                with_google_fonts=False,
+            )
         )
 
     @app.get("/vendor/plotly.min.js", include_in_schema=False)

@@ -16,7 +16,8 @@ from app.settings import Settings
 
 bearer = HTTPBearer(
     auto_error=False,
-    description="One of the keys in LTDSIM_API_KEYS. Not needed when that is unset.",
+    description="One of the keys in LTDSIM_API_KEYS (or hashed in LTDSIM_API_KEY_HASHES). "
+    "Not needed when both are unset.",
 )
 
 
@@ -45,10 +46,13 @@ def get_client(
 ) -> str:
     """Who is calling: ``key:<hash>`` with API keys, else ``addr:<ip>``.
 
-    With ``LTDSIM_API_KEYS`` set: 401 without a bearer token, 403 for a wrong one.
+    With ``LTDSIM_API_KEYS`` or ``LTDSIM_API_KEY_HASHES`` set: 401 without a bearer token,
+    403 for a wrong one. The key itself is never logged nor stored: only the first 16 hex
+    digits of its SHA-256 name the client (runs' ``client`` column, the quotas).
     """
     keys = settings.api_key_list
-    if not keys:
+    digests = settings.api_key_digest_list
+    if not keys and not digests:
         return f"addr:{request.client.host if request.client else 'unknown'}"
     if credentials is None:
         raise HTTPException(
@@ -57,10 +61,14 @@ def get_client(
             headers={"WWW-Authenticate": "Bearer"},
         )
     given = credentials.credentials.encode()
-    # compare_digest against every key: the time taken says nothing about which is near.
-    if not any(hmac.compare_digest(given, key.encode()) for key in keys):
+    given_digest = hashlib.sha256(given).digest()
+    # compare_digest against every key and every hash, without stopping at a match: the
+    # time taken says nothing about which key is near, nor which one matched.
+    matches = [hmac.compare_digest(given, key.encode()) for key in keys]
+    matches += [hmac.compare_digest(given_digest, digest) for digest in digests]
+    if not any(matches):
         raise HTTPException(status.HTTP_403_FORBIDDEN, "the API key is not valid for this service")
-    return "key:" + hashlib.sha256(given).hexdigest()[:16]
+    return "key:" + given_digest.hex()[:16]
 
 
 ClientDep = Annotated[str, Depends(get_client)]
