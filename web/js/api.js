@@ -93,6 +93,18 @@ export const api = {
   result: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/result`),
   series: (id, params) =>
     request("GET", `/simulations/${encodeURIComponent(id)}/series`, { params }),
+  // the train library: saved trains with their history of versions
+  trains: (params) => request("GET", "/trains", { params }),
+  train: (id) => request("GET", `/trains/${encodeURIComponent(id)}`),
+  createTrain: (body) => request("POST", "/trains", { body }),
+  saveVersion: (id, body) =>
+    request("POST", `/trains/${encodeURIComponent(id)}/versions`, { body }),
+  versions: (id, params) =>
+    request("GET", `/trains/${encodeURIComponent(id)}/versions`, { params }),
+  version: (id, number) =>
+    request("GET", `/trains/${encodeURIComponent(id)}/versions/${encodeURIComponent(number)}`),
+  patchTrain: (id, body) => request("PATCH", `/trains/${encodeURIComponent(id)}`, { body }),
+  removeTrain: (id) => request("DELETE", `/trains/${encodeURIComponent(id)}`),
 };
 
 export const links = {
