@@ -38,10 +38,17 @@ def serve(host: str | None = None, port: int | None = None) -> None:
         f"ltdsim serving on http://{shown}:{port}/  (API docs: http://{shown}:{port}/docs)",
         flush=True,
     )
-    if settings.api_key_list:
-        log.info("API keys required: %d key(s) from LTDSIM_API_KEYS", len(settings.api_key_list))
+    if settings.needs_api_key:
+        log.info(
+            "API keys required: %d key(s) from LTDSIM_API_KEYS, %d from LTDSIM_API_KEY_HASHES",
+            len(settings.api_key_list),
+            len(settings.api_key_digest_list),
+        )
     else:
-        log.warning("LTDSIM_API_KEYS is unset: the service is open, meant for one local user")
+        log.warning(
+            "LTDSIM_API_KEYS and LTDSIM_API_KEY_HASHES are unset: the service is open, "
+            "meant for one local user"
+        )
     log.info("database: %s", _redact(settings.effective_database_url))
     log.info(
         "executor: %s, %d worker(s), run time limit %g s",

@@ -50,6 +50,9 @@ def test_a_key_given_as_its_hash_is_accepted_and_others_are_not(server: ServerPr
     assert posted.status_code == 202, posted.text
     spec = _get(server, "/openapi.json").json()
     assert "HTTPBearer" in spec["components"]["securitySchemes"]  # declared with hashes only
+    # health (open to all) says the service needs keys, and the start-up log does not
+    # call it open
+    assert httpx.get(server.base_url + "/api/v1/health", timeout=10).json()["auth"] == "api-keys"
 
 
 def test_no_key_is_ever_logged(server: ServerProcess) -> None:

@@ -39,7 +39,7 @@ async def health(request: Request, response: Response) -> dict:
     return {
         "status": "ok" if healthy else "degraded",
         "version": __version__,
-        "auth": "api-keys" if state.settings.api_key_list else "open",
+        "auth": "api-keys" if state.settings.needs_api_key else "open",
         "instance": state.manager.instance_id,
         "database": {"ok": db_ok, "backend": state.db_engine.dialect.name},
         "pool": pool,
