@@ -327,11 +327,15 @@ def test_compare_two_wave_speeds(page, server, api, console, shot):
     # default is the first run's worst compression device
     worst = [api.get(f"/simulations/{run_id}/result").json()["worst"] for run_id in (fast, slow)]
     for which in ("compression", "tension"):
-        cells = page.locator("#compare-table tr", has_text=f"worst {which}").locator("td")
+        # one cell per run; the Δ and % columns against the first run follow them
+        row = page.locator("#compare-table tr", has_text=f"worst {which}")
+        cells = row.locator("td:not(.delta)")
         assert cells.all_inner_texts() == [
             f"{w[which]['kn']:,.1f} kN (device {w[which]['index']})" for w in worst
         ]
-    assert page.locator("#compare-device").input_value() == str(worst[0]["compression"]["index"])
+    # aligned by position from the front (the default), a device is named by its number
+    device = page.locator("#compare-device").input_value()
+    assert device == f"device {worst[0]['compression']['index']}"
     console.assert_clean()
 
 
@@ -738,7 +742,7 @@ def test_compare_dissimilar_trains_summarises_the_vehicles(page, server, api, co
     shot(page, "compare")
 
     table = page.locator("#compare-table")
-    assert table.locator('tr[data-diff="count"] td').all_inner_texts() == ["11", "101"]
+    assert table.locator('tr[data-diff="count"] td:not(.delta)').all_inner_texts() == ["11", "101"]
     assert 0 < table.locator('tr[data-diff="vehicle"]').count() <= 10
     fields = table.locator('tr[data-diff="field"] th').all_inner_texts()
     assert 0 < len(fields) <= 12
