@@ -186,7 +186,7 @@ def _brake_holds(consist: Consist, series: dict[str, np.ndarray]) -> list[dict[s
             f"the brake force of vehicle {k + 1} changes sign once it stands "
             f"({force[k, j]:.1f} kN at {series['t_s'][j]:.2f} s): the brake holds the "
             "standing vehicle against its couplings, it does not drive it (below "
-            f"{BRAKE_REGULARISATION_M_S * 1e3:g} mm/s the brake acts as a stiff viscous "
+            f"{BRAKE_REGULARISATION_M_S * 1e6:g} µm/s the brake acts as a stiff viscous "
             "brake, docs/engine.md)",
             vehicle=int(k) + 1,
             time_s=float(series["t_s"][j]),
