@@ -14,6 +14,12 @@ Runs reach the executor as validated ``engine.Consist`` objects: the route valid
 posted consist once; a stored one (re-queued after a restart, taken over from another
 instance) is validated here, and one the engine no longer accepts fails its run.
 
+The executor's threads only report: a run's progress and its outcome are written by the
+manager's own writer thread (`_write_loop`), in the order they were reported, so the
+thread feeding a pool worker hands it its next run at once instead of waiting for the
+database (storing a finished paper run's 1.9 MB of series took about 10 ms, during which
+its worker sat idle).
+
 Every run that ends gets its outcome stored, whatever the database does meanwhile: an
 outcome that cannot be written because the database is away (restarting, unreachable) is
 kept here and written when it is back (`_STORE_RETRY_S`), so the run is neither lost nor
@@ -27,9 +33,11 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import queue
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,6 +62,8 @@ _PROGRESS_WRITE_S = 0.5
 _PROGRESS_WRITE_STEP = 0.05
 # How often an outcome the database could not take is offered to it again.
 _STORE_RETRY_S = 1.0
+# How long stop() waits for the writer to store what was reported before it.
+_WRITES_FLUSH_S = 30.0
 
 
 def _no_progress(_fraction: float) -> None:
@@ -114,6 +124,12 @@ class RunManager:
         self._stop_heartbeat = threading.Event()
         self._beat_lock = threading.Lock()  # one beat at a time; stop() waits for it
         self._heartbeat: threading.Thread | None = None
+        # progress and outcome writes, reported by the executor's threads (`_write_loop`)
+        self._writes: queue.SimpleQueue[Callable[[], None] | None] = queue.SimpleQueue()
+        self._writer = threading.Thread(
+            target=self._write_loop, name="ltdsim-db-writer", daemon=True
+        )
+        self._writer.start()
 
     def start(self) -> int:
         """Re-queue the runs this instance left unfinished before its restart, and those of
@@ -227,7 +243,11 @@ class RunManager:
         )
         with self._lock:
             self._active.add(run_id)
-        future.add_done_callback(lambda done: self._on_done(run_id, done))
+
+        def hand_over(done: Future[Any]) -> None:  # on the executor's thread: only queue
+            self._writes.put(lambda: self._on_done(run_id, done))
+
+        future.add_done_callback(hand_over)
 
     async def compute_now(self, consist: engine.Consist) -> Any:
         """The executor's output for ``consist``, computed ahead of queued runs and stored
@@ -274,6 +294,7 @@ class RunManager:
                 log.info("drained: %d run(s) still computing are handed back to the queue", left)
             else:
                 log.info("drained: every running run finished")
+        self._flush_writes()  # what ended before the stop is stored, not computed again
         self.stopping = True
         self._stop_heartbeat.set()
         with self._beat_lock:
@@ -289,6 +310,8 @@ class RunManager:
                 len(lost),
                 ", ".join(lost),
             )
+        self._writes.put(None)  # the writer ends after what is queued (dropped: stopping)
+        self._writer.join(timeout=_WRITES_FLUSH_S)
         try:
             with self.sessions() as session:
                 runs.release(session, instance=self.instance_id, token=self.token)
@@ -315,6 +338,11 @@ class RunManager:
                 ):
                     return
             self._last_write[run_id] = (now, fraction)
+        self._writes.put(lambda: self._write_progress(run_id, fraction, starting))
+
+    def _write_progress(self, run_id: str, fraction: float, starting: bool) -> None:
+        if self.stopping:
+            return
         try:
             with self.sessions() as session:
                 runs.mark_progress(session, run_id=run_id, fraction=fraction, starting=starting)
@@ -325,6 +353,22 @@ class RunManager:
                 with self._lock:
                     self._last_write.pop(run_id, None)
             log.warning("progress of run %s not stored: the database is unavailable", run_id)
+
+    # -- the writer thread
+    def _write_loop(self) -> None:
+        """Write what the executor's threads reported, in order, until stop() ends it."""
+        while (write := self._writes.get()) is not None:
+            try:
+                write()
+            except Exception:  # one failed write must not stop the others
+                log.exception("a progress or outcome write failed")
+
+    def _flush_writes(self) -> None:
+        """Wait (up to `_WRITES_FLUSH_S`) until everything reported so far is written."""
+        written = threading.Event()
+        self._writes.put(written.set)
+        if not written.wait(_WRITES_FLUSH_S):
+            log.warning("the database writer is still busy after %g s", _WRITES_FLUSH_S)
 
     def _on_done(self, run_id: str, future: Future[Any]) -> None:
         with self._lock:
