@@ -32,6 +32,16 @@ from engine.steps import (
     S_MAX_DECEL_VEHICLE,
 )
 
+FINDING_CODES = (
+    "past_stroke_limit",
+    "compression_above_limit",
+    "tension_above_limit",
+    "deceleration_above_adhesion",
+    "solid",
+    "brake_holds_at_standstill",
+)
+"""What a finding can say, most severe first (the order of ``summary.plausibility``)."""
+
 
 def device_list(indices: list[int]) -> str:
     """``[3, 42, 43, 44]`` -> ``"devices 3, 42–44"``; one -> ``"device 7"`` (1-based)."""
@@ -212,12 +222,4 @@ def plausibility(
     findings += _admissible(consist, peaks) if peaks.shape[0] else []
     findings += _deceleration(consist, stats)
     findings += _brake_holds(consist, series)
-    order = [
-        "past_stroke_limit",
-        "compression_above_limit",
-        "tension_above_limit",
-        "deceleration_above_adhesion",
-        "solid",
-        "brake_holds_at_standstill",
-    ]
-    return sorted(findings, key=lambda f: order.index(f["code"]))
+    return sorted(findings, key=lambda f: FINDING_CODES.index(f["code"]))

@@ -10,6 +10,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from engine.plausibility import FINDING_CODES
+
 
 class _Doc(BaseModel):
     model_config = ConfigDict(extra="allow")
@@ -41,14 +43,9 @@ class SolverInfo(_Doc):
 class PlausibilityFinding(_Doc):
     """Where a run leaves the physics its model stands for (engine.plausibility)."""
 
-    code: Literal[
-        "past_stroke_limit",
-        "compression_above_limit",
-        "tension_above_limit",
-        "deceleration_above_adhesion",
-        "solid",
-        "brake_holds_at_standstill",
-    ] = Field(description="what was found")
+    code: Literal[FINDING_CODES] = Field(  # type: ignore[valid-type]
+        description="what was found (engine.plausibility.FINDING_CODES, most severe first)"
+    )
     message: str = Field(description="the finding in words, with the reason; also in warnings")
     couplings: list[int] | None = Field(None, description="the couplings concerned (1-based)")
     vehicle: int | None = Field(None, description="the vehicle concerned (1-based)")
