@@ -7,10 +7,11 @@ What it measures (docs/performance.md, "Service throughput"):
 - ``clients`` clients, each with its own API key (so each has its own quota of
   LTDSIM_MAX_CONCURRENT_PER_CLIENT), submit their share of ``runs`` distinct variants of
   the paper preset (initial speed and brake-wave speed differ, so the result cache never
-  answers) all at once, as a script that fans out does: a 429 is retried after its
-  ``Retry-After``. Every accepted run is polled (GET /simulations/{id}) every ``poll_s``
-  until it has finished, and every client reads the list (GET /simulations) every
-  ``poll_s``, as the dashboard's runs table does.
+  answers) all at once, as a script that fans out does: a 429 (or a 503 of a full queue)
+  is retried after its ``Retry-After``. Every accepted run is polled (GET
+  /simulations/{id}) every ``poll_s`` until it has finished, from a random phase, and
+  every client reads the list (GET /simulations) every ``poll_s``, as the dashboard's
+  runs table does.
 - ``readers`` readers download the series (GET /simulations/{id}/series, JSON, 2000
   points) of runs that have succeeded, one every ``poll_s`` each.
 - Figures: runs/s from the first POST to the last run stored (its ``finished_at``) and to
@@ -279,6 +280,7 @@ class Load:
         self.succeeded_ids: list[str] = []
         self.stop = asyncio.Event()
         self.started = (0.0, 0.0)  # the first POST: perf_counter, epoch
+        self.rng = random.Random(20141)  # the phases of the polls
 
     async def _request(self, client: Any, kind: str, method: str, url: str, **kw: Any) -> Any:
         import httpx
@@ -306,27 +308,34 @@ class Load:
             if response.status_code == 202:
                 run_id = response.json()["id"]
                 break
+            wait_s = _retry_after_s(response)
+            if response.status_code == 503 and wait_s is not None:
+                await asyncio.sleep(wait_s)  # the queue is full: counted as a 5xx, retried
+                continue
             if response.status_code != 429:
                 return
             self.too_many += 1
-            wait_s = _retry_after_s(response)
             if wait_s is None:
                 self.too_many_without_retry_after += 1
                 wait_s = 1.0
             await asyncio.sleep(wait_s)
+        # Each run's polls start at a random phase: the runs of a fan-out are accepted
+        # within milliseconds of each other, and polls kept in step would arrive as one
+        # burst every poll_s, which independent clients do not make.
+        await asyncio.sleep(self.rng.uniform(0.0, self.plan.poll_s))
         while True:
-            await asyncio.sleep(self.plan.poll_s)
             response = await self._request(client, "status", "GET", f"{API}/simulations/{run_id}")
-            if response is None or response.status_code != 200:
-                continue
-            status = response.json()["status"]
-            if status in TERMINAL:
-                self.seen_done[index] = (status, time.perf_counter())
-                if status == "succeeded":
-                    self.succeeded_ids.append(run_id)
-                return
+            if response is not None and response.status_code == 200:
+                status = response.json()["status"]
+                if status in TERMINAL:
+                    self.seen_done[index] = (status, time.perf_counter())
+                    if status == "succeeded":
+                        self.succeeded_ids.append(run_id)
+                    return
+            await asyncio.sleep(self.plan.poll_s)
 
     async def _lister(self, client: Any) -> None:
+        await asyncio.sleep(self.rng.uniform(0.0, self.plan.poll_s))
         while not self.stop.is_set():
             await self._request(client, "list", "GET", f"{API}/simulations", params={"limit": 20})
             await self._pause()
