@@ -3,6 +3,7 @@ and runs that survive a stop of the service."""
 
 from __future__ import annotations
 
+import copy
 import threading
 from datetime import timedelta
 
@@ -321,3 +322,18 @@ def test_the_cache_key_changes_with_the_engine_source(monkeypatch) -> None:  # t
     assert storage.content_hash({**consist, "name": "renamed"}) == before
     monkeypatch.setattr(storage, "_engine_version", lambda: "0.1.0+another-engine")
     assert storage.content_hash(consist) != before
+
+
+def test_the_cache_key_is_the_canonical_consist() -> None:
+    """The same train written with 1.0 for 1, or with a default spelled out, is the same
+    physics: it hits the same stored result (issue 15: it missed the cache before)."""
+    from app import storage
+
+    consist = small_consist(3)
+    again = copy.deepcopy(consist)
+    again["vehicles"][0]["mass_t"] = float(again["vehicles"][0]["mass_t"])
+    again.setdefault("solver", {})["rtol"] = 1e-6  # the default, spelled out
+    assert storage.content_hash(again) == storage.content_hash(consist)
+    changed = copy.deepcopy(consist)
+    changed["vehicles"][0]["mass_t"] += 1
+    assert storage.content_hash(changed) != storage.content_hash(consist)
