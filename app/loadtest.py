@@ -433,9 +433,15 @@ def _engine_round(consists: list[dict[str, Any]]) -> tuple[float, float]:
 
 def run_load(plan: LoadPlan) -> Figures:
     """One invocation: the engine, the service under load, the engine again (module doc)."""
+    import engine
+
     tag = uuid.uuid4().hex[:8]
     consists = variants(plan.runs, tag)
     bodies = [json.dumps(consist).encode() for consist in consists]
+    # The kernels compiled (or loaded from the cache) before any clock, as the service's
+    # workers have them before theirs: else the first simulate_many of a fresh source
+    # tree pays for the compilation in each of its workers.
+    engine.warm_up()
     engine_rounds = [_engine_round(consists)]
     keys = [f"load-{tag}-{k}" for k in range(plan.clients + plan.readers)]
     env = {"LTDSIM_API_KEYS": ",".join(keys)}
