@@ -274,6 +274,7 @@ class Load:
         self.latencies: dict[str, list[float]] = {kind: [] for kind in KINDS}
         self.statuses: Counter[str] = Counter()
         self.transport_errors = 0
+        self.transport_error_kinds: Counter[str] = Counter()
         self.too_many = 0
         self.too_many_without_retry_after = 0
         self.seen_done: dict[int, tuple[str, float]] = {}  # run index -> (status, when seen)
@@ -288,8 +289,9 @@ class Load:
         start = time.perf_counter()
         try:
             response = await client.request(method, url, **kw)
-        except httpx.TransportError:
+        except httpx.TransportError as exc:
             self.transport_errors += 1
+            self.transport_error_kinds[f"{kind} {type(exc).__name__}"] += 1
             return None
         self.latencies[kind].append(time.perf_counter() - start)
         self.statuses[f"{kind} {response.status_code}"] += 1
@@ -360,7 +362,11 @@ class Load:
                 base_url=self.base_url,
                 headers={"Authorization": f"Bearer {key}"},
                 timeout=60.0,
-                limits=httpx.Limits(max_connections=200, max_keepalive_connections=200),
+                # idle connections dropped before uvicorn's keep-alive (5 s) ends them: at
+                # the same 5 s, a request could leave on a connection the server was closing
+                limits=httpx.Limits(
+                    max_connections=200, max_keepalive_connections=200, keepalive_expiry=2.0
+                ),
             )
             for key in self.keys
         ]
@@ -519,7 +525,8 @@ def run_load(plan: LoadPlan) -> Figures:
         missing=[name for name in names if name not in by_name],
         cpu_ms_per_run={name: seconds / plan.runs * 1e3 for name, seconds in cpu.items()},
         # what the server logged as wrong: the first place to look when a run went astray
-        notes=log_problems[:40],
+        notes=[f"transport error: {k} x{n}" for k, n in load.transport_error_kinds.items()]
+        + log_problems[:40],
     )
     per_run = figures.cpu_ms_per_run
     service_ms = per_run["server process"] + per_run["service workers"]
@@ -570,7 +577,7 @@ def format_figures(f: Figures) -> str:
         "answers: " + ", ".join(f"{k}: {n}" for k, n in f.statuses.items()),
     ]
     lines += [f"problem: {item}" for item in f.failed + f.duplicates + f.missing][:20]
-    lines += [f"server log: {note}" for note in f.notes]
+    lines += [f"note: {note}" for note in f.notes]
     lines.append("ok" if f.ok else "FAILED: 5xx, transport errors, or runs not completed once")
     return "\n".join(lines)
 
