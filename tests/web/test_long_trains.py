@@ -335,12 +335,14 @@ MEASURE_WINDOWS = """async () => {
 }"""
 
 
-@pytest.mark.skipif(not os.environ.get("LTDSIM_MEASURE"), reason="set LTDSIM_MEASURE=1")
+# a measurement, not a check: deselected by default (pyproject addopts); run it with
+# `-m measure`; house rule: speed is measured and printed, never asserted
+@pytest.mark.measure
 def test_measure_freight_100(browser, server, api, capsys):
     """Prints the medians of N runs (LTDSIM_MEASURE=N, at least 3): freight-100 from the
     page seeing the run succeed (and from the run's finished_at) to the last figure drawn,
     a time-window change until the last plot has redrawn, the report's size and time."""
-    runs = max(3, int(os.environ["LTDSIM_MEASURE"]))
+    runs = max(3, int(os.environ.get("LTDSIM_MEASURE", "3")))
     render, from_end, windows, report_mb, report_s = [], [], [], [], []
     for k in range(runs):
         context = browser.new_context(viewport={"width": 1280, "height": 800})
