@@ -15,6 +15,7 @@ from sqlalchemy import delete, func, or_, select, text, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer, object_session
 
+import engine
 from app.models import UNFINISHED, Instance, Run, utcnow
 from app.storage import SERIES_FORMAT, content_hash, decode_series, encode_series
 
@@ -30,10 +31,12 @@ def create_run(
     client: str | None,
     reuse: bool = True,
     owner: str | None = None,
+    validated: engine.Consist | None = None,
 ) -> Run:
     """Store a new run; with ``reuse``, copy the result of an identical succeeded run.
-    ``owner`` is the instance that will hand it to its workers (see `claim_unfinished`)."""
-    digest = content_hash(consist)
+    ``owner`` is the instance that will hand it to its workers (see `claim_unfinished`);
+    ``validated``, the consist as the caller validated it, spares validating it again."""
+    digest = content_hash(validated if validated is not None else consist)
     name = str(consist.get("name") or "unnamed train")[:200]
     run = Run(
         id=new_run_id(),

@@ -234,7 +234,12 @@ def create_simulation(
         if queued >= settings.max_queued:
             raise QueueFull(settings.max_queued)
         run = runs.create_run(
-            session, consist=data, client=client, reuse=reuse, owner=manager.instance_id
+            session,
+            consist=data,
+            client=client,
+            reuse=reuse,
+            owner=manager.instance_id,
+            validated=consist,
         )
     if run.status == "queued":
         manager.submit(run.id, consist)

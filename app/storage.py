@@ -14,6 +14,7 @@ the same format name.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import io
@@ -22,11 +23,10 @@ from importlib import metadata
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
+import engine
 from engine.jit_cache import source_digest
 from engine.result import COUPLING_SERIES, VEHICLE_SERIES
-from engine.schema import ConsistModel
 
 SERIES_FORMAT = "npz-v1"
 # the series' layout is the engine's (engine.result); storage keeps it under these names
@@ -48,27 +48,26 @@ def _engine_version() -> str:
     return f"{version}+{source_digest()}"
 
 
-def content_hash(consist: dict[str, Any]) -> str:
-    """SHA-256 of the canonical consist JSON and the engine version (with its source digest).
+def content_hash(consist: dict[str, Any] | engine.Consist) -> str:
+    """SHA-256 of the canonical consist and the engine version (with its source digest).
 
-    The train's top-level ``name`` is left out: it labels the run but does not change
-    the physics, so a renamed copy of a consist reuses the stored result. The consist is
-    hashed as the engine's model reads it (defaults filled in, numbers of float fields as
-    floats), so the same train written with ``1.0`` for ``1`` or with a default spelled
-    out hits the same result.
+    Canonical is the consist as the solver reads it, the engine's SI dataclasses: defaults
+    filled in, 1 and 1.0 alike, units converted. So the same train written with ``1.0``
+    for ``1`` or with a default spelled out hits the same result. The train's top-level
+    ``name`` is left out: it labels the run but does not change the physics, so a renamed
+    copy reuses the stored result. The service passes the consist it validated already;
+    JSON is validated here (a consist no engine version reads is hashed as given).
     """
-    physics = {key: value for key, value in _canonical(consist).items() if key != "name"}
-    canonical = json.dumps(physics, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    if not isinstance(consist, engine.Consist):
+        try:
+            consist = engine.parse_consist(consist)
+        except engine.ConsistError:
+            physics = {key: value for key, value in consist.items() if key != "name"}
+            text = json.dumps(physics, sort_keys=True, separators=(",", ":"), allow_nan=False)
+            return hashlib.sha256(f"ltdsim {_engine_version()}\n{text}".encode()).hexdigest()
+    # frozen dataclasses of floats, strings, tuples and dicts: repr is exact and stable
+    canonical = repr(dataclasses.replace(consist, name=""))
     return hashlib.sha256(f"ltdsim {_engine_version()}\n{canonical}".encode()).hexdigest()
-
-
-def _canonical(consist: dict[str, Any]) -> dict[str, Any]:
-    """The consist as engine.schema's model dumps it; as given if it does not validate
-    (only a stored consist of an older engine can: the service validates what it stores)."""
-    try:
-        return ConsistModel.model_validate(consist).model_dump(mode="json")
-    except ValidationError:
-        return consist
 
 
 def encode_series(series: dict[str, Any]) -> bytes:

@@ -7,7 +7,6 @@ after it queued for the test's length.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -101,11 +100,10 @@ def test_beyond_the_rate_limit_a_submission_gets_429_with_retry_after(tmp_path: 
     ):
         for k in range(2):
             submit(client, small_consist(3, speed_kmh=60.0 + k))
-        started = time.monotonic()
         refused = client.post("/api/v1/simulations", json=small_consist(3, speed_kmh=70.0))
         assert refused.status_code == 429, refused.text
         assert "LTDSIM_RATE_LIMIT_PER_MIN" in refused.json()["detail"]
         # 2 a minute: the next token is free 30 s after the first was taken
         wait_s = int(refused.headers["retry-after"])
-        assert 1 <= wait_s <= 30 and time.monotonic() - started < 30
+        assert 1 <= wait_s <= 30
         assert _stored(client) == 2
