@@ -148,7 +148,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       ),
       h(
         "div",
-        { class: "table-scroll" },
+        { class: "table-scroll runs" },
         h(
           "table",
           { class: "grid runs", id: "runs-table" },
