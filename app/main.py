@@ -31,7 +31,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import __version__, db
 from app.api.deps import get_client
-from app.api.routes import health, presets, schemas, simulations, trains
+from app.api.routes import exports, health, presets, schemas, simulations, trains
 from app.consist_input import ConsistRejected, as_detail
 from app.jobs.executor import Executor
 from app.jobs.factory import make_executor
@@ -467,6 +467,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     api.include_router(schemas.router, dependencies=protected)
     api.include_router(trains.router, dependencies=protected)
     api.include_router(simulations.router)  # each route takes the client dependency itself
+    api.include_router(exports.router)
     app.include_router(api)
 
     plotly_js = _plotly_js()

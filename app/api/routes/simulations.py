@@ -5,16 +5,15 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
-from fastapi.responses import HTMLResponse, StreamingResponse
+from fastapi.responses import HTMLResponse
 from starlette.concurrency import run_in_threadpool
 
 from app import runs, service
-from app import series as series_view
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
 from app.consist_input import decode_json, read_body
 from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
-from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic, SeriesPublic
+from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic
 from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
 from app.schemas.runs import ValidationReport, run_public
 
@@ -265,76 +264,6 @@ def get_simulation_result(
     run = _run_or_404(session, run_id)
     _succeeded_or_409(run)
     return service.stored_result(run=run, series=series)
-
-
-@router.get(
-    "/simulations/{run_id}/series",
-    response_model=SeriesPublic,
-    response_model_exclude_none=True,
-    responses={
-        200: {
-            "content": {"text/csv": {"schema": {"type": "string"}}},
-            "description": "JSON, or CSV with format=csv",
-        },
-        **_NOT_FOUND,
-        409: error("the run has not succeeded (yet), or has no stored series"),
-        422: invalid("a query parameter is invalid, e.g. a coupling the train does not have"),
-    },
-)
-def get_simulation_series(
-    run_id: str,
-    session: SessionDep,
-    _client: ClientDep,
-    quantities: Annotated[
-        str | None,
-        Query(
-            description="comma-separated: stroke_mm, force_kn, speed_kmh, brake_force_kn, cylinder_fraction (default all)"
-        ),
-    ] = None,
-    couplings: Annotated[
-        str | None, Query(description="coupling numbers, e.g. 1,2,5-7 (default all)")
-    ] = None,
-    vehicles: Annotated[
-        str | None, Query(description="vehicle numbers, e.g. 1,11 (default all)")
-    ] = None,
-    max_points: Annotated[
-        int | None,
-        Query(
-            ge=0,
-            le=1_000_000,
-            description="down-sample to about this many samples keeping every "
-            "min and max (JSON default 2000, CSV default all; 0: all)",
-        ),
-    ] = None,
-    format: Annotated[str, Query(pattern="^(json|csv)$", description="json or csv")] = "json",
-) -> Any:
-    """Time series of a succeeded run, selected and down-sampled without losing a peak."""
-    run = _run_or_404(session, run_id)
-    _succeeded_or_409(run)
-    if max_points is None:
-        max_points = 2000 if format == "json" else 0
-    try:
-        selection = service.series_selection(
-            run=run,
-            quantities=quantities,
-            couplings=couplings,
-            vehicles=vehicles,
-            max_points=max_points,
-        )
-    except service.NoSeries as exc:
-        raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
-    except series_view.SelectionError as exc:
-        raise HTTPException(
-            status.HTTP_422_UNPROCESSABLE_CONTENT,
-            [{"loc": ["query", exc.param], "path": exc.param, "msg": str(exc)}],
-        ) from None
-    if format == "csv":
-        return StreamingResponse(
-            series_view.iter_csv(selection),
-            media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="ltdsim-{run.id}.csv"'},
-        )
-    return series_view.to_json(selection)
 
 
 @router.get(
