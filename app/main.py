@@ -168,6 +168,14 @@ class SecurityHeaders:
         await self.app(scope, receive, send_with_headers)
 
 
+class _FastAPI(FastAPI):
+    """FastAPI with SecurityHeaders outside Starlette's ServerErrorMiddleware, which
+    ``add_middleware`` cannot reach: the 500 of an internal error carries the headers too."""
+
+    def build_middleware_stack(self) -> ASGIApp:
+        return SecurityHeaders(super().build_middleware_stack())
+
+
 def _with_inline_scripts(page: HTMLResponse) -> HTMLResponse:
     """``page`` with DOCS_CSP allowing exactly its own inline scripts, by their SHA-256."""
     scripts = _INLINE_SCRIPT.findall(bytes(page.body).decode())
@@ -389,7 +397,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
             await asyncio.to_thread(manager.stop, drain_s=app.state.drain_s)
             engine.dispose()
 
-    app = FastAPI(
+    app = _FastAPI(
         title="ltdsim",
         version=__version__,
         summary="Longitudinal dynamic forces in a braking train",
@@ -405,7 +413,6 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     app.state.api_prefix = API_PREFIX
     app.state.drain_s = 0.0  # how long the running runs get at shutdown (app.server)
 
-    app.add_middleware(SecurityHeaders)
     if settings.cors_origin_list:
         app.add_middleware(
             CORSMiddleware,

@@ -98,6 +98,10 @@ def test_an_internal_error_answers_500_without_a_traceback(tmp_path: Path) -> No
     assert answer.status_code == 500
     assert answer.json() == {"detail": "internal server error"}
     assert "Traceback" not in answer.text and "secret" not in answer.text
+    # Starlette answers it from its outermost middleware: the security headers reach it too
+    assert answer.headers["content-security-policy"] == CSP
+    assert answer.headers["x-content-type-options"] == "nosniff"
+    assert answer.headers["x-frame-options"] == "DENY"
 
 
 def test_hash_key_prints_the_hash_of_the_key_on_stdin(
