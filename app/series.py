@@ -128,9 +128,20 @@ def select(
     couplings: str | None,
     vehicles: str | None,
     max_points: int | None,
+    from_s: float | None = None,
+    to_s: float | None = None,
 ) -> dict[str, object]:
-    """The selected rows, down-sampled to about ``max_points`` samples (None or 0: all)."""
-    t_s = series["t_s"]
+    """The selected rows, down-sampled to about ``max_points`` samples (None or 0: all).
+
+    ``from_s``/``to_s`` [s] keep only the samples with from_s <= t <= to_s (either may be
+    left out); the down-sampling then works within that window, so a zoomed plot gets its
+    window at full resolution with every peak inside it. A window that holds no sample
+    (e.g. past the end of the run) gives an empty selection, not an error: a plot panned
+    beyond the run simply has nothing to draw. from_s > to_s is an error naming ``to_s``.
+    """
+    t_all = series["t_s"]
+    window = _window(t_all, from_s=from_s, to_s=to_s)
+    t_s = t_all[window]
     n_couplings = series["stroke_mm"].shape[0] if "stroke_mm" in series else 0
     n_vehicles = series["speed_kmh"].shape[0] if "speed_kmh" in series else 0
     if quantities is None or quantities.strip() == "":
@@ -150,8 +161,9 @@ def select(
     selected: dict[str, np.ndarray] = {}
     for quantity in wanted:
         numbers = coupling_numbers if quantity in COUPLING_QUANTITIES else vehicle_numbers
-        data = np.asarray(series[quantity]).reshape(-1, len(t_s))
-        selected[quantity] = data[[n - 1 for n in numbers]] if numbers else data[:0]
+        data = np.asarray(series[quantity]).reshape(-1, len(t_all))
+        rows = data[[n - 1 for n in numbers]] if numbers else data[:0]
+        selected[quantity] = rows[:, window]
     samples = len(t_s)
     if max_points and samples > max_points:
         stacked = (
@@ -172,6 +184,20 @@ def select(
         downsampled=len(indices) < samples,
     )
     return out
+
+
+def _window(t_s: np.ndarray, *, from_s: float | None, to_s: float | None) -> slice:
+    """The samples of the increasing times ``t_s`` [s] within [from_s, to_s], as a slice."""
+    for param, value in (("from_s", from_s), ("to_s", to_s)):
+        if value is not None and not np.isfinite(value):
+            raise SelectionError(param, f"{param}: must be a finite number of seconds")
+    if from_s is not None and to_s is not None and from_s >= to_s:
+        raise SelectionError(
+            "to_s", f"to_s: must be greater than from_s ({to_s:g} s is not after {from_s:g} s)"
+        )
+    start = 0 if from_s is None else int(np.searchsorted(t_s, from_s, side="left"))
+    stop = len(t_s) if to_s is None else int(np.searchsorted(t_s, to_s, side="right"))
+    return slice(start, max(start, stop))
 
 
 def to_json(selection: dict[str, object]) -> dict[str, object]:

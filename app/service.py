@@ -294,14 +294,23 @@ def series_selection(
     couplings: str | None,
     vehicles: str | None,
     max_points: int | None,
+    from_s: float | None = None,
+    to_s: float | None = None,
 ) -> dict[str, Any]:
-    """The stored series of a succeeded run, selected and down-sampled without losing a
-    peak (app.series); raises NoSeries, or series.SelectionError naming the parameter."""
+    """The stored series of a succeeded run, selected, cut to [from_s, to_s] [s] and
+    down-sampled there without losing a peak (app.series); raises NoSeries, or
+    series.SelectionError naming the parameter."""
     stored = runs.run_series(run)
     if not stored:
         raise NoSeries(run.id)
     return series_view.select(
-        stored, quantities=quantities, couplings=couplings, vehicles=vehicles, max_points=max_points
+        stored,
+        quantities=quantities,
+        couplings=couplings,
+        vehicles=vehicles,
+        max_points=max_points,
+        from_s=from_s,
+        to_s=to_s,
     )
 
 

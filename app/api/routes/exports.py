@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, status
@@ -15,6 +16,14 @@ from app.schemas import SeriesPublic
 from app.schemas.errors import error, invalid
 
 router = APIRouter(tags=["simulations"])
+
+
+class SeriesFormat(StrEnum):
+    """The media of a series download; an enum so a wrong value is answered with the
+    allowed ones ("Input should be 'json' or 'csv'") and OpenAPI lists them."""
+
+    json = "json"
+    csv = "csv"
 
 
 @router.get(
@@ -56,13 +65,25 @@ def get_simulation_series(
             "min and max (JSON default 2000, CSV default all; 0: all)",
         ),
     ] = None,
-    format: Annotated[str, Query(pattern="^(json|csv)$", description="json or csv")] = "json",
+    from_s: Annotated[
+        float | None,
+        Query(description="keep samples at or after this time [s] (default: the start)"),
+    ] = None,
+    to_s: Annotated[
+        float | None,
+        Query(
+            description="keep samples at or before this time [s] (default: the end); "
+            "must be greater than from_s. max_points applies within [from_s, to_s]; a window "
+            "outside the run answers an empty selection"
+        ),
+    ] = None,
+    format: Annotated[SeriesFormat, Query(description="json or csv")] = SeriesFormat.json,
 ) -> Any:
     """Time series of a succeeded run, selected and down-sampled without losing a peak."""
     run = _run_or_404(session, run_id)
     _succeeded_or_409(run)
     if max_points is None:
-        max_points = 2000 if format == "json" else 0
+        max_points = 2000 if format is SeriesFormat.json else 0
     try:
         selection = service.series_selection(
             run=run,
@@ -70,6 +91,8 @@ def get_simulation_series(
             couplings=couplings,
             vehicles=vehicles,
             max_points=max_points,
+            from_s=from_s,
+            to_s=to_s,
         )
     except service.NoSeries as exc:
         raise HTTPException(status.HTTP_409_CONFLICT, str(exc)) from None
@@ -78,7 +101,7 @@ def get_simulation_series(
             status.HTTP_422_UNPROCESSABLE_CONTENT,
             [{"loc": ["query", exc.param], "path": exc.param, "msg": str(exc)}],
         ) from None
-    if format == "csv":
+    if format is SeriesFormat.csv:
         return StreamingResponse(
             series_view.iter_csv(selection),
             media_type="text/csv",
