@@ -40,6 +40,7 @@ from app.schemas import ConsistModel, ResultModel
 from app.schemas.errors import ErrorMessage
 from app.schemas.runs import ValidationProblem
 from app.settings import Settings
+from app.trains import seed_builtin_templates
 
 log = logging.getLogger("ltdsim.service")
 
@@ -386,6 +387,10 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         app.state.db_engine = engine
         app.state.sessions = manager.sessions
         app.state.manager = manager
+        with manager.sessions() as session:
+            seeded = seed_builtin_templates(session, settings=settings)
+        if seeded:
+            log.info("built-in vehicle templates stored: %s", ", ".join(seeded))
         requeued = manager.start()
         if requeued:
             log.info("%d run(s) resumed after the restart", requeued)

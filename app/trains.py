@@ -16,6 +16,7 @@ PostgreSQL, the single writer on SQLite) and a save that names the version it st
 
 from __future__ import annotations
 
+import copy
 import unicodedata
 import uuid
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from typing import Any, Literal, TypeVar
 from pydantic import BaseModel, ValidationError
 from pydantic_core import PydanticCustomError
 from sqlalchemy import delete, func, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
 from app.consist_input import ConsistRejected, issue
@@ -31,6 +33,7 @@ from app.models import Train, TrainTag, TrainVersion, utcnow
 from app.schemas.trains import NAME_MAX, TrainCreate, TrainPatch, VersionCreate, storable
 from app.service import consist_for_queue
 from app.settings import Settings
+from engine import presets
 
 Sort = Literal["updated", "name"]
 M = TypeVar("M", bound=BaseModel)
@@ -196,33 +199,7 @@ def _findable(*texts: str) -> bool:
 
 def create_train(session: Session, *, new: NewTrain) -> TrainEntry:
     """Store a train and its version 1."""
-    body, now = new.body, utcnow()
-    name = body.name or ""  # read_new_train has put the consist's name here if it was absent
-    train = Train(
-        id=new_train_id(),
-        kind=body.kind,
-        name=name,
-        description=body.description,
-        search_text=_search_text(name, body.description),
-        latest_version=1,
-        created_at=now,
-        updated_at=now,
-    )
-    version = TrainVersion(
-        train_id=train.id,
-        number=1,
-        consist=body.consist,
-        vehicles=new.vehicles,
-        message=body.message or None,
-        created_at=now,
-    )
-    tags = _unique_tags(body.tags)
-    session.add(train)
-    session.flush()  # the train before the rows that refer to it
-    session.add(version)
-    session.add_all(TrainTag(train_id=train.id, key=k, tag=t) for k, t in tags.items())
-    session.commit()
-    return TrainEntry(train, list(tags.values()), version)
+    return _store(session, train_id=new_train_id(), new=new)
 
 
 def get_train(session: Session, *, train_id: str) -> TrainEntry | None:
@@ -406,3 +383,146 @@ def delete_train(session: Session, *, train_id: str) -> bool:
     deleted = session.execute(delete(Train).where(Train.id == train_id)).rowcount
     session.commit()
     return bool(deleted)
+
+
+# ---- built-in vehicle templates (seeded at start-up)
+
+# No shipped train has an empty wagon. Its tare mass is an assumption of this service, said in
+# the template's description: four-axle freight wagons weigh about 20 to 30 t empty (a
+# container flat about 20 t, an open or a covered wagon 24 to 28 t); 25 t is the middle.
+# The brake keeps the loaded wagon's adhesion coefficient: B_max = mu*m*g (MODEL.md §3,
+# paper eq. 4) scales with the mass, as an empty/loaded change-over brake does.
+EMPTY_WAGON_TARE_T = 25.0
+BUILTIN_TAG = "built-in"
+
+
+@dataclass(frozen=True)
+class BuiltinTemplate:
+    """A template made from a preset's first vehicle of ``kind``; ``change`` alters it."""
+
+    id: str
+    name: str
+    preset: str
+    kind: str
+    description: str
+    change: dict[str, Any] | None = None
+
+
+BUILTIN_TEMPLATES = (
+    BuiltinTemplate(
+        "loaded-wagon",
+        "loaded wagon",
+        "freight-100",
+        "wagon",
+        "a wagon of the freight-100 preset, as it is there",
+    ),
+    BuiltinTemplate(
+        "empty-wagon",
+        "empty wagon",
+        "freight-100",
+        "wagon",
+        f"the loaded wagon of the freight-100 preset at {EMPTY_WAGON_TARE_T:g} t, an assumption "
+        "of the service: four-axle freight wagons weigh about 20 to 30 t empty; the brake keeps "
+        "its adhesion coefficient, so its force scales with the mass",
+        {"name": "empty wagon 1", "mass_t": EMPTY_WAGON_TARE_T},
+    ),
+    BuiltinTemplate(
+        "locomotive",
+        "locomotive (paper)",
+        "paper",
+        "locomotive",
+        "the locomotive of the paper preset (the seed paper's train)",
+    ),
+    BuiltinTemplate(
+        "freight-locomotive",
+        "freight locomotive",
+        "freight-100",
+        "locomotive",
+        "the locomotive of the freight-100 preset",
+    ),
+    BuiltinTemplate(
+        "coach", "coach (paper)", "paper", "coach", "a coach of the paper preset, as it is there"
+    ),
+)
+
+
+def template_consist(preset: dict[str, Any], vehicles: list[dict[str, Any]], name: str) -> dict:
+    """A consist of ``vehicles`` with the rest of ``preset`` (devices, fill curves, scenario):
+    what a template stores, since the engine validates a vehicle only inside a consist. The
+    preset's coupling overrides are dropped (they name couplings of its own train)."""
+    consist = copy.deepcopy(preset)
+    consist["name"] = name
+    consist["vehicles"] = copy.deepcopy(vehicles)
+    consist.setdefault("couplings", {})["overrides"] = []
+    consist.setdefault("brake_system", {})["valve_vehicle"] = 1
+    return consist
+
+
+def builtin_template_consist(template: BuiltinTemplate) -> dict[str, Any]:
+    """The consist of a built-in template, built from its preset (never retyped)."""
+    preset = presets.load(template.preset)
+    vehicle = next(v for v in preset["vehicles"] if v.get("kind") == template.kind)
+    return template_consist(preset, [{**vehicle, **(template.change or {})}], template.name)
+
+
+def seed_builtin_templates(session: Session, *, settings: Settings) -> list[str]:
+    """Store the built-in templates that are missing (by their fixed ids); the ids stored.
+
+    Idempotent: a template already there, edited or not, is left as it is; one deleted is
+    stored again at the next start. Two instances starting together may both try: the
+    primary key keeps one, the other's insert is rolled back and skipped.
+    """
+    stored = []
+    for template in BUILTIN_TEMPLATES:
+        if session.get(Train, template.id) is not None:
+            continue
+        new = read_new_train(
+            {
+                "consist": builtin_template_consist(template),
+                "name": template.name,
+                "description": template.description,
+                "tags": [BUILTIN_TAG, template.kind],
+                "kind": "template",
+                "message": f"built-in, from the {template.preset} preset",
+            },
+            settings=settings,
+        )
+        try:
+            _store(session, train_id=template.id, new=new)
+        except IntegrityError:
+            session.rollback()  # another instance stored it meanwhile
+            continue
+        stored.append(template.id)
+    return stored
+
+
+def _store(session: Session, *, train_id: str, new: NewTrain) -> TrainEntry:
+    """Store a train as ``train_id`` and its version 1 (create_train; the built-ins' fixed
+    ids)."""
+    body, now = new.body, utcnow()
+    name = body.name or ""  # read_new_train has put the consist's name here if it was absent
+    train = Train(
+        id=train_id,
+        kind=body.kind,
+        name=name,
+        description=body.description,
+        search_text=_search_text(name, body.description),
+        latest_version=1,
+        created_at=now,
+        updated_at=now,
+    )
+    version = TrainVersion(
+        train_id=train.id,
+        number=1,
+        consist=body.consist,
+        vehicles=new.vehicles,
+        message=body.message or None,
+        created_at=now,
+    )
+    tags = _unique_tags(body.tags)
+    session.add(train)
+    session.flush()  # the train before the rows that refer to it
+    session.add(version)
+    session.add_all(TrainTag(train_id=train.id, key=k, tag=t) for k, t in tags.items())
+    session.commit()
+    return TrainEntry(train, list(tags.values()), version)
