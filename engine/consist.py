@@ -50,14 +50,46 @@ class DeviceLaw:
 
 
 @dataclass(frozen=True)
+class GearCurve:
+    """The characteristic of ONE friction draft gear (SPEC §4.2), linear between points.
+
+    deflection_m : (k,) [m], strictly increasing from 0
+    loading_n, unloading_n : (k,) [N], the branches closing and reopening (unloading <= loading)
+    """
+
+    deflection_m: tuple[float, ...]
+    loading_n: tuple[float, ...]
+    unloading_n: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class GearConnection:
+    """The tabulated gear law of a connection (SPEC §4): `in_series` gears (each carries the
+    full force and takes 1/in_series of the travel beyond the slack), the transitional
+    stiffness inside the loop and the lock-up stiffness past the last point [N/m], both of
+    the whole connection."""
+
+    draft: GearCurve
+    buff: GearCurve
+    in_series: int
+    transitional_stiffness_n_per_m: float
+    lockup_stiffness_n_per_m: float
+
+
+@dataclass(frozen=True)
 class Coupling:
-    """Coupling i joins vehicle i and i+1 (1-based `index`)."""
+    """Coupling i joins vehicle i and i+1 (1-based `index`).
+
+    `law` is ``"spring_friction"`` (`buffer` and `draw_gear`, MODEL.md §2) or
+    ``"gear_table"`` (`gear`, SPEC §4); the fields of the other law are None."""
 
     index: int
-    buffer: DeviceLaw
-    draw_gear: DeviceLaw
+    buffer: DeviceLaw | None
+    draw_gear: DeviceLaw | None
     friction_scale_s_per_m: float
     slack_m: float
+    law: str = "spring_friction"
+    gear: GearConnection | None = None
 
 
 @dataclass(frozen=True)
@@ -240,13 +272,35 @@ def _device(law: schema.DeviceLaw) -> DeviceLaw:
     )
 
 
-def _coupling(index: int, c: schema.CouplingDefault) -> Coupling:
+def _gear_curve(curve: schema.GearCurve) -> GearCurve:
+    return GearCurve(
+        deflection_m=tuple(row[0] / 1000.0 for row in curve.table),
+        loading_n=tuple(row[1] * 1000.0 for row in curve.table),
+        unloading_n=tuple(row[2] * 1000.0 for row in curve.table),
+    )
+
+
+def _coupling(
+    index: int, c: schema.CouplingDefault, curves: dict[str, schema.GearCurve]
+) -> Coupling:
+    spring = c.law == "spring_friction"
+    gear = None
+    if not spring:
+        gear = GearConnection(
+            draft=_gear_curve(curves[c.gear.draft]),
+            buff=_gear_curve(curves[c.gear.buff]),
+            in_series=c.gear.in_series,
+            transitional_stiffness_n_per_m=c.gear.transitional_stiffness_n_per_m,
+            lockup_stiffness_n_per_m=c.gear.lockup_stiffness_n_per_m,
+        )
     return Coupling(
         index=index,
-        buffer=_device(c.buffer),
-        draw_gear=_device(c.draw_gear),
+        buffer=_device(c.buffer) if spring else None,
+        draw_gear=_device(c.draw_gear) if spring else None,
         friction_scale_s_per_m=c.friction_scale_s_per_m,
         slack_m=c.slack_mm / 1000.0,
+        law=c.law,
+        gear=gear,
     )
 
 
@@ -255,14 +309,16 @@ def _couplings(model: ConsistModel) -> tuple[Coupling, ...]:
     if n < 2:
         return ()
     default = model.couplings.default
-    base = _coupling(0, default)
+    curves = model.couplings.gear_curves
+    base = _coupling(0, default, curves)
     overrides = {o.index: o for o in model.couplings.overrides}
-    default_json = default.model_dump()
+    default_json = default.model_dump(exclude_none=True)  # absent: the law not in use
     out = []
     for index in range(1, n):
         if index in overrides:
             merged = overrides[index].merged_over(default_json)
-            out.append(_coupling(index, schema.CouplingDefault.model_validate(merged)))
+            c = schema.CouplingDefault.model_validate(merged)
+            out.append(_coupling(index, c, curves))
         else:
             out.append(replace(base, index=index))
     return tuple(out)

@@ -27,6 +27,8 @@ def coupling_table(couplings: tuple[Coupling, ...]) -> np.ndarray:
     """
     table = np.zeros((len(couplings), COUPLING_FIELDS))
     for row, c in zip(table, couplings, strict=True):
+        if c.law != "spring_friction":
+            raise NotImplementedError("the gear_table law is not in the kernel yet")
         row[KE_BUF] = c.buffer.elastic_n_per_m
         row[KF_BUF] = c.buffer.friction_n_per_m
         row[LIM_BUF] = min(c.buffer.stroke_limit_m, 1e300)
