@@ -17,7 +17,7 @@ from sqlalchemy import (
     Text,
 )
 from sqlalchemy.engine import Dialect
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
 RUN_STATUSES = ("queued", "running", "succeeded", "failed", "cancelled")
@@ -78,6 +78,45 @@ class Run(Base):
     series: Mapped[bytes | None] = mapped_column(LargeBinary, nullable=True, deferred=True)
     series_format: Mapped[str | None] = mapped_column(String(16), nullable=True)
     owner: Mapped[str | None] = mapped_column(String(128), nullable=True, index=True)
+    # loaded with the run where it is served (app.runs joins it), never behind its back: a
+    # lazy load after app.runs.end_read would hold a connection again until the answer
+    note: Mapped[RunNote | None] = relationship(
+        lazy="raise_on_sql", cascade="all, delete-orphan", uselist=False
+    )
+
+
+class RunNote(Base):
+    """What an engineer wrote about a run (PATCH /simulations/{id}): its notes and tags.
+
+    A table of its own, not columns of ``runs``: a column added to ``runs`` is stored after
+    the series, and SQLite reaches it only by walking the series' overflow pages (see
+    app.runs.list_runs), which would make every page of the runs list slow. A run has a
+    row once it was edited. ``tags`` are as typed, in key order, for showing;
+    `RunTag` holds their folded keys for filtering. ``search_text`` is the name, notes and
+    tags case-folded in Python (app.trains.fold), what ``q`` searches, as the train
+    library's ``search_text``.
+    """
+
+    __tablename__ = "run_notes"
+
+    run_id: Mapped[str] = mapped_column(
+        String(32), ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True
+    )
+    notes: Mapped[str] = mapped_column(Text)
+    tags: Mapped[list[str]] = mapped_column(JSON)
+    search_text: Mapped[str] = mapped_column(Text)
+
+
+class RunTag(Base):
+    """A tag of a run, case-folded (``key``), one row each: a tag filter is the same indexed
+    lookup on every database, as `TrainTag` is for trains."""
+
+    __tablename__ = "run_tags"
+
+    run_id: Mapped[str] = mapped_column(
+        String(32), ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True
+    )
+    key: Mapped[str] = mapped_column(String(200), primary_key=True, index=True)
 
 
 class Instance(Base):

@@ -13,10 +13,11 @@ from typing import Any
 
 from sqlalchemy import delete, func, or_, select, text, update
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session, defer, object_session
+from sqlalchemy.orm import Session, contains_eager, defer, joinedload, object_session
 
 import engine
-from app.models import UNFINISHED, Instance, Run, utcnow
+from app.models import UNFINISHED, Instance, Run, RunNote, RunTag, utcnow
+from app.schemas.runs import RunPatch
 from app.storage import SERIES_FORMAT, content_hash, decode_series, encode_series
 
 
@@ -87,33 +88,124 @@ def end_read(session: Session) -> None:
 
 
 def get_run(session: Session, *, run_id: str) -> Run | None:
-    """The run ``run_id`` (its series deferred), or None; the connection is given back
-    (`end_read`)."""
-    run = session.scalars(select(Run).where(Run.id == run_id)).first()
+    """The run ``run_id`` (its series deferred) with its notes and tags, or None; the
+    connection is given back (`end_read`)."""
+    if not _findable(run_id):
+        return None
+    run = session.scalars(select(Run).options(joinedload(Run.note)).where(Run.id == run_id)).first()
     end_read(session)
     return run
 
 
-def list_runs(session: Session, *, limit: int, offset: int) -> tuple[list[Run], int]:
-    """Runs newest first, with what the list shows, and the total count.
+def _findable(*texts: str) -> bool:
+    """False when a text holds the character NUL, which no id, name or tag holds and
+    PostgreSQL refuses in a query (a 500 instead of "none")."""
+    return not any("\x00" in text for text in texts)
+
+
+def list_runs(
+    session: Session,
+    *,
+    limit: int,
+    offset: int,
+    q: str | None = None,
+    tags: list[str] | tuple[str, ...] = (),
+    statuses: list[str] | tuple[str, ...] = (),
+) -> tuple[list[Run], int]:
+    """Runs newest first, with what the list shows, and how many match in all: those
+    whose name, notes or tags contain ``q`` (ignoring case), that carry every tag of
+    ``tags`` (ignoring case) and whose status is one of ``statuses`` (any if empty).
 
     Left out: the consist, the series (deferred by the model) and the columns stored after
     the series, ``series_format`` and ``owner``: SQLite reaches a column behind a large
     value only by walking the value's chain of overflow pages (about 460 for the paper
     preset's 1.9 MB), which made a page of 20 finished runs cost 28 ms instead of under
     one. The couplings are loaded with the row: every item shows its ``worst`` couplings,
-    and deferred they cost one more query per item.
+    and deferred they cost one more query per item. Notes and tags come by an outer join
+    of their own small table (app.models.RunNote), in the same query.
     """
-    total = session.scalar(select(func.count()).select_from(Run)) or 0
+    from app.trains import fold  # app.trains imports app.service, which imports this module
+
+    if not _findable(q or "", *tags):
+        return [], 0
+    where = []
+    if statuses:
+        where.append(Run.status.in_(statuses))
+    if q:
+        # a run never edited has no RunNote: its name is matched by the database's own
+        # case-insensitive LIKE (ASCII letters only on SQLite)
+        where.append(
+            or_(
+                RunNote.search_text.contains(fold(q), autoescape=True),
+                Run.name.icontains(q, autoescape=True),
+            )
+        )
+    for key in {fold(tag.strip()) for tag in tags if tag.strip()}:
+        where.append(Run.id.in_(select(RunTag.run_id).where(RunTag.key == key)))
+    counted = select(func.count()).select_from(Run)
+    if q:
+        counted = counted.outerjoin(RunNote, RunNote.run_id == Run.id)
+    total = session.scalar(counted.where(*where)) or 0
     rows = session.scalars(
         select(Run)
-        .options(defer(Run.consist), defer(Run.series_format), defer(Run.owner))
+        .outerjoin(RunNote, RunNote.run_id == Run.id)
+        .options(
+            defer(Run.consist),
+            defer(Run.series_format),
+            defer(Run.owner),
+            contains_eager(Run.note),
+        )
+        .where(*where)
         .order_by(Run.seq.desc())
         .limit(limit)
         .offset(offset)
     ).all()
     end_read(session)
     return list(rows), total
+
+
+def read_patch(data: Any) -> RunPatch:
+    """The body of PATCH /simulations/{id}, validated as the train library's bodies are:
+    every problem a ConsistRejected by path from the body's root, so the 422 has the shape
+    of every other one."""
+    from app.trains import _wrapper  # see list_runs
+
+    return _wrapper(RunPatch, data)
+
+
+def update_run(session: Session, *, run_id: str, patch: RunPatch) -> Run | None:
+    """Change the name, notes or tags that ``patch`` names; None if there is no such run.
+    Its consist, status and result are not touched."""
+    from app.trains import _unique_tags, fold  # see list_runs
+
+    if not _findable(run_id):
+        return None
+    given = patch.model_fields_set
+    # The run's row is written first (its name, or itself unchanged): SQLite takes its lock
+    # before anything is read, and PostgreSQL's row lock orders two edits of one run.
+    name = patch.name if "name" in given else Run.name
+    touched = session.execute(update(Run).where(Run.id == run_id).values(name=name))
+    if not touched.rowcount:
+        session.rollback()
+        return None
+    run = session.scalars(
+        select(Run)
+        .options(joinedload(Run.note))
+        .where(Run.id == run_id)
+        .execution_options(populate_existing=True)
+    ).one()
+    note = run.note or RunNote(run_id=run_id, notes="", tags=[], search_text="")
+    if "notes" in given:
+        note.notes = patch.notes
+    if "tags" in given:
+        keyed = _unique_tags(patch.tags)
+        note.tags = list(keyed.values())
+        session.execute(delete(RunTag).where(RunTag.run_id == run_id))
+        session.add_all(RunTag(run_id=run_id, key=key) for key in keyed)
+    note.search_text = "\n".join(fold(text) for text in (run.name, note.notes, *note.tags))
+    run.note = note
+    session.commit()
+    return run
 
 
 # PostgreSQL advisory locks of submissions are (this class, a hash of the client); the
@@ -331,10 +423,13 @@ def cancelled_among(session: Session, *, run_ids: list[str]) -> list[str]:
 
 
 def delete_run(session: Session, *, run_id: str) -> None:
-    run = get_run(session, run_id=run_id)
-    if run is not None:
-        session.delete(run)
-        session.commit()
+    """Delete a run with its notes and tags."""
+    # Explicitly, child rows first: SQLite enforces no foreign keys unless asked per
+    # connection, so ON DELETE CASCADE alone would leave them behind there.
+    session.execute(delete(RunTag).where(RunTag.run_id == run_id))
+    session.execute(delete(RunNote).where(RunNote.run_id == run_id))
+    session.execute(delete(Run).where(Run.id == run_id))
+    session.commit()
 
 
 def run_series(run: Run) -> dict[str, Any]:

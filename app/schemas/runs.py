@@ -3,11 +3,23 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic_core import PydanticCustomError
+from sqlalchemy import inspect
+from sqlalchemy.orm.base import NO_VALUE
 
 from app.schemas.result import Summary, WorstForce, WorstForces
+from app.schemas.trains import (
+    DESCRIPTION_MAX,
+    TAG_MAX,
+    TAGS_MAX,
+    Description,
+    Name,
+    Tag,
+    _Body,
+)
 from engine.result import worst_couplings
 
 if TYPE_CHECKING:
@@ -51,6 +63,15 @@ class RunPublic(BaseModel):
         False, description="true: the result was reused from an identical earlier run (cached_from)"
     )
     cached_from: str | None = None
+    content_hash: str = Field(
+        description="sha-256 of the canonical consist (hex): runs of the same train have the "
+        "same one, so that runs of one name tell their trains apart by it"
+    )
+    notes: str = Field("", description="what was written about the run (PATCH)")
+    tags: list[str] = Field(
+        default_factory=list,
+        description="its labels (PATCH), as typed, in alphabetical order ignoring case",
+    )
     summary: Summary | dict[str, Any] | None = None
     worst: WorstForces | None = Field(
         None, description="worst compression and tension of the run, once it has succeeded"
@@ -62,7 +83,18 @@ def run_public(run: Run) -> dict[str, Any]:
     (so runs stored before it existed show it too)."""
     public = RunPublic.model_validate(run)
     public.worst = worst_forces(run.couplings)
+    note = _loaded_note(run)
+    if note is not None:
+        public.notes, public.tags = note.notes, list(note.tags)
     return public.model_dump(mode="json")
+
+
+def _loaded_note(run: Run) -> Any:
+    """The run's RunNote if it was loaded with it (app.runs joins it where a run is
+    served); a run made in this session has none. Never loaded here: a lazy load would
+    take a connection again after app.runs.end_read gave it back."""
+    loaded = inspect(run).attrs.note.loaded_value
+    return None if loaded is NO_VALUE else loaded
 
 
 class RunCreated(RunPublic):
@@ -73,9 +105,41 @@ class RunCreated(RunPublic):
 
 class RunList(BaseModel):
     items: list[RunPublic]
-    total: int = Field(description="number of runs stored")
+    total: int = Field(description="runs that match q, tag and status (all runs without them)")
     limit: int
     offset: int
+
+
+_TAGS = (
+    f"labels to filter by (GET /simulations?tag=...): at most {TAGS_MAX}, each 1 to "
+    f"{TAG_MAX} characters without a comma; kept as typed, matched ignoring case, "
+    "duplicates dropped"
+)
+
+
+def _no_comma(tag: str) -> str:
+    """GET /simulations?tag=a,b means the tags a and b: a tag with a comma could not be
+    asked for."""
+    if "," in tag:
+        raise PydanticCustomError("tag_comma", "must not contain a comma (tag=a,b means two tags)")
+    return tag
+
+
+RunTagText = Annotated[Tag, AfterValidator(_no_comma)]
+
+
+class RunPatch(_Body):
+    """Body of PATCH /simulations/{id}: the fields given are changed, the others kept. The
+    consist and the result of a run never change. Strict and closed, with the bounds and
+    tag rules of the train library's bodies (app.schemas.trains)."""
+
+    name: Name = Field(None, description="the new name (1 to 200 characters)")
+    notes: Description = Field(
+        None, description=f"the new notes, free text up to {DESCRIPTION_MAX} characters"
+    )
+    tags: list[RunTagText] = Field(
+        None, max_length=TAGS_MAX, description="the new tags (all of them): " + _TAGS
+    )
 
 
 class SeriesPublic(BaseModel):

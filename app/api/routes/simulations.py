@@ -15,7 +15,8 @@ from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic
 from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
-from app.schemas.runs import ValidationReport, run_public
+from app.schemas.runs import RunPatch, RunStatus, ValidationReport, run_public
+from app.schemas.trains import TAGS_MAX
 
 router = APIRouter(tags=["simulations"])
 
@@ -79,6 +80,7 @@ _RUN_LINKS = {
     "GetSeries": _link(f"{_RUN}/series", "get", "its series once it has succeeded"),
     "GetConsist": _link(f"{_RUN}/consist", "get", "the consist as posted"),
     "GetReport": _link(f"{_RUN}/report", "get", "its HTML report once it has succeeded"),
+    "UpdateSimulation": _link(_RUN, "patch", "rename it, or change its notes or tags"),
     "DeleteSimulation": _link(_RUN, "delete", "cancel it, or delete it once finished"),
 }
 
@@ -190,7 +192,14 @@ async def validate_consist(
     return service.validation_report(body=body, settings=settings)
 
 
-@router.get("/simulations", response_model=RunList, responses=DATABASE_UNAVAILABLE)
+@router.get(
+    "/simulations",
+    response_model=RunList,
+    responses={
+        422: invalid("a query parameter out of its bounds, or a status not known"),
+        **DATABASE_UNAVAILABLE,
+    },
+)
 def list_simulations(
     session: SessionDep,
     _client: ClientDep,
@@ -200,15 +209,73 @@ def list_simulations(
         # was a 500 from the database driver (found by schemathesis).
         int, Query(ge=0, le=2**63 - 1, description="runs to skip")
     ] = 0,
+    q: Annotated[
+        str | None,
+        Query(max_length=200, description="text in the name, notes or tags, ignoring case"),
+    ] = None,
+    tag: Annotated[
+        list[str],
+        Query(
+            max_length=TAGS_MAX,
+            description="runs with this tag, ignoring case; repeated (at most "
+            f"{TAGS_MAX} times) or comma-separated: with every one",
+        ),
+    ] = [],  # noqa: B006 - FastAPI copies a Query default, it is never shared
+    run_status: Annotated[
+        list[RunStatus],
+        Query(
+            alias="status",
+            max_length=5,
+            description="runs in this status; repeated: in any of them",
+        ),
+    ] = [],  # noqa: B006 - as tag
 ) -> dict[str, Any]:
-    """Stored runs, newest first."""
-    items, total = runs.list_runs(session, limit=limit, offset=offset)
+    """Stored runs, newest first, that match ``q``, ``tag`` and ``status``, a page at a
+    time, with the number that match in all (``total``)."""
+    tags = [part for value in tag for part in value.split(",")]
+    items, total = runs.list_runs(
+        session, limit=limit, offset=offset, q=q, tags=tags, statuses=run_status
+    )
     return {
         "items": [run_public(run) for run in items],
         "total": total,
         "limit": limit,
         "offset": offset,
     }
+
+
+def _patch_body() -> dict[str, Any]:
+    """RunPatch as the documented body: read raw (as the train library's bodies are), so
+    FastAPI does not see it."""
+    return {
+        "requestBody": {
+            "required": True,
+            "description": "The fields to change; the others stay.",
+            "content": {"application/json": {"schema": RunPatch.model_json_schema()}},
+        }
+    }
+
+
+@router.patch(
+    "/simulations/{run_id}",
+    response_model=RunPublic,
+    openapi_extra=_patch_body(),
+    responses={
+        200: {"description": "the run as changed", "links": _RUN_LINKS},
+        **_NOT_FOUND,
+        413: _REJECTED[413],
+        422: invalid("invalid body: every problem by path (name, notes, tags)"),
+    },
+)
+async def update_simulation(
+    run_id: str, request: Request, settings: SettingsDep, session: SessionDep, _client: ClientDep
+) -> dict[str, Any]:
+    """Rename a run, or change its notes or tags (its consist and result stay as they are)."""
+    patch = runs.read_patch(decode_json(await read_body(request, settings.max_body_bytes)))
+    run = await run_in_threadpool(runs.update_run, session, run_id=run_id, patch=patch)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"no simulation {run_id!r}")
+    return run_public(run)
 
 
 @router.get(
