@@ -6,6 +6,7 @@ import { api, ApiError } from "./api.js";
 import { parseFillCurveCsv, fillCurveToCsv, parseNumber, splitColumn } from "./csv.js";
 import { clear, h, saveJson, slug, toast, fmt, fmtDate } from "./dom.js";
 import {
+  brakeEffort,
   brakeMode,
   clone,
   copiesOf,
@@ -15,7 +16,6 @@ import {
   formatPath,
   getPath,
   loadTemplates,
-  namedCopies,
   newFillCurve,
   newGradientSegment,
   newVehicle,
@@ -23,6 +23,8 @@ import {
   parsePath,
   setPath,
   setVehicleField,
+  templateConsist,
+  templateCopies,
   trainStats,
 } from "./model.js";
 import { plotFillCurves, plotGradient } from "./plots.js";
@@ -55,7 +57,8 @@ const state = {
   bulkField: "mass_t", // the vehicle field of Set / Fill down, below the vehicle
   pasteField: "mass_t", // the vehicle field a pasted column goes into
   insertSource: "selected", // "selected" or a template's id
-  templates: [], // [{id, label, title, vehicle}] (model.js loadTemplates)
+  templates: [], // the service's vehicle templates (model.js loadTemplates)
+  templatePanel: null, // "save" (the selection as a new template), "manage" (own ones), null
   presetChoice: null, // the preset "Start from" shows (the one last chosen or loaded)
   pasteOpen: false, // "Paste a column" unfolded
   pasteText: "", // the text in its box, kept over re-renders
@@ -1176,6 +1179,7 @@ function vehicleRow(v, k) {
       field(`${p}.mass_t`, "num", {
         label: labelFor(`vehicle ${k + 1} mass`, `${p}.mass_t`),
         class: "w-num",
+        after: () => refreshBrakeEffort(k), // B_max = μ·m·g: the kN (or the %) follows
       }),
     ),
     h(
@@ -1202,8 +1206,10 @@ function vehicleRow(v, k) {
         ),
         class: "w-num",
         disabled: brake.enabled === false,
+        after: () => refreshBrakeEffort(k),
       }),
     ),
+    h("td", { class: "brake-effort" }, brakeEffortCell(v, k, valuePath)),
     h(
       "td",
       {},
@@ -1244,6 +1250,101 @@ function vehicleRow(v, k) {
 }
 
 const RESISTANCE_KEYS = ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"];
+
+// ------------------------------------------------------------------ brake effort in % and kN
+
+const BRAKE_EFFORT_TITLE =
+  "The vehicle's full brake force B_max as a share of its weight m·g (%), and in kN. The " +
+  "engine computes B_max = μ·m·g (paper eq. 4), so B/(m·g) = 100·μ % exactly; typing a % " +
+  "writes μ (or, for a vehicle given a max force, that force at its mass). Not the UIC " +
+  "braked-weight percentage λ, which the model does not compute (see the dashboard guide).";
+
+/** "124.6 kN" (μ given) or "μ = 0.11" (force given): the form the JSON does not hold. */
+function otherEffortText(v) {
+  const effort = brakeEffort(v, constant("g_m_s2"));
+  if (effort.mu === null) return "";
+  const unit = shownUnitOf(parsePath("vehicles[0].brake.max_force_kn"));
+  if (brakeMode(v) === "force") return `μ = ${Number(effort.mu.toPrecision(4))}`;
+  return effort.force_kn === null ? "" : `${fmt(effort.force_kn, 1)} ${unit}`;
+}
+
+/** The % shown: six significant digits (100·μ is shown as typed; one from a force is long). */
+function percentText(v) {
+  const { percent } = brakeEffort(v, constant("g_m_s2"));
+  return percent === null ? "" : String(Number(clean(percent).toPrecision(6)));
+}
+
+/**
+ * The brake effort of vehicle `k` as B/(m·g) in % (an input) and in the form its JSON does
+ * not hold (kN for μ, μ for a force). A % typed is written into the JSON's own form, exactly:
+ * μ = %/100, or B_max = %/100·m·g [kN]; the JSON keeps one of the two as before.
+ */
+function brakeEffortCell(v, k, valuePath) {
+  const brake = v.brake || {};
+  const muParts = parsePath(`vehicles[${k}].brake.adhesion_coefficient`);
+  const muInfo = fieldInfo(muParts) || {};
+  const maxPercent = muInfo.max === undefined ? undefined : clean(100 * muInfo.max);
+  const input = h("input", {
+    type: "number",
+    class: "w-num",
+    step: "any",
+    min: 0,
+    max: maxPercent,
+    value: percentText(v),
+    title: BRAKE_EFFORT_TITLE,
+    disabled: brake.enabled === false,
+    "aria-label": `vehicle ${k + 1} brake force per weight [%]`,
+    dataset: { brakePercent: k },
+  });
+  input.addEventListener("wheel", () => document.activeElement === input && input.blur());
+  input.addEventListener("input", () => {
+    const raw = input.value.trim();
+    const percent = Number(raw);
+    const mass = Number(v.mass_t);
+    const bad =
+      raw === "" ||
+      (input.validity && input.validity.badInput) ||
+      !Number.isFinite(percent) ||
+      percent <= 0 ||
+      (maxPercent !== undefined && percent > maxPercent);
+    if (bad) {
+      showOwnError(
+        valuePath,
+        `enter a brake force per weight above 0 and up to ${maxPercent ?? "…"} %`,
+      );
+      return;
+    }
+    const mu = clean(percent / 100);
+    if (brakeMode(v) === "force") {
+      if (!(mass > 0)) {
+        showOwnError(valuePath, "enter the vehicle's mass first: the force is % of its weight");
+        return;
+      }
+      setVehicleField(v, "brake.max_force_kn", clean(mu * mass * constant("g_m_s2")));
+    } else setVehicleField(v, "brake.adhesion_coefficient", mu);
+    clearError(valuePath);
+    refreshBrakeEffort(k, { keepPercent: true });
+    changed();
+  });
+  return [input, h("div", { class: "hint small", dataset: { brakeOther: k } }, otherEffortText(v))];
+}
+
+/** After vehicle `k`'s mass or brake changed: its % and other form, and its JSON input. */
+function refreshBrakeEffort(k, { keepPercent = false } = {}) {
+  const root = state.root;
+  const v = state.consist.vehicles[k];
+  const row = root && v && root.querySelector(`#vehicles-table tr[data-row="${k}"]`);
+  if (!row) return;
+  const percent = row.querySelector(`[data-brake-percent="${k}"]`);
+  if (percent && !keepPercent) percent.value = percentText(v);
+  const other = row.querySelector(`[data-brake-other="${k}"]`);
+  if (other) other.textContent = otherEffortText(v);
+  if (keepPercent) {
+    const path = `vehicles[${k}].${brakeMode(v) === "force" ? "brake.max_force_kn" : "brake.adhesion_coefficient"}`;
+    const input = inputAt(row, path);
+    if (input) input.value = showNumber(getPath(state.consist, parsePath(path)), parsePath(path));
+  }
+}
 
 /**
  * Insert vehicles at row `at`; the keyboard moves to the first new row unless `keepFocus`.
@@ -1376,6 +1477,9 @@ function updateSelectionButtons() {
   disable("bulk-set", n === 0);
   disable("fill-down", n < 2);
   disable("insert-copies", state.insertSource === "selected" && n === 0);
+  disable("template-save-confirm", n === 0);
+  const what = root.querySelector("#template-what");
+  if (what) what.textContent = templateWhat(rows);
   const count = root.querySelector("#selection-count");
   if (count) count.textContent = n ? `${n} selected: ${rowsText(rows)}` : "no vehicle selected";
   // a column is pasted from the first selected vehicle on, unless another start is being typed
@@ -1613,7 +1717,7 @@ function insertCopies() {
   } else {
     const template = state.templates.find((t) => t.id === state.insertSource);
     if (!template) return;
-    add = namedCopies(template.vehicle, vs, times);
+    add = templateCopies(template, state.consist, times);
   }
   const at = rows.length ? rows[rows.length - 1] + 1 : vs.length;
   insertVehicles(at, add, { select: true });
@@ -1790,16 +1894,258 @@ function bulkTools() {
       source,
       h("button", { type: "button", id: "insert-copies", onclick: insertCopies }, "Insert"),
       h("span", { id: "insert-where", class: "hint" }),
+      h("span", { class: "sep" }),
+      h(
+        "button",
+        {
+          type: "button",
+          id: "save-template",
+          "aria-expanded": String(state.templatePanel === "save"),
+          title: "keep the selected vehicles in the service as a template to insert later",
+          onclick: () => toggleTemplatePanel("save"),
+        },
+        "Save selection as template…",
+      ),
+      h(
+        "button",
+        {
+          type: "button",
+          id: "manage-templates",
+          "aria-expanded": String(state.templatePanel === "manage"),
+          onclick: () => toggleTemplatePanel("manage"),
+        },
+        "Your templates…",
+      ),
     ),
+    templatePanel(),
     pasteBox(),
   );
 }
 
-/** "loaded wagon — 80 t, 15 m": a template as the list of templates shows it. */
+/** "loaded wagon — 80 t, 15 m" (or "— 3 vehicles, 240 t"): a template as the list shows it. */
 function templateText(t) {
-  const v = t.vehicle;
   const unit = (key) => shownUnitOf(vehicleParts(key));
+  if (t.vehicles.length > 1) {
+    const mass = t.vehicles.reduce((sum, v) => sum + (Number(v.mass_t) || 0), 0);
+    return `${t.label} — ${t.vehicles.length} vehicles, ${fmt(mass)} ${unit("mass_t")}`;
+  }
+  const v = t.vehicles[0];
   return `${t.label} — ${v.mass_t} ${unit("mass_t")}, ${v.length_m} ${unit("length_m")}`;
+}
+
+// ------------------------------------------------------------------ the service's templates
+
+/** Read the templates again from the service (after a save, a rename or a delete). */
+async function refreshTemplates() {
+  try {
+    state.templates = await loadTemplates(api);
+  } catch (err) {
+    toast(`Could not list the vehicle templates: ${err.message}`, "error");
+  }
+}
+
+function toggleTemplatePanel(panel) {
+  state.templatePanel = state.templatePanel === panel ? null : panel;
+  render({
+    focus: (root) =>
+      root.querySelector(state.templatePanel === "save" ? "#template-name" : "#manage-templates"),
+  });
+}
+
+function templateMessage(text, kind = "hint") {
+  const el = state.root && state.root.querySelector("#template-message");
+  if (!el) return;
+  el.className = kind === "error" ? "error-text" : "hint";
+  el.textContent = text;
+}
+
+function templatePanel() {
+  const panel = state.templatePanel;
+  if (!panel) return h("div", { id: "template-panel", hidden: true });
+  return h(
+    "div",
+    { id: "template-panel", class: "train-library", role: "region", "aria-label": "templates" },
+    panel === "save" ? saveTemplatePanel() : manageTemplatesPanel(),
+    h("p", { id: "template-message", class: "hint", role: "status" }),
+  );
+}
+
+function templateWhat(rows) {
+  return rows.length
+    ? `${rows.length === 1 ? "vehicle" : "vehicles"} ${rowsText(rows)} as`
+    : "Select the vehicles to keep as a template first.";
+}
+
+function saveTemplatePanel() {
+  const rows = selectedRows();
+  const first = rows.length ? state.consist.vehicles[rows[0]] : null;
+  const name = h("input", {
+    type: "text",
+    id: "template-name",
+    size: 24,
+    value: first ? String(first.name || "").replace(/\s*\d+$/, "") : "",
+    "aria-label": "name of the new template",
+  });
+  const description = h("input", {
+    type: "text",
+    id: "template-description",
+    size: 40,
+    placeholder: "what it is, where its numbers come from",
+    "aria-label": "description of the new template",
+  });
+  const tags = h("input", {
+    type: "text",
+    id: "template-tags",
+    size: 16,
+    placeholder: "comma-separated",
+    "aria-label": "tags of the new template",
+  });
+  return h(
+    "div",
+    { class: "toolbar" },
+    h("span", { class: "hint", id: "template-what" }, templateWhat(rows)),
+    labelled("Name", name),
+    labelled("Description", description),
+    labelled("Tags", tags),
+    h(
+      "button",
+      {
+        type: "button",
+        class: "primary",
+        id: "template-save-confirm",
+        disabled: !rows.length,
+        onclick: () =>
+          saveTemplate({
+            name: name.value.trim(),
+            description: description.value.trim(),
+            tags: tags.value
+              .split(",")
+              .map((t) => t.trim())
+              .filter(Boolean),
+          }),
+      },
+      "Save template",
+    ),
+  );
+}
+
+/** Keep the selected vehicles as a template of the service (POST /trains, kind template);
+ * it becomes the source of "Insert N copies of". */
+async function saveTemplate({ name, description, tags }) {
+  const rows = selectedRows();
+  if (!rows.length) return;
+  if (!name) {
+    templateMessage("Not saved: enter a name for the template.", "error");
+    return;
+  }
+  const vehicles = rows.map((k) => state.consist.vehicles[k]);
+  try {
+    const saved = await api.createTrain({
+      consist: templateConsist(state.consist, vehicles, name),
+      name,
+      description,
+      tags,
+      kind: "template",
+      message: `saved from the editor (${rows.length} vehicle(s) of “${state.consist.name}”)`,
+    });
+    await refreshTemplates();
+    state.insertSource = saved.id;
+    state.templatePanel = null;
+    render();
+    toast(`Saved template “${saved.name}”`);
+  } catch (err) {
+    const problems = err instanceof ApiError && Array.isArray(err.detail) ? err.detail : [];
+    const words = problems.length
+      ? problems.map((d) => `${describePath(parsePath(detailPath(d)), state.consist)}: ${d.msg}`)
+      : [err.message];
+    templateMessage(`Not saved: ${words.join("; ")}`, "error");
+  }
+}
+
+function manageTemplatesPanel() {
+  const own = state.templates.filter((t) => !t.builtIn);
+  const builtIn = state.templates.filter((t) => t.builtIn).map((t) => t.label);
+  return h(
+    "div",
+    {},
+    own.length
+      ? h(
+          "ul",
+          { class: "train-list", id: "own-templates" },
+          own.map((t) => {
+            const name = h("input", {
+              type: "text",
+              size: 24,
+              value: t.label,
+              "aria-label": `new name of template ${t.label}`,
+            });
+            return h(
+              "li",
+              { dataset: { templateId: t.id } },
+              name,
+              h("span", { class: "hint" }, ` ${templateText(t).split(" — ")[1]}`),
+              t.title ? h("span", { class: "hint" }, ` · ${t.title}`) : null,
+              h(
+                "button",
+                {
+                  type: "button",
+                  class: "ghost",
+                  "aria-label": `rename template ${t.label}`,
+                  onclick: () => renameTemplate(t, name.value.trim()),
+                },
+                "Rename",
+              ),
+              h(
+                "button",
+                {
+                  type: "button",
+                  class: "ghost",
+                  "aria-label": `delete template ${t.label}`,
+                  onclick: () => deleteTemplate(t),
+                },
+                "Delete",
+              ),
+            );
+          }),
+        )
+      : h("p", { class: "hint" }, "No templates of your own yet: select vehicles and save them."),
+    builtIn.length
+      ? h(
+          "p",
+          { class: "hint" },
+          `Built in (made by the service from its presets, not changed here): ${builtIn.join(", ")}.`,
+        )
+      : null,
+  );
+}
+
+async function renameTemplate(t, name) {
+  if (!name) {
+    templateMessage("Not renamed: enter a name.", "error");
+    return;
+  }
+  try {
+    await api.patchTrain(t.id, { name });
+    await refreshTemplates();
+    render();
+    toast(`Renamed template “${t.label}” to “${name}”`);
+  } catch (err) {
+    templateMessage(`Not renamed: ${err.message}`, "error");
+  }
+}
+
+async function deleteTemplate(t) {
+  if (!window.confirm(`Delete the template “${t.label}”? Trains made with it keep their vehicles.`))
+    return;
+  try {
+    await api.removeTrain(t.id);
+    if (state.insertSource === t.id) state.insertSource = "selected";
+    await refreshTemplates();
+    render();
+    toast(`Deleted template “${t.label}”`);
+  } catch (err) {
+    templateMessage(`Not deleted: ${err.message}`, "error");
+  }
 }
 
 /** Paste a column: cells from a spreadsheet into one field, from a vehicle down. */
@@ -1898,6 +2244,11 @@ function vehiclesCard() {
         h("th", {}, "Brake"),
         h("th", {}, "Brake force from"),
         h("th", {}, `μ / ${shownUnitOf(parsePath("vehicles[0].brake.max_force_kn"))}`),
+        h(
+          "th",
+          { title: BRAKE_EFFORT_TITLE },
+          `B/(m·g) [%] · ${shownUnitOf(parsePath("vehicles[0].brake.max_force_kn"))}`,
+        ),
         h("th", {}, "Fill curve"),
         state.showResistance
           ? [
@@ -2735,6 +3086,7 @@ function redrawRows(rows, { focus = null, key = null } = {}) {
     if (input) {
       const parts = parsePath(path);
       input.value = showNumber(getPath(state.consist, parts), parts);
+      if (key === "mass_t") refreshBrakeEffort(k);
       continue;
     }
     const old = tbody.querySelector(`tr[data-row="${k}"]`);
@@ -2828,12 +3180,8 @@ export async function mountEditor(root, { submitted }) {
   render();
   scheduleCheck();
   if (!state.templates.length) {
-    // the templates come from trains the service serves; the list fills in when they arrive
-    // (only listed presets are asked for: a missing one would be a 404 in the console)
-    const listed = new Set(state.presets.map((p) => p.name));
-    state.templates = await loadTemplates((name) =>
-      listed.has(name) ? api.preset(name) : Promise.reject(new Error(`no preset ${name}`)),
-    );
+    // the service's templates (GET /trains?kind=template); the list fills in when they arrive
+    await refreshTemplates();
     if (state.templates.length) render();
   }
 }

@@ -351,62 +351,95 @@ export function setVehicleField(vehicle, key, value) {
 
 // ------------------------------------------------------------------ vehicle templates
 
-/**
- * The vehicle templates of "Insert N copies of …", the one list of them in the page. Each is
- * the first vehicle of `kind` in a train the service serves (the schema's example, the
- * paper's train, or a preset, GET /api/v1/presets/{name}), so that it carries the service's
- * numbers; `change` is what the page alters of it, with the reason in `note`. Should the
- * service serve templates, this list and loadTemplates are what to replace.
- */
-export const VEHICLE_TEMPLATES = [
-  { id: "loaded-wagon", label: "loaded wagon", preset: "freight-100", kind: "wagon" },
-  {
-    id: "empty-wagon",
-    label: "empty wagon",
-    preset: "freight-100",
-    kind: "wagon",
-    // no shipped train has an empty wagon: the loaded one at a typical tare mass
-    change: { name: "empty wagon 1", mass_t: 25 },
-    note: "the loaded wagon at 25 t, a typical four-axle wagon's tare mass (an assumption of the page)",
-  },
-  { id: "locomotive", label: "locomotive (paper)", kind: "locomotive" },
-  {
-    id: "freight-locomotive",
-    label: "freight locomotive",
-    preset: "freight-100",
-    kind: "locomotive",
-  },
-  { id: "coach", label: "coach (paper)", kind: "coach" },
-];
+/** The tag of the templates the service ships (app.trains.BUILTIN_TEMPLATES). */
+export const BUILTIN_TAG = "built-in";
 
 /**
- * The templates with their vehicles: [{id, label, title, vehicle}], in the list's order;
- * `preset(name)` fetches a preset's consist. A template whose train is missing is left out.
+ * The vehicle templates the service keeps (GET /trains?kind=template: the built-in ones,
+ * made from the presets at its start, and those saved by engineers), by name:
+ * [{id, label, title, builtIn, vehicles, fillCurves}]. `service` is api.js's api. A
+ * template whose consist cannot be read is left out; one without vehicles too.
  */
-export async function loadTemplates(preset) {
-  const trains = new Map();
-  const trainOf = (name) => {
-    if (!name) return Promise.resolve(sampleTrain());
-    if (!trains.has(name))
-      trains.set(
-        name,
-        preset(name).catch(() => null),
-      );
-    return trains.get(name);
-  };
+export async function loadTemplates(service) {
+  const page = await service.trains({ kind: "template", sort: "name", limit: 500 });
+  const trains = await Promise.all(page.items.map((t) => service.train(t.id).catch(() => null)));
   const out = [];
-  for (const t of VEHICLE_TEMPLATES) {
-    const train = await trainOf(t.preset);
-    const found = ((train && train.vehicles) || []).find((v) => v && v.kind === t.kind);
-    if (!found) continue;
-    const vehicle = { ...clone(found), ...clone(t.change || {}) };
-    const source = t.preset ? `preset ${t.preset}` : "the schema's example (the paper's train)";
+  trains.forEach((train, k) => {
+    const listed = page.items[k];
+    const consist = train && train.latest && train.latest.consist;
+    const vehicles = ((consist && consist.vehicles) || []).filter(
+      (v) => v && typeof v === "object",
+    );
+    if (!vehicles.length) return;
     out.push({
-      id: t.id,
-      label: t.label,
-      title: [`from ${source}`, t.note].filter(Boolean).join("; "),
-      vehicle,
+      id: listed.id,
+      label: listed.name,
+      title: listed.description || "",
+      tags: listed.tags,
+      builtIn: listed.tags.includes(BUILTIN_TAG),
+      vehicles,
+      fillCurves: (consist.brake_system || {}).fill_curves || {},
     });
-  }
+  });
   return out;
+}
+
+/**
+ * The consist a template of `vehicles` is stored as: the train's own devices, fill curves
+ * and scenario around them (the service validates a vehicle only inside a consist), no
+ * coupling overrides (they name couplings of the train), the brake valve in its first
+ * vehicle. The same shape as the built-in ones (app.trains.template_consist).
+ */
+export function templateConsist(consist, vehicles, name) {
+  const c = clone(consist);
+  c.name = name;
+  c.vehicles = clone(vehicles);
+  c.couplings = { ...(c.couplings || {}), overrides: [] };
+  c.brake_system = { ...(c.brake_system || {}), valve_vehicle: 1 };
+  return c;
+}
+
+/**
+ * Copies of a template to insert into `consist`: one vehicle counts its name on (wagon 1 ->
+ * wagon 101), several are copied as a block. A fill curve a copy names that the train lacks
+ * is added from the template (the engine refuses a brake naming an unknown curve).
+ */
+export function templateCopies(template, consist, times) {
+  const vs = consist.vehicles;
+  const add =
+    template.vehicles.length === 1
+      ? namedCopies(template.vehicles[0], vs, times)
+      : copiesOf(template.vehicles, vs, times);
+  const curves = (consist.brake_system.fill_curves ??= {});
+  for (const v of add) {
+    const name = v.brake && v.brake.fill_curve;
+    if (name && !curves[name] && template.fillCurves[name]) {
+      curves[name] = clone(template.fillCurves[name]);
+    }
+  }
+  return add;
+}
+
+// ------------------------------------------------------------------ brake effort
+
+/**
+ * A vehicle's brake effort in the three forms the editor shows, from whichever the JSON
+ * holds: the engine's B_max = μ·m·g (paper eq. 4, engine.brakes.brake_tables) makes them
+ * exact conversions of each other at the vehicle's mass. `percent` is B_max over the
+ * vehicle's weight m·g in % (= 100·μ); it is not UIC braked weight λ (docs/dashboard.md).
+ * {mu, percent, force_kn}; nulls when the mass or the value is missing.
+ */
+export function brakeEffort(vehicle, g) {
+  const b = (vehicle && vehicle.brake) || {};
+  const mass = Number(vehicle && vehicle.mass_t);
+  const weightKn = mass > 0 ? mass * g : null; // t·m/s² = kN
+  let mu = null;
+  if (brakeMode(vehicle) === "force") {
+    const force = Number(b.max_force_kn);
+    mu = weightKn && Number.isFinite(force) ? force / weightKn : null;
+  } else if (b.adhesion_coefficient !== undefined && b.adhesion_coefficient !== null) {
+    mu = Number(b.adhesion_coefficient);
+  }
+  if (mu === null || !Number.isFinite(mu)) return { mu: null, percent: null, force_kn: null };
+  return { mu, percent: 100 * mu, force_kn: weightKn === null ? null : mu * weightKn };
 }
