@@ -1,4 +1,4 @@
-"""Selecting and down-sampling a run's series for plots and CSV downloads.
+"""Selecting and down-sampling a run's series for plots and downloads (app.exports).
 
 Down-sampling keeps, in every bucket of consecutive samples, the sample where each
 selected series is lowest and the one where it is highest (in time order), for all series
@@ -7,9 +7,6 @@ extremes of their own bucket, so no peak ever disappears from a plot.
 """
 
 from __future__ import annotations
-
-import io
-from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -219,18 +216,3 @@ def csv_columns(selection: dict[str, object]) -> list[str]:
             )
             header.extend(f"{quantity}_{suffix}{n}" for n in numbers)  # type: ignore[union-attr]
     return header
-
-
-def iter_csv(selection: dict[str, object], *, chunk_rows: int = 2000) -> Iterator[str]:
-    """The selection as CSV text, in chunks (floats written with full precision)."""
-    yield ",".join(csv_columns(selection)) + "\n"
-    columns: Sequence[np.ndarray] = [np.asarray(selection["t_s"])[None, :]] + [
-        np.asarray(selection[q]) for q in QUANTITIES if q in selection
-    ]
-    table = np.concatenate(columns, axis=0).T
-    for start in range(0, table.shape[0], chunk_rows):
-        buffer = io.StringIO()
-        for row in table[start : start + chunk_rows]:
-            buffer.write(",".join(repr(float(value)) for value in row))
-            buffer.write("\n")
-        yield buffer.getvalue()

@@ -146,14 +146,16 @@ def test_series_selection_downsampling_and_csv(client: httpx.Client) -> None:
 
     text = client.get(url, params={"format": "csv", "couplings": "1-3", "vehicles": "2"})
     assert text.status_code == 200 and text.headers["content-type"].startswith("text/csv")
-    rows = list(csv.reader(io.StringIO(text.text)))
+    # the '#' lines before the header row are the run's metadata (tests/app/test_exports.py)
+    rows = [row for row in csv.reader(io.StringIO(text.text)) if not row[0].startswith("#")]
     header = rows[0]
     assert header[:4] == ["t_s", "stroke_mm_c1", "stroke_mm_c2", "stroke_mm_c3"]
     assert header[4:7] == ["force_kn_c1", "force_kn_c2", "force_kn_c3"]
     assert header[7:] == ["speed_kmh_v2", "brake_force_kn_v2", "cylinder_fraction_v2"]
     assert len(rows) == 1 + len(full["t_s"])
     column = [float(row[header.index("force_kn_c3")]) for row in rows[1:]]
-    assert column == full["force_kn"][2].tolist()
+    # forces written to 3 decimals [kN]: within half of 1 N of the stored value
+    assert column == pytest.approx(full["force_kn"][2].tolist(), rel=0, abs=5e-4)
 
 
 @pytest.mark.parametrize(

@@ -350,7 +350,8 @@ def test_csv_and_report_downloads(page, server, api, console, shot, browser):
     with page.expect_download() as download:
         page.click("#download-csv")
     text = Path(download.value.path()).read_text(encoding="utf-8")
-    rows = list(csv.reader(io.StringIO(text)))
+    # the '#' lines before the header row are the run's metadata
+    rows = [row for row in csv.reader(io.StringIO(text)) if not row[0].startswith("#")]
     header = rows[0]
     assert header[0] == "t_s"
     assert "stroke_mm_c1" in header and "force_kn_c10" in header
@@ -420,7 +421,8 @@ def test_api_key_is_asked_for_and_sent(browser, tmp_path, shot):
             wait_for_results(pg)
             with pg.expect_download() as download:
                 pg.click("#download-csv")
-            header = Path(download.value.path()).read_text(encoding="utf-8").splitlines()[0]
+            lines = Path(download.value.path()).read_text(encoding="utf-8").splitlines()
+            header = next(line for line in lines if not line.startswith("#"))
             assert header.startswith("t_s,")
             # the unauthenticated first requests are the only errors the browser logged
             assert all("status of 401" in e for e in errors), errors

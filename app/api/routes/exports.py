@@ -1,4 +1,5 @@
-"""Downloads of a run's data: its time series as JSON or CSV."""
+"""Downloads of a run's data: its time series as JSON, CSV or Parquet, its per-coupling
+maxima as JSON, CSV or XLSX (app.exports), files named after the train."""
 
 from __future__ import annotations
 
@@ -6,10 +7,10 @@ from enum import StrEnum
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, status
-from fastapi.responses import StreamingResponse
+from fastapi.responses import Response, StreamingResponse
 
+from app import exports, service
 from app import series as series_view
-from app import service
 from app.api.deps import ClientDep, SessionDep
 from app.api.routes.simulations import _NOT_FOUND, _run_or_404, _succeeded_or_409
 from app.schemas import SeriesPublic
@@ -17,13 +18,32 @@ from app.schemas.errors import error, invalid
 
 router = APIRouter(tags=["simulations"])
 
+_BINARY = {"schema": {"type": "string", "format": "binary"}}
+_NAMED = {
+    "Content-Disposition": {
+        "description": "attachment; filename after the train and the run's short id, e.g. "
+        "paper-train-3f2a9c1b-series.csv (and filename* for a non-ASCII name); CSV, "
+        "Parquet and XLSX only",
+        "schema": {"type": "string"},
+    }
+}
+
 
 class SeriesFormat(StrEnum):
     """The media of a series download; an enum so a wrong value is answered with the
-    allowed ones ("Input should be 'json' or 'csv'") and OpenAPI lists them."""
+    allowed ones ("Input should be 'json', 'csv' or 'parquet'") and OpenAPI lists them."""
 
     json = "json"
     csv = "csv"
+    parquet = "parquet"
+
+
+class MaximaFormat(StrEnum):
+    """The media of a maxima download."""
+
+    json = "json"
+    csv = "csv"
+    xlsx = "xlsx"
 
 
 @router.get(
@@ -32,12 +52,22 @@ class SeriesFormat(StrEnum):
     response_model_exclude_none=True,
     responses={
         200: {
-            "content": {"text/csv": {"schema": {"type": "string"}}},
-            "description": "JSON, or CSV with format=csv",
+            "content": {
+                exports.CSV_MEDIA: {"schema": {"type": "string"}},
+                exports.PARQUET_MEDIA: _BINARY,
+            },
+            "description": "JSON; with format=csv a CSV whose '#' lines before the header "
+            "row are the run's metadata (read with pandas.read_csv(comment='#')), times "
+            "rounded to the output interval; with format=parquet a Parquet file of the same "
+            "columns (float64 as stored), the metadata in its key-value metadata",
+            "headers": _NAMED,
         },
         **_NOT_FOUND,
         409: error("the run has not succeeded (yet), or has no stored series"),
-        422: invalid("a query parameter is invalid, e.g. a coupling the train does not have"),
+        422: invalid(
+            "a query parameter is invalid, e.g. a coupling the train does not have, or "
+            "to_s not after from_s"
+        ),
     },
 )
 def get_simulation_series(
@@ -62,7 +92,7 @@ def get_simulation_series(
             ge=0,
             le=1_000_000,
             description="down-sample to about this many samples keeping every "
-            "min and max (JSON default 2000, CSV default all; 0: all)",
+            "min and max (JSON default 2000, CSV and Parquet default all; 0: all)",
         ),
     ] = None,
     from_s: Annotated[
@@ -77,7 +107,7 @@ def get_simulation_series(
             "outside the run answers an empty selection"
         ),
     ] = None,
-    format: Annotated[SeriesFormat, Query(description="json or csv")] = SeriesFormat.json,
+    format: Annotated[SeriesFormat, Query(description="json, csv or parquet")] = SeriesFormat.json,
 ) -> Any:
     """Time series of a succeeded run, selected and down-sampled without losing a peak."""
     run = _run_or_404(session, run_id)
@@ -103,8 +133,58 @@ def get_simulation_series(
         ) from None
     if format is SeriesFormat.csv:
         return StreamingResponse(
-            series_view.iter_csv(selection),
-            media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="ltdsim-{run.id}.csv"'},
+            exports.iter_series_csv(run, selection, from_s=from_s, to_s=to_s),
+            media_type=exports.CSV_MEDIA,
+            headers={"Content-Disposition": exports.content_disposition(run, "series", "csv")},
+        )
+    if format is SeriesFormat.parquet:
+        return Response(
+            exports.series_parquet(run, selection, from_s=from_s, to_s=to_s),
+            media_type=exports.PARQUET_MEDIA,
+            headers={"Content-Disposition": exports.content_disposition(run, "series", "parquet")},
         )
     return series_view.to_json(selection)
+
+
+@router.get(
+    "/simulations/{run_id}/maxima",
+    response_model=exports.MaximaPublic,
+    responses={
+        200: {
+            "content": {
+                exports.CSV_MEDIA: {"schema": {"type": "string"}},
+                exports.XLSX_MEDIA: _BINARY,
+            },
+            "description": "JSON; with format=csv a CSV of one row per coupling after '#' "
+            "lines of the run's metadata; with format=xlsx a workbook with a 'maxima' sheet "
+            "and a 'run' sheet (metadata, summary, warnings)",
+            "headers": _NAMED,
+        },
+        **_NOT_FOUND,
+        409: error("the run has not succeeded (yet)"),
+        422: invalid("a query parameter is invalid (format)"),
+    },
+)
+def get_simulation_maxima(
+    run_id: str,
+    session: SessionDep,
+    _client: ClientDep,
+    format: Annotated[MaximaFormat, Query(description="json, csv or xlsx")] = MaximaFormat.json,
+) -> Any:
+    """Per-coupling maxima of a succeeded run: forces with their times, strokes, friction
+    energy and the plausibility flags naming the coupling."""
+    run = _run_or_404(session, run_id)
+    _succeeded_or_409(run)
+    if format is MaximaFormat.csv:
+        return Response(
+            exports.maxima_csv(run),
+            media_type=exports.CSV_MEDIA,
+            headers={"Content-Disposition": exports.content_disposition(run, "maxima", "csv")},
+        )
+    if format is MaximaFormat.xlsx:
+        return Response(
+            exports.maxima_xlsx(run),
+            media_type=exports.XLSX_MEDIA,
+            headers={"Content-Disposition": exports.content_disposition(run, "maxima", "xlsx")},
+        )
+    return {"metadata": exports.run_metadata(run), "couplings": exports.maxima_rows(run)}
