@@ -569,7 +569,8 @@ export function shownRange(el) {
 
 /**
  * Keep the time axes of several plots in step when one is zoomed or panned, or a window is
- * set (`setRange`); `onChange(range)` follows each change once every plot has redrawn.
+ * set (`setRange`); `onChange(range)` follows each change once every plot has redrawn
+ * (range null: autorange, the whole of the data).
  * While the link moves the others, their own relayout events are not passed on again, so a
  * change costs one redraw per plot.
  */
@@ -584,7 +585,8 @@ export function linkTimeAxes(elements, onChange) {
     } finally {
       busy = false;
     }
-    if (onChange) onChange(shownRange(elements[0]));
+    // autorange: null (the whole of what is drawn), not the range it came to
+    if (onChange) onChange(update["xaxis.autorange"] ? null : shownRange(elements[0]));
   };
   const link = {
     setRange: (range) =>
@@ -607,6 +609,17 @@ export function linkTimeAxes(elements, onChange) {
     });
   }
   return link;
+}
+
+/**
+ * New samples for the lines of a plot drawn by plotLines (a zoomed window, or the overview
+ * back): trace k gets (t, rows[k]); the axes' ranges, the hidden lines and the legend stay.
+ */
+export function restyleLines(el, t, rows) {
+  const P = plotly();
+  if (!P || !el.data || !rows.length) return Promise.resolve();
+  const indices = rows.map((_, k) => k).filter((k) => k < el.data.length);
+  return P.restyle(el, { x: indices.map(() => t), y: indices.map((k) => rows[k]) }, indices);
 }
 
 /** Keep the time axes of several plots in step (linkTimeAxes without a callback). */

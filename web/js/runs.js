@@ -15,6 +15,7 @@ import {
   plotLines,
   plotLoop,
   plotMaxBars,
+  restyleLines,
   shownRange,
 } from "./plots.js";
 import { ensureSchema, unitOf } from "./schema.js";
@@ -992,12 +993,92 @@ function renderResults(body, ctx) {
       legendOnly: (k) => k !== 0 && k !== nv - 1,
     }),
   );
-  link = linkTimeAxes(timePlots);
+  link = linkTimeAxes(
+    timePlots,
+    windowRefiner({
+      id,
+      body,
+      overview: series,
+      alive: ctx.alive,
+      width: () => plotWidthPx(timePlots[0]),
+      plots: [
+        ...(hasDevices
+          ? [
+              [elStroke, "stroke_mm"],
+              [elForce, "force_kn"],
+            ]
+          : []),
+        [elBrake, "brake_force_kn"],
+      ],
+    }),
+  );
 
   const drawLoop = loopDrawer(id, result, deviceSelect, elLoop, xrange);
   deviceSelect.addEventListener("change", drawLoop);
   if (hasDevices) draws.push(drawLoop());
   return Promise.all(draws);
+}
+
+/**
+ * Refine on zoom: after the time axes settle on a range, its samples are fetched from the
+ * service (GET /series with from_s/to_s) at about two per pixel of the plot's width, the
+ * service's peak-preserving down-sampling working within the window, so every peak inside
+ * it is drawn; a margin of half the range on each side keeps a short pan covered. Back to
+ * the whole run (or to a range the overview already draws a sample a pixel of), the overview
+ * samples return. `plots` are [element, quantity] of lines drawn by plotLines; the returned
+ * function is linkTimeAxes's onChange. For tests, body.dataset.zoom says what is drawn:
+ * "overview" or "from_s-to_s" of the samples fetched.
+ */
+function windowRefiner({ id, body, overview, plots, width, alive }) {
+  const t = overview.t_s || [];
+  const first = t.length ? t[0] : 0;
+  const last = t.length ? t[t.length - 1] : 0;
+  const quantities = [...new Set(plots.map(([, q]) => q))].join(",");
+  let drawn = null; // the window on screen: {from, to, points}, or null for the overview
+  let timer = null;
+  let ask = 0;
+  const show = (series) =>
+    Promise.all(plots.map(([el, q]) => restyleLines(el, series.t_s, series[q] || [])));
+  const refine = async (range) => {
+    const mine = ++ask;
+    const [t0, t1] = range || [first, last];
+    const pixels = 2 * width();
+    const inOverview = t.filter((x) => x >= t0 && x <= t1).length;
+    const whole = t0 <= first && t1 >= last;
+    if (whole || !overview.downsampled || inOverview >= pixels) {
+      if (drawn === null) return;
+      drawn = null;
+      await show(overview);
+      body.dataset.zoom = "overview";
+      return;
+    }
+    const covered = drawn && drawn.from <= t0 && drawn.to >= t1;
+    // the window fetched still holds the range: all its samples, or one a pixel or more
+    const dense = drawn && drawn.points * ((t1 - t0) / (drawn.to - drawn.from)) >= pixels / 2;
+    if (covered && (drawn.all || dense)) return;
+    const span = t1 - t0;
+    const from = Math.max(first, t0 - span / 2);
+    const to = Math.min(last, t1 + span / 2);
+    const points = Math.ceil((pixels * (to - from)) / span);
+    delete body.dataset.zoom;
+    let series;
+    try {
+      series = await api.series(id, { quantities, from_s: from, to_s: to, max_points: points });
+    } catch (err) {
+      if (alive() && mine === ask) body.dataset.zoom = `failed: ${err.message}`;
+      return; // the overview's samples stay: coarser, with their peaks
+    }
+    if (!alive() || mine !== ask) return;
+    drawn = { from, to, points: series.t_s.length, all: !series.downsampled };
+    await show(series);
+    body.dataset.zoom = `${from}-${to}`;
+  };
+  return (range) => {
+    clearTimeout(timer);
+    // autorange (a double-click, "whole run"): the overview at once, for the axes to fit it
+    if (range === null) refine(null);
+    else timer = setTimeout(() => alive() && refine(range), REFINE_DELAY_MS);
+  };
 }
 
 // ------------------------------------------------------------------ long trains
