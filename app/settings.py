@@ -50,6 +50,13 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = 8000
     workers: int | None = Field(None, ge=1, description="worker processes (default: CPU count)")
+    worker_nice: int = Field(
+        10,
+        ge=0,
+        le=19,
+        description="niceness of the process pool's workers (os.nice): above 0 the API's "
+        "requests get the cores first while runs are computed",
+    )
     executor: Literal["process", "dask"] = "process"
     dask_scheduler: str | None = Field(None, description="tcp://host:port of a Dask scheduler")
     worker_task: str = Field(

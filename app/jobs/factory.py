@@ -33,4 +33,5 @@ def make_executor(settings: Settings) -> Executor:
         workers=settings.pool_size,
         run_timeout_s=settings.run_timeout_s,
         task=settings.worker_task,
+        nice=settings.worker_nice,
     )

@@ -95,7 +95,7 @@ class _Worker:
         parent_conn, child_conn = self.pool.context.Pipe(duplex=True)
         process = self.pool.context.Process(
             target=worker_main,
-            args=(child_conn, self.pool.task),
+            args=(child_conn, self.pool.task, self.pool.nice),
             name=f"ltdsim-worker-{self.number}",
             daemon=True,
         )
@@ -293,14 +293,20 @@ class ProcessExecutor:
     run_timeout_s : wall-clock limit of one run [s], counted from the moment a worker
         starts it (not while it waits in the queue); None: no limit
     task : ``"module:function"`` the workers call as ``task(consist, progress=cb)``
+    nice : added to each worker's niceness (0..19, LTDSIM_WORKER_NICE)
     """
 
     def __init__(
-        self, workers: int, run_timeout_s: float | None = None, task: str = "engine:simulate"
+        self,
+        workers: int,
+        run_timeout_s: float | None = None,
+        task: str = "engine:simulate",
+        nice: int = 0,
     ):
         self.context = multiprocessing.get_context("spawn")
         self.run_timeout_s = run_timeout_s
         self.task = task
+        self.nice = nice
         self.queue: queue.PriorityQueue[tuple[int, int, _Job | None]] = queue.PriorityQueue()
         self.stopping = threading.Event()
         self.draining = threading.Event()

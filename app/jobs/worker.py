@@ -15,10 +15,13 @@ from multiprocessing.connection import Connection
 from app.jobs.task import load_task, run_task, throttled
 
 
-def worker_main(conn: Connection, task_spec: str) -> None:
-    """Entry point of a worker process (multiprocessing ``spawn``)."""
+def worker_main(conn: Connection, task_spec: str, nice: int = 0) -> None:
+    """Entry point of a worker process (multiprocessing ``spawn``); ``nice``: added to its
+    niceness first, so that on cores shared with the server its requests come first."""
     import engine
 
+    if nice:
+        os.nice(nice)
     parent_pid = os.getppid()
     task = load_task(task_spec)
     # Compile / load the numba kernel once per process, not once per request.

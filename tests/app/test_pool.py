@@ -64,6 +64,17 @@ def test_progress_is_reported_while_running(client: httpx.Client) -> None:
     assert done["status"] == "succeeded" and done["progress"] == 1.0
 
 
+def test_workers_run_at_the_niceness_of_the_settings(client: httpx.Client) -> None:
+    """LTDSIM_WORKER_NICE (default 10) on top of the server's own niceness: with the cores
+    busy computing, the server's requests are scheduled first (docs/performance.md)."""
+    processes = client.get(f"{API}/health").json()["pool"]["processes"]
+    assert len(processes) == 2
+    server_nice = os.getpriority(os.PRIO_PROCESS, 0)  # the app runs in this test's process
+    for process in processes:
+        expected = min(19, server_nice + Settings().worker_nice)
+        assert os.getpriority(os.PRIO_PROCESS, process["pid"]) == expected, process
+
+
 def test_run_over_the_time_limit_fails_and_pool_recovers(client: httpx.Client) -> None:
     started = time.monotonic()
     run = wait_for(client, submit(client, _slow(60, 102.0))["id"])
