@@ -89,10 +89,15 @@ def end_read(session: Session) -> None:
 
 def get_run(session: Session, *, run_id: str) -> Run | None:
     """The run ``run_id`` (its series deferred) with its notes and tags, or None; the
-    connection is given back (`end_read`)."""
+    connection is given back (`end_read`).
+
+    ``series_format`` and ``owner`` are deferred too: stored after the series, SQLite
+    reaches them only through its overflow pages (see `list_runs`), which made a finished
+    run's status poll, the most frequent request, cost about 1 ms more."""
     if not _findable(run_id):
         return None
-    run = session.scalars(select(Run).options(joinedload(Run.note)).where(Run.id == run_id)).first()
+    query = select(Run).options(joinedload(Run.note), defer(Run.series_format), defer(Run.owner))
+    run = session.scalars(query.where(Run.id == run_id)).first()
     end_read(session)
     return run
 
