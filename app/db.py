@@ -11,7 +11,7 @@ from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
-from sqlalchemy import Engine, create_engine, event, exc, make_url, text
+from sqlalchemy import Connection, Engine, create_engine, event, exc, make_url, text
 from sqlalchemy.orm import Session, sessionmaker
 
 log = logging.getLogger("ltdsim.db")
@@ -87,7 +87,28 @@ def upgrade(engine: Engine) -> None:
             )
         config.attributes["connection"] = connection
         command.upgrade(config, "head")
+        if engine.dialect.name == "postgresql":
+            _series_uncompressed(connection)
     log.info("database schema is at the newest revision (%s)", engine.dialect.name)
+
+
+def _series_uncompressed(connection: Connection) -> None:
+    """PostgreSQL keeps the runs' series out of line uncompressed (``STORAGE EXTERNAL``).
+
+    Its default (``EXTENDED``) ran pglz over each series, float64 samples whose low bytes
+    are noise to it: 37.5 ms of the database's CPU per paper run under load, for 1.3 MB
+    instead of 1.9 (9.5 ms uncompressed; docs/performance.md). A storage setting, not a
+    schema change (nothing for a migration's history or for alembic's check); it applies to
+    values written from now on. Set here, under the migration lock, only when it differs.
+    """
+    storage = connection.execute(
+        text(
+            "SELECT attstorage FROM pg_attribute "
+            "WHERE attrelid = 'runs'::regclass AND attname = 'series'"
+        )
+    ).scalar_one()
+    if storage != "e":
+        connection.execute(text("ALTER TABLE runs ALTER COLUMN series SET STORAGE EXTERNAL"))
 
 
 def database_ok(engine: Engine) -> bool:
