@@ -112,7 +112,28 @@ export const links = {
   report: (id) => url(`/simulations/${encodeURIComponent(id)}/report`),
   result: (id) => url(`/simulations/${encodeURIComponent(id)}/result`),
   consist: (id) => url(`/simulations/${encodeURIComponent(id)}/consist`),
+  parquet: (id) => url(`/simulations/${encodeURIComponent(id)}/series`, { format: "parquet" }),
+  maxima: (id, format) =>
+    url(`/simulations/${encodeURIComponent(id)}/maxima`, { format: format || "csv" }),
 };
+
+/**
+ * The file name the service gives a download (app/exports.py download_name): the run's
+ * name as an ASCII slug, its short id and what it is, e.g. "paper-train-3f2a9c1b-series.csv".
+ * Used where the page saves the file itself (with an API key), so the name is the same.
+ */
+export function downloadName(name, id, what, extension) {
+  const base =
+    String(name || "")
+      .normalize("NFKD")
+      .replace(/[\u0080-\uffff]/g, "")
+      .toLowerCase()
+      .replace(/[^a-z0-9]+/g, "-")
+      .replace(/^-+|-+$/g, "")
+      .slice(0, 60)
+      .replace(/-+$/g, "") || "run";
+  return `${base}-${String(id).slice(0, 8)}-${what}.${extension}`;
+}
 
 /**
  * Make a download link work when an API key is set: a plain <a href> cannot send the

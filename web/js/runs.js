@@ -1,7 +1,7 @@
 // Runs: the list of past runs, and one run (progress, cancel, results).
 
-import { api, links, wireDownload } from "./api.js";
-import { clear, fmt, fmtDate, h, slug, toast } from "./dom.js";
+import { api, downloadName, links, wireDownload } from "./api.js";
+import { clear, fmt, fmtDate, h, toast } from "./dom.js";
 import { getPath, parsePath } from "./model.js";
 import {
   RUN_COLORS,
@@ -607,6 +607,17 @@ function summaryPanel({ id, run, result, consist, paper }) {
     "div",
     { class: "downloads" },
     h("a", { class: "button", id: "download-csv", href: links.csv(id) }, "Full data (CSV)"),
+    h(
+      "a",
+      {
+        class: "button ghost",
+        id: "download-parquet",
+        href: links.parquet(id),
+        title: "the same columns as the CSV, float64 as stored, for pandas or Arrow",
+      },
+      "Parquet",
+    ),
+    maximaDownloads(id, run),
     h("a", { class: "button", id: "download-report", href: links.report(id) }, "HTML report"),
     h("a", { class: "button ghost", id: "download-result", href: links.result(id) }, "Result JSON"),
     h(
@@ -615,11 +626,13 @@ function summaryPanel({ id, run, result, consist, paper }) {
       "Train JSON",
     ),
   );
-  const base = slug(run.name || id);
-  wireDownload(downloads.querySelector("#download-csv"), `${base}-series.csv`);
-  wireDownload(downloads.querySelector("#download-report"), `${base}-report.html`);
-  wireDownload(downloads.querySelector("#download-result"), `${base}-result.json`);
-  wireDownload(downloads.querySelector("#download-consist"), `${base}-consist.json`);
+  // the names the service gives these files (app/exports.py), also when the page saves them
+  const name = (what, extension) => downloadName(run.name, id, what, extension);
+  wireDownload(downloads.querySelector("#download-csv"), name("series", "csv"));
+  wireDownload(downloads.querySelector("#download-parquet"), name("series", "parquet"));
+  wireDownload(downloads.querySelector("#download-report"), name("report", "html"));
+  wireDownload(downloads.querySelector("#download-result"), name("result", "json"));
+  wireDownload(downloads.querySelector("#download-consist"), name("consist", "json"));
   return h(
     "section",
     { class: "card", id: "summary-panel", "aria-labelledby": "summary-title" },
@@ -716,66 +729,148 @@ function summaryPanel({ id, run, result, consist, paper }) {
   );
 }
 
-/** The per-device maxima as a table, made when it is first opened (hundreds of rows for a
- * long train, which nobody may look at, would cost the first drawing of the results). */
-function couplingTable(result) {
+/** The maxima downloads of a run (CSV and XLSX, app/exports.py), named as the service names them. */
+function maximaDownloads(id, run, prefix = "download") {
+  const anchors = [
+    ["csv", "Maxima (CSV)"],
+    ["xlsx", "Maxima (XLSX)"],
+  ].map(([format, label]) => {
+    const a = h(
+      "a",
+      {
+        class: "button ghost",
+        id: `${prefix}-maxima-${format}`,
+        href: links.maxima(id, format),
+        title: "per coupling: forces and when, strokes, friction energy, plausibility flags",
+      },
+      label,
+    );
+    wireDownload(a, downloadName(run.name, id, "maxima", format));
+    return a;
+  });
+  return anchors;
+}
+
+/** The per-device maxima as a table, open from the start; its rows are made in a task of
+ * their own (the toggle event of an open details), after the first drawing of the results. */
+function couplingTable(result, ctx) {
   const details = h(
     "details",
-    { class: "card", id: "coupling-table" },
+    { class: "card", id: "coupling-table", open: true },
     h("summary", {}, h("strong", {}, "Per-device maxima (table)")),
   );
   details.addEventListener("toggle", () => {
-    if (details.open && !details.querySelector("table")) details.append(maximaTable(result));
+    if (details.open && !details.querySelector("table")) details.append(maximaTable(result, ctx));
   });
   return details;
 }
 
-function maximaTable(result) {
-  return h(
-    "div",
-    { class: "table-scroll" },
+// The maxima table's columns: heading, the value sorted on, the cell's text, numeric.
+const MAXIMA_COLUMNS = [
+  ["#", (c) => c.index, (c) => String(c.index), true],
+  ["between", (c) => (c.between || []).join(" – "), (c) => (c.between || []).join(" – "), false],
+  ["max compression [kN]", (c) => c.max_compression_kn, (c) => fmt(c.max_compression_kn, 2), true],
+  ["at [s]", (c) => c.max_compression_time_s, (c) => fmt(c.max_compression_time_s, 3), true],
+  ["max tension [kN]", (c) => c.max_tension_kn, (c) => fmt(c.max_tension_kn, 2), true],
+  ["at [s]", (c) => c.max_tension_time_s, (c) => fmt(c.max_tension_time_s, 3), true],
+  ["min stroke [mm]", (c) => c.min_stroke_mm, (c) => fmt(c.min_stroke_mm, 2), true],
+  ["max stroke [mm]", (c) => c.max_stroke_mm, (c) => fmt(c.max_stroke_mm, 2), true],
+  ["friction energy [kJ]", (c) => c.friction_energy_kj, (c) => fmt(c.friction_energy_kj, 3), true],
+  ["flags", (c) => c.flags, (c) => c.flags, false],
+];
+
+// The plausibility findings that name couplings, as the maxima downloads flag them.
+const COUPLING_FLAGS = {
+  past_stroke_limit: "past stroke limit",
+  compression_above_limit: "compression above limit",
+  tension_above_limit: "tension above limit",
+  solid: "solid",
+};
+
+/**
+ * Every coupling's maxima, sortable by any column (a click on its heading; again: the other
+ * way; missing values last either way), with the maxima downloads. `aria-sort` on the
+ * heading says the order, `data-sort` on the table which column and way ("3:desc").
+ */
+function maximaTable(result, ctx) {
+  const findings = (result.summary || {}).plausibility || [];
+  const rows = (result.couplings || []).map((c) => {
+    const flags = Object.entries(COUPLING_FLAGS)
+      .filter(([code]) =>
+        findings.some((f) => f.code === code && (f.couplings || []).includes(c.index)),
+      )
+      .map(([, label]) => label);
+    return { ...c, flags: flags.join(", ") };
+  });
+  const tbody = h("tbody", {});
+  const table = h("table", { class: "grid compact", id: "maxima-table" });
+  let sorted = { column: 0, way: "asc" };
+  const heads = MAXIMA_COLUMNS.map(([label, , , numeric], column) =>
     h(
-      "table",
-      { class: "grid compact" },
+      "th",
+      { class: numeric ? "num" : null, scope: "col" },
       h(
-        "thead",
-        {},
+        "button",
+        {
+          type: "button",
+          class: "link",
+          title: `sort by ${label}`,
+          onclick: () => {
+            const way = sorted.column === column && sorted.way === "asc" ? "desc" : "asc";
+            sortBy(column, way);
+          },
+        },
+        label,
+      ),
+    ),
+  );
+  const sortBy = (column, way) => {
+    sorted = { column, way };
+    const [, key, , numeric] = MAXIMA_COLUMNS[column];
+    const sign = way === "asc" ? 1 : -1;
+    const order = rows
+      .map((c, position) => ({ c, position, value: key(c) }))
+      .sort((a, b) => {
+        const missingA = a.value === null || a.value === undefined || a.value === "";
+        const missingB = b.value === null || b.value === undefined || b.value === "";
+        if (missingA || missingB) return missingA - missingB || a.position - b.position;
+        const by = numeric
+          ? Number(a.value) - Number(b.value)
+          : String(a.value).localeCompare(String(b.value), "en", { numeric: true });
+        return sign * by || a.position - b.position;
+      });
+    clear(tbody).append(
+      ...order.map(({ c }) =>
         h(
           "tr",
-          {},
-          [
-            "#",
-            "between",
-            "max compression [kN]",
-            "at [s]",
-            "max tension [kN]",
-            "at [s]",
-            "min stroke [mm]",
-            "max stroke [mm]",
-            "friction energy [kJ]",
-          ].map((t) => h("th", {}, t)),
-        ),
-      ),
-      h(
-        "tbody",
-        {},
-        (result.couplings || []).map((c) =>
-          h(
-            "tr",
-            {},
-            h("td", { class: "num" }, String(c.index)),
-            h("td", {}, (c.between || []).join(" – ")),
-            h("td", { class: "num" }, fmt(c.max_compression_kn, 2)),
-            h("td", { class: "num" }, fmt(c.max_compression_time_s, 3)),
-            h("td", { class: "num" }, fmt(c.max_tension_kn, 2)),
-            h("td", { class: "num" }, fmt(c.max_tension_time_s, 3)),
-            h("td", { class: "num" }, fmt(c.min_stroke_mm, 2)),
-            h("td", { class: "num" }, fmt(c.max_stroke_mm, 2)),
-            h("td", { class: "num" }, fmt(c.friction_energy_kj, 3)),
+          { dataset: { coupling: String(c.index) } },
+          MAXIMA_COLUMNS.map(([, , text, isNumber]) =>
+            h("td", { class: isNumber ? "num" : null }, text(c)),
           ),
         ),
       ),
-    ),
+    );
+    heads.forEach((th, k) => {
+      if (k === column) th.setAttribute("aria-sort", way === "asc" ? "ascending" : "descending");
+      else th.removeAttribute("aria-sort");
+      th.querySelector("button").textContent =
+        MAXIMA_COLUMNS[k][0] + (k === column ? (way === "asc" ? " ▲" : " ▼") : "");
+    });
+    table.dataset.sort = `${column}:${way}`;
+  };
+  table.append(h("thead", {}, h("tr", {}, heads)), tbody);
+  sortBy(0, "asc");
+  return h(
+    "div",
+    {},
+    ctx && ctx.id
+      ? h(
+          "div",
+          { class: "downloads", id: "maxima-downloads" },
+          maximaDownloads(ctx.id, ctx.run || {}, "table"),
+        )
+      : null,
+    h("div", { class: "table-scroll" }, table),
   );
 }
 
@@ -919,7 +1014,7 @@ function renderResults(body, ctx) {
         ),
         elLoop,
       ),
-      couplingTable(result),
+      couplingTable(result, ctx),
     ),
   );
 
@@ -1447,7 +1542,7 @@ async function renderLongTrain(body, ctx) {
   );
   pickerSlot.replaceWith(picker.element);
   loopToolbar.append(deviceSelect);
-  tableSlot.replaceWith(couplingTable(result));
+  tableSlot.replaceWith(couplingTable(result, ctx));
 
   // equal time columns over the run: about one per pixel of the range shown, never finer
   // than the stored samples, at most HEATMAP_CELLS cells (Plotly redraws the image on a zoom)
