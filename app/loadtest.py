@@ -113,6 +113,10 @@ class Figures:
     efficiency: float  # runs_per_s_stored / engine_runs_per_s
     efficiency_seen: float
     latency: dict[str, Latency]
+    # status and list requests by when they were sent: "submitting" until the last run
+    # was accepted (the burst of POSTs), "computing" after it until the last run was seen
+    # finished; the goal of issue #14 (p95 < 100 ms) is for both
+    latency_by_phase: dict[str, dict[str, Latency]]
     statuses: dict[str, int]  # "status-kind code" -> count
     server_errors: int  # 5xx answers
     transport_errors: int
@@ -192,7 +196,13 @@ class Server:
         self.port = _free_port()
         self.base_url = f"http://127.0.0.1:{self.port}"
         self.log_path = folder / "server.log"
-        self.env = {k: v for k, v in os.environ.items() if not k.startswith("LTDSIM_")}
+        # The caller's LTDSIM_ settings are not the load's, but for the workers' niceness,
+        # which the figures of docs/performance.md compare.
+        self.env = {
+            k: v
+            for k, v in os.environ.items()
+            if not k.startswith("LTDSIM_") or k == "LTDSIM_WORKER_NICE"
+        }
         self.env["LTDSIM_DATA_DIR"] = str(folder / "data")
         # The server runs the same code as this load test (a source tree, or the install).
         source = str(Path(__file__).resolve().parents[1])
@@ -272,6 +282,8 @@ class Load:
         self.keys = keys
         self.plan = plan
         self.latencies: dict[str, list[float]] = {kind: [] for kind in KINDS}
+        self.sent: dict[str, list[float]] = {kind: [] for kind in KINDS}  # perf_counter
+        self.last_accepted = 0.0  # perf_counter of the last 202: the end of submission
         self.statuses: Counter[str] = Counter()
         self.transport_errors = 0
         self.transport_error_kinds: Counter[str] = Counter()
@@ -294,6 +306,7 @@ class Load:
             self.transport_error_kinds[f"{kind} {type(exc).__name__}"] += 1
             return None
         self.latencies[kind].append(time.perf_counter() - start)
+        self.sent[kind].append(start)
         self.statuses[f"{kind} {response.status_code}"] += 1
         return response
 
@@ -309,6 +322,7 @@ class Load:
                 return
             if response.status_code == 202:
                 run_id = response.json()["id"]
+                self.last_accepted = max(self.last_accepted, time.perf_counter())
                 break
             wait_s = _retry_after_s(response)
             if response.status_code == 503 and wait_s is not None:
@@ -390,6 +404,24 @@ class Load:
         finally:
             for client in clients:
                 await client.aclose()
+
+
+def _by_phase(load: Load) -> dict[str, dict[str, Latency]]:
+    done = max((when for _, when in load.seen_done.values()), default=load.last_accepted)
+    phases = {"submitting": (0.0, load.last_accepted), "computing": (load.last_accepted, done)}
+    return {
+        phase: {
+            kind: _percentiles(
+                [
+                    latency
+                    for sent, latency in zip(load.sent[kind], load.latencies[kind], strict=True)
+                    if start <= sent < end
+                ]
+            )
+            for kind in ("status", "list")
+        }
+        for phase, (start, end) in phases.items()
+    }
 
 
 def _percentiles(values: list[float]) -> Latency:
@@ -514,6 +546,7 @@ def run_load(plan: LoadPlan) -> Figures:
         efficiency=plan.runs / stored_s / engine_rate,
         efficiency_seen=plan.runs / seen_s / engine_rate,
         latency={kind: _percentiles(values) for kind, values in load.latencies.items()},
+        latency_by_phase=_by_phase(load),
         statuses=dict(sorted(load.statuses.items())),
         server_errors=server_errors,
         transport_errors=load.transport_errors,
@@ -566,6 +599,12 @@ def format_figures(f: Figures) -> str:
             f"{kind:10} {lat.count:>6} {lat.p50_ms:>8.1f} {lat.p95_ms:>8.1f} "
             f"{lat.p99_ms:>8.1f} {lat.max_ms:>8.1f}"
         )
+    for phase, kinds in f.latency_by_phase.items():
+        for kind, lat in kinds.items():
+            lines.append(
+                f"{f'{kind}, {phase}':22} {lat.count:>6} p50 {lat.p50_ms:.1f}, "
+                f"p95 {lat.p95_ms:.1f}, p99 {lat.p99_ms:.1f} ms"
+            )
     lines += [
         f"429: {f.too_many} ({f.too_many_without_retry_after} without Retry-After); "
         f"5xx: {f.server_errors}; transport errors: {f.transport_errors}",

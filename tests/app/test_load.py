@@ -44,6 +44,9 @@ def test_quick_load_completes_every_run_once_without_server_errors(backend: str)
     # every kind of request was made and answered 200 (202 for a submission) or 429
     assert figures.latency["submit"].count == loadtest.QUICK.runs + figures.too_many, report
     assert figures.latency["status"].count > 0 and figures.latency["list"].count > 0, report
+    # the phases split the status polls (each one is sent before the last run is seen done)
+    phases = figures.latency_by_phase
+    assert sum(p["status"].count for p in phases.values()) == figures.latency["status"].count
     assert set(figures.statuses) <= {
         "submit 202",
         "submit 429",
@@ -153,6 +156,7 @@ def _figures(plan: loadtest.LoadPlan, *, ok: bool) -> loadtest.Figures:
         efficiency=0.5,
         efficiency_seen=0.4,
         latency={kind: latency for kind in loadtest.KINDS},
+        latency_by_phase={"computing": {"status": latency}},
         statuses={"submit 202": plan.runs},
         server_errors=0 if ok else 1,
         transport_errors=0,
@@ -165,3 +169,26 @@ def _figures(plan: loadtest.LoadPlan, *, ok: bool) -> loadtest.Figures:
         cpu_ms_per_run={"server process": 1.0},
         ok=ok,
     )
+
+
+def test_postgresql_stores_the_series_uncompressed() -> None:
+    """pglz over each series cost PostgreSQL 37.5 ms of CPU per paper run under load
+    (docs/performance.md): the start-up (app.db.upgrade) makes the column EXTERNAL."""
+    from sqlalchemy import text
+
+    from app import db
+
+    with fresh_postgres_database() as url:
+        engine = db.make_engine(url)
+        try:
+            db.upgrade(engine)
+            with engine.begin() as connection:
+                storage = connection.execute(
+                    text(
+                        "SELECT attstorage FROM pg_attribute "
+                        "WHERE attrelid = 'runs'::regclass AND attname = 'series'"
+                    )
+                ).scalar_one()
+        finally:
+            engine.dispose()
+    assert storage == "e", "series: EXTERNAL storage (e), not PostgreSQL's EXTENDED (x)"
