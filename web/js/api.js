@@ -87,6 +87,9 @@ export const api = {
   validate: (consist) => request("POST", "/validate", { body: consist }),
   submit: (consist) => request("POST", "/simulations", { body: consist }),
   runs: (limit = 50, offset = 0) => request("GET", "/simulations", { params: { limit, offset } }),
+  // a page of the runs list: {limit, offset, q, tag, status}, the empty ones left out
+  runList: (params) => request("GET", "/simulations", { params }),
+  patchRun: (id, body) => request("PATCH", `/simulations/${encodeURIComponent(id)}`, { body }),
   run: (id) => request("GET", `/simulations/${encodeURIComponent(id)}`),
   remove: (id) => request("DELETE", `/simulations/${encodeURIComponent(id)}`),
   consist: (id) => request("GET", `/simulations/${encodeURIComponent(id)}/consist`),

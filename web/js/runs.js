@@ -112,14 +112,61 @@ function warningsCell(run) {
   return cell;
 }
 
+const PAGE_SIZES = [10, 25, 50, 100];
+const STATUSES = ["queued", "running", "succeeded", "failed", "cancelled"];
+const COLUMNS = 12;
+// what the list was filtered by, kept while the page is open (the list is mounted again
+// after a run is opened and the engineer comes back)
+const listState = { q: "", tag: "", status: "", limit: 25, offset: 0 };
+
+/** Tags typed as "a, b, c": trimmed, the empty ones dropped. */
+function parseTags(text) {
+  return String(text)
+    .split(",")
+    .map((t) => t.trim())
+    .filter(Boolean);
+}
+
+/** What tells same-named runs apart: the run's short id and its train's content hash. */
+function runIdentity(run) {
+  const train = (run.content_hash || "").slice(0, 8);
+  return h(
+    "div",
+    { class: "run-ident hint" },
+    h("span", { title: `run ${run.id}` }, `run ${run.id.slice(0, 8)}`),
+    train
+      ? h(
+          "span",
+          {
+            class: "train-hash",
+            title: "the train's content hash: runs with the same one ran the same train",
+          },
+          ` · train ${train}`,
+        )
+      : null,
+  );
+}
+
+/** The problems of a refused PATCH, by field: {name: "...", notes: "...", tags: "..."}. */
+function problemsByField(err) {
+  const found = {};
+  for (const issue of Array.isArray(err.detail) ? err.detail : []) {
+    const field = String(issue.path || "").split(/[[.]/)[0] || "name";
+    found[field] = found[field] ? `${found[field]}; ${issue.msg}` : issue.msg;
+  }
+  if (!Object.keys(found).length) found.name = err.message;
+  return found;
+}
+
 export async function mountRunList(root, { openEditorWith, compare }) {
   const gen = ++generation;
   const selected = new Set();
-  let offset = 0;
-  const limit = 25;
+  const state = listState;
+  // the run whose name, notes and tags are being edited: the list is not redrawn under it
+  let editing = null;
   clear(root);
   const tbody = h("tbody");
-  const pager = h("div", { class: "toolbar" });
+  const pager = h("div", { class: "toolbar", id: "runs-pager" });
   const compareBtn = h(
     "button",
     {
@@ -130,6 +177,61 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       onclick: () => compare([...selected]),
     },
     "Compare selected",
+  );
+  let searchTimer = null;
+  const search = h("input", {
+    type: "search",
+    id: "runs-search",
+    placeholder: "name, notes or tag",
+    "aria-label": "search runs by name, notes or tag",
+    value: state.q,
+    oninput: () => {
+      clearTimeout(searchTimer);
+      searchTimer = setTimeout(() => {
+        state.q = search.value.trim();
+        state.offset = 0;
+        load();
+      }, 250);
+    },
+  });
+  const tagFilter = h("input", {
+    type: "search",
+    id: "runs-tag",
+    placeholder: "tag, tag…",
+    "aria-label": "only runs with every one of these tags",
+    value: state.tag,
+    onchange: () => {
+      state.tag = parseTags(tagFilter.value).join(",");
+      state.offset = 0;
+      load();
+    },
+  });
+  const statusFilter = h(
+    "select",
+    {
+      id: "runs-status",
+      "aria-label": "only runs in this status",
+      onchange: () => {
+        state.status = statusFilter.value;
+        state.offset = 0;
+        load();
+      },
+    },
+    h("option", { value: "" }, "any status"),
+    STATUSES.map((s) => h("option", { value: s, selected: state.status === s }, s)),
+  );
+  const pageSize = h(
+    "select",
+    {
+      id: "runs-page-size",
+      "aria-label": "runs per page",
+      onchange: () => {
+        state.limit = Number(pageSize.value);
+        state.offset = 0;
+        load();
+      },
+    },
+    PAGE_SIZES.map((n) => h("option", { value: n, selected: state.limit === n }, `${n} per page`)),
   );
   root.append(
     h(
@@ -146,6 +248,15 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         ),
         h("span", { class: "spacer" }),
         compareBtn,
+      ),
+      h(
+        "div",
+        { class: "toolbar runs-filters" },
+        h("label", {}, "Search ", search),
+        h("label", {}, "Tags ", tagFilter),
+        h("label", {}, "Status ", statusFilter),
+        h("span", { class: "spacer" }),
+        pageSize,
       ),
       h(
         "div",
@@ -202,9 +313,110 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       : "Compare selected";
   };
 
+  const filterByTag = (tag) => {
+    const tags = parseTags(state.tag);
+    if (!tags.some((t) => t.toLowerCase() === tag.toLowerCase())) tags.push(tag);
+    state.tag = tags.join(",");
+    tagFilter.value = tags.join(", ");
+    state.offset = 0;
+    load();
+  };
+
+  /** The row under a run's row where its name, notes and tags are edited. */
+  const editRow = (run) => {
+    const name = h("input", {
+      type: "text",
+      class: "run-edit-name",
+      value: run.name,
+      maxlength: 200,
+      "aria-label": "run name",
+    });
+    const notes = h("textarea", {
+      class: "run-edit-notes",
+      rows: 3,
+      maxlength: 10000,
+      "aria-label": "notes",
+    });
+    notes.value = run.notes || "";
+    const tags = h("input", {
+      type: "text",
+      class: "run-edit-tags",
+      value: (run.tags || []).join(", "),
+      placeholder: "e.g. freight, check",
+      "aria-label": "tags, separated by commas",
+    });
+    const errors = {
+      name: h("div", { class: "field-error", dataset: { field: "name" }, hidden: true }),
+      notes: h("div", { class: "field-error", dataset: { field: "notes" }, hidden: true }),
+      tags: h("div", { class: "field-error", dataset: { field: "tags" }, hidden: true }),
+    };
+    const close = () => {
+      editing = null;
+      load();
+    };
+    const save = h(
+      "button",
+      {
+        type: "button",
+        class: "primary run-edit-save",
+        onclick: async () => {
+          for (const el of Object.values(errors)) el.hidden = true;
+          save.disabled = true;
+          try {
+            await api.patchRun(run.id, {
+              name: name.value,
+              notes: notes.value,
+              tags: parseTags(tags.value),
+            });
+            toast("Run saved");
+            close();
+          } catch (err) {
+            save.disabled = false;
+            if (err.status !== 422) {
+              toast(`Could not save the run: ${err.message}`, "error");
+              return;
+            }
+            for (const [field, message] of Object.entries(problemsByField(err))) {
+              const el = errors[field] || errors.name;
+              el.textContent = message;
+              el.hidden = false;
+            }
+          }
+        },
+      },
+      "Save",
+    );
+    const form = h(
+      "div",
+      {
+        class: "run-edit",
+        onkeydown: (e) => {
+          if (e.key === "Escape") close();
+          if (e.key === "Enter" && e.target !== notes) save.click();
+        },
+      },
+      h("label", {}, "Name", name, errors.name),
+      h("label", {}, "Notes", notes, errors.notes),
+      h("label", {}, "Tags (comma-separated)", tags, errors.tags),
+      h(
+        "div",
+        { class: "row-actions" },
+        save,
+        h("button", { type: "button", class: "run-edit-cancel", onclick: close }, "Cancel"),
+      ),
+    );
+    setTimeout(() => name.focus(), 0);
+    return h(
+      "tr",
+      { class: "run-edit-row", dataset: { editRunId: run.id } },
+      h("td", { colspan: COLUMNS }, form),
+    );
+  };
+
   const row = (run) => {
     const s = run.summary || {};
     const done = run.status === "succeeded";
+    const label = run.name || run.id;
     return h(
       "tr",
       { dataset: { runId: run.id } },
@@ -213,7 +425,7 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         {},
         h("input", {
           type: "checkbox",
-          "aria-label": `select run ${run.name || run.id} for comparison`,
+          "aria-label": `select run ${label} for comparison`,
           disabled: !done,
           checked: selected.has(run.id),
           onchange: (e) => {
@@ -225,8 +437,8 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       ),
       h(
         "td",
-        {},
-        h("a", { href: `#/runs/${encodeURIComponent(run.id)}` }, run.name || run.id),
+        { class: "run-name" },
+        h("a", { href: `#/runs/${encodeURIComponent(run.id)}` }, label),
         run.cached
           ? h(
               "span",
@@ -237,8 +449,30 @@ export async function mountRunList(root, { openEditorWith, compare }) {
               "cached",
             )
           : null,
+        runIdentity(run),
+        run.tags && run.tags.length
+          ? h(
+              "div",
+              { class: "run-tags" },
+              run.tags.map((tag) =>
+                h(
+                  "button",
+                  {
+                    type: "button",
+                    class: "tag",
+                    title: `only runs tagged ${tag}`,
+                    onclick: () => filterByTag(tag),
+                  },
+                  tag,
+                ),
+              ),
+            )
+          : null,
+        run.notes
+          ? h("div", { class: "run-notes small", title: run.notes }, run.notes.split("\n")[0])
+          : null,
       ),
-      h("td", {}, fmtDate(run.created_at)),
+      h("td", { class: "run-date" }, fmtDate(run.created_at)),
       h(
         "td",
         {},
@@ -270,6 +504,19 @@ export async function mountRunList(root, { openEditorWith, compare }) {
           "button",
           {
             type: "button",
+            class: "ghost run-edit-open",
+            "aria-label": `rename run ${label}, or change its notes and tags`,
+            onclick: () => {
+              editing = run.id;
+              load();
+            },
+          },
+          "Rename / notes",
+        ),
+        h(
+          "button",
+          {
+            type: "button",
             class: "ghost",
             onclick: async () => openEditorWith(await api.consist(run.id)),
           },
@@ -280,11 +527,11 @@ export async function mountRunList(root, { openEditorWith, compare }) {
           {
             type: "button",
             class: "ghost",
-            "aria-label": `${TERMINAL.has(run.status) ? "delete" : "cancel"} run ${run.name || run.id}`,
+            "aria-label": `${TERMINAL.has(run.status) ? "delete" : "cancel"} run ${label}`,
             onclick: async () => {
               if (
                 TERMINAL.has(run.status) &&
-                !window.confirm(`Delete run "${run.name || run.id}" and its results?`)
+                !window.confirm(`Delete run "${label}" and its results?`)
               )
                 return;
               try {
@@ -302,50 +549,82 @@ export async function mountRunList(root, { openEditorWith, compare }) {
     );
   };
 
+  const filtered = () => Boolean(state.q || state.tag || state.status);
   let timer = null;
-  const load = async () => {
+  // each load is numbered: the answer of an older one (typing fast) is not drawn over a newer
+  let loads = 0;
+  const load = async ({ poll = false } = {}) => {
     clearTimeout(timer);
     if (gen !== generation) return;
+    const mine = ++loads;
+    if (poll && editing) {
+      // a poll does not redraw the list under an edit; it looks again later
+      timer = setTimeout(() => load({ poll: true }), 1500);
+      return;
+    }
     let page;
     try {
-      page = await api.runs(limit, offset);
+      page = await api.runList({
+        limit: state.limit,
+        offset: state.offset,
+        q: state.q,
+        tag: state.tag,
+        status: state.status,
+      });
     } catch (err) {
       clear(tbody).append(
         h(
           "tr",
           {},
-          h("td", { colspan: 12, class: "error-text" }, `Could not list runs: ${err.message}`),
+          h("td", { colspan: COLUMNS, class: "error-text" }, `Could not list runs: ${err.message}`),
         ),
       );
       return;
     }
-    if (gen !== generation) return;
+    if (gen !== generation || mine !== loads) return;
     const items = page.items || [];
+    const total = page.total ?? items.length;
+    if (!items.length && total && state.offset) {
+      // the last page emptied (runs deleted): show the one before it
+      state.offset = Math.max(0, Math.floor((total - 1) / state.limit) * state.limit);
+      load();
+      return;
+    }
     clear(tbody);
     if (!items.length)
       tbody.append(
         h(
           "tr",
           {},
-          h("td", { colspan: 12, class: "hint" }, "No runs yet: build a train and press Run."),
+          h(
+            "td",
+            { colspan: COLUMNS, class: "hint" },
+            filtered()
+              ? "No run matches the search, tags and status."
+              : "No runs yet: build a train and press Run.",
+          ),
         ),
       );
-    for (const run of items) tbody.append(row(run));
+    for (const run of items) {
+      tbody.append(row(run));
+      if (editing === run.id) tbody.append(editRow(run));
+    }
     clear(pager);
-    const total = page.total ?? items.length;
+    pager.dataset.loads = String(mine); // tests and measurements count the redraws
     pager.append(
       h(
         "span",
-        { class: "hint" },
-        total ? `${offset + 1}–${offset + items.length} of ${total}` : "",
+        { class: "hint", id: "runs-range" },
+        total ? `${state.offset + 1}–${state.offset + items.length} of ${total}` : "",
       ),
       h(
         "button",
         {
           type: "button",
-          disabled: offset === 0,
+          id: "runs-newer",
+          disabled: state.offset === 0,
           onclick: () => {
-            offset = Math.max(0, offset - limit);
+            state.offset = Math.max(0, state.offset - state.limit);
             load();
           },
         },
@@ -355,9 +634,10 @@ export async function mountRunList(root, { openEditorWith, compare }) {
         "button",
         {
           type: "button",
-          disabled: offset + items.length >= total,
+          id: "runs-older",
+          disabled: state.offset + items.length >= total,
           onclick: () => {
-            offset += limit;
+            state.offset += state.limit;
             load();
           },
         },
@@ -365,7 +645,8 @@ export async function mountRunList(root, { openEditorWith, compare }) {
       ),
     );
     refreshCompare();
-    if (items.some((r) => !TERMINAL.has(r.status))) timer = setTimeout(load, 1500);
+    if (items.some((r) => !TERMINAL.has(r.status)))
+      timer = setTimeout(() => load({ poll: true }), 1500);
   };
   await load();
 }
