@@ -23,6 +23,7 @@ from urllib.parse import quote
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 from pydantic import BaseModel, Field
 
@@ -245,11 +246,15 @@ def iter_series_csv(
     }
     yield comment_block(lines)
     yield ",".join(names) + "\n"
+    options = pa_csv.WriteOptions(include_header=False, quoting_style="none")
     for start in range(0, table.shape[0], chunk_rows):
-        # The rounded float64 written as the shortest text that reads back as itself: the
-        # decimals above and no more (pandas writes repr-exact floats).
-        frame = pd.DataFrame(table[start : start + chunk_rows], columns=names)
-        yield frame.to_csv(header=False, index=False, lineterminator="\n")
+        # The rounded float64 written as the shortest text that reads back as itself (Arrow's
+        # writer: 14.6, 0.00001, and 0 or 5 for whole numbers): the decimals above, no more.
+        chunk = table[start : start + chunk_rows]
+        arrays = [pa.array(np.ascontiguousarray(chunk[:, j])) for j in range(chunk.shape[1])]
+        buffer = io.BytesIO()
+        pa_csv.write_csv(pa.Table.from_arrays(arrays, names=names), buffer, options)
+        yield buffer.getvalue().decode("ascii")
 
 
 def series_parquet(

@@ -156,8 +156,10 @@ def test_csv_times_are_multiples_of_the_interval_as_printed(
     rows = [line for line in text.splitlines() if not line.startswith("#")][1:]
     printed = [row.split(",", 1)[0] for row in rows]
     # The stored times are k * 0.01 with float noise (14.600000000000001); the file has
-    # the decimal each stands for, written as Python writes round(k * 0.01, 2).
-    assert printed == [repr(round(k * 0.01, 2)) for k in range(601)]
+    # the decimal each stands for: round(k * 0.01, 2) as Python writes it, a whole second
+    # without its ".0" ("0", "1.01", "14.6").
+    assert printed == [repr(round(k * 0.01, 2)).removesuffix(".0") for k in range(601)]
+    assert printed[460] == "4.6" and printed[100] == "1"
     assert all(len(p.partition(".")[2]) <= 2 for p in printed)
     # No value carries more than its quantity's decimals (at most 5: cylinder_fraction).
     widths = {len(v.partition(".")[2]) for row in rows for v in row.split(",")[1:]}
