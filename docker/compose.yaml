@@ -39,6 +39,9 @@ services:
       - "${LTDSIM_PUBLISH:-127.0.0.1:8000}:8000"
     volumes:
       - ltdsim-data:/data
+    # Writes only to the data volume (the SQLite database if used, numba's cache):
+    # docs/security.md, tested by tests/deploy/test_container.py.
+    read_only: true
     depends_on:
       postgres:
         condition: service_healthy

@@ -236,12 +236,21 @@ class DockerDaemon:
         self.docker("import", *changes, str(tarball), BASE_IMAGE)
 
     def run_detached(
-        self, image: str, *command: str, env: dict[str, str], name: str, health_cmd: str = ""
+        self,
+        image: str,
+        *command: str,
+        env: dict[str, str],
+        name: str,
+        health_cmd: str = "",
+        data_volume: str = "",
     ) -> str:
-        """Start a container on the host network; return its id."""
+        """Start a container on the host network; return its id. ``data_volume``: the
+        container runs read-only (``--read-only``) with this named volume at /data."""
         options = [arg for key, value in env.items() for arg in ("--env", f"{key}={value}")]
         if health_cmd:
             options.append(f"--health-cmd={health_cmd}")
+        if data_volume:
+            options += ["--read-only", f"--volume={data_volume}:/data"]
         proc = self.docker(
             "run",
             "--detach",
@@ -257,6 +266,9 @@ class DockerDaemon:
     def remove(self, *container_ids: str) -> None:
         """Kill and remove containers (with their anonymous volumes) by id."""
         self.docker("rm", "--force", "--volumes", *container_ids, check=False, timeout_s=120)
+
+    def remove_volumes(self, *names: str) -> None:
+        self.docker("volume", "rm", "--force", *names, check=False, timeout_s=60)
 
     def logs(self, container_id: str) -> str:
         proc = self.docker("logs", "--tail", "60", container_id, check=False, timeout_s=30)

@@ -84,6 +84,8 @@ def test_cluster_is_wired_consistently(compose):
     for dependency in ("postgres", "scheduler"):
         assert services["app"]["depends_on"][dependency]["condition"] == "service_healthy"
     assert "ltdsim-data:/data" in services["app"]["volumes"]
+    # read-only but for that volume, as test_container.py runs it (docs/security.md)
+    assert services["app"]["read_only"] is True
     assert any(v.endswith(":/var/lib/postgresql/data") for v in services["postgres"]["volumes"])
 
 

@@ -6,7 +6,8 @@ is reachable), the image built with ``--build-arg BASE_IMAGE=ltdsim-base:bookwor
 container runs on ``--network=host`` bound to 127.0.0.1 on its own free port; everything
 started is stopped by container id and the daemon by PID.
 
-(a) the app container alone: health, the dashboard, the paper preset's maxima;
+(a) the app container alone, read-only with a data volume (``--read-only -v vol:/data``, as
+    docs/security.md says it runs): health, the dashboard, the paper preset's maxima;
 (b) a scheduler, two worker containers and the app with ``LTDSIM_EXECUTOR=dask``: a batch
     of 50 runs completes with results identical to the process pool's.
 
@@ -89,15 +90,31 @@ class Containers:
         self.daemon = daemon
         self.image = image
         self.ids: list[str] = []
+        self.volumes: list[str] = []
 
     def start(
-        self, name: str, *command: str, env: dict[str, str] | None = None, health_port: int = 0
+        self,
+        name: str,
+        *command: str,
+        env: dict[str, str] | None = None,
+        health_port: int = 0,
+        read_only: bool = False,
     ) -> str:
-        """Start a container; ``health_port``: its /health for the HEALTHCHECK (Dask)."""
+        """Start a container; ``health_port``: its /health for the HEALTHCHECK (Dask);
+        ``read_only``: as the service is meant to run, ``--read-only`` with a named data
+        volume of its own at /data, the only place it can write."""
         suffix = f"{name}-{dockerenv.free_port()}"
         health = f"{HEALTH_PROBE} http://127.0.0.1:{health_port}/health" if health_port else ""
+        volume = f"ltdsim-ci-data-{suffix}" if read_only else ""
+        if volume:
+            self.volumes.append(volume)
         container_id = self.daemon.run_detached(
-            self.image, *command, env=env or {}, name=f"ltdsim-ci-{suffix}", health_cmd=health
+            self.image,
+            *command,
+            env=env or {},
+            name=f"ltdsim-ci-{suffix}",
+            health_cmd=health,
+            data_volume=volume,
         )
         self.ids.append(container_id)
         return container_id
@@ -108,6 +125,8 @@ class Containers:
     def remove_all(self) -> None:
         if self.ids:
             self.daemon.remove(*self.ids)
+        if self.volumes:
+            self.daemon.remove_volumes(*self.volumes)
 
 
 @pytest.fixture
@@ -206,28 +225,48 @@ def test_image_runs_as_a_non_root_user_with_a_healthcheck(daemon, image):
     assert config["Cmd"] == ["ltdsim", "serve"]
 
 
-def test_numba_cache_is_warm_in_the_image(daemon, image):
-    """The kernel was compiled at build time: a fresh container only loads it."""
+def test_numba_cache_is_warm_in_a_read_only_container(daemon, image):
+    """The kernel was compiled at build time; a fresh read-only container with an empty
+    data volume copies that cache to the volume and only loads it (engine/jit_cache.py)."""
     probe = (
-        "import os, pathlib, time, engine; t = time.perf_counter(); engine.warm_up(); "
-        "print(len(list(pathlib.Path(os.environ['NUMBA_CACHE_DIR']).rglob('*.nbi'))), "
+        "import os, pathlib, time, numba, engine; t = time.perf_counter(); engine.warm_up(); "
+        "seed = pathlib.Path(os.environ['LTDSIM_NUMBA_CACHE_SEED']); "
+        "used = pathlib.Path(numba.config.CACHE_DIR); "
+        "stamps = lambda d: sorted((p.name, p.stat().st_mtime_ns) for p in d.rglob('*.nbi')); "
+        "print(used, len(stamps(used)), stamps(used) == stamps(seed / used.name), "
         "time.perf_counter() - t)"
     )
-    out = daemon.docker(
-        "run", "--rm", "--network=host", "--no-healthcheck", image, "python", "-c", probe
-    ).stdout
-    indexes, seconds = out.strip().splitlines()[-1].split()
+    volume = f"ltdsim-ci-data-probe-{dockerenv.free_port()}"
+    try:
+        out = daemon.docker(
+            *("run", "--rm", "--network=host", "--no-healthcheck", "--read-only"),
+            *(f"--volume={volume}:/data", image, "python", "-c", probe),
+        ).stdout
+    finally:
+        daemon.remove_volumes(volume)
+    used, indexes, as_seeded, seconds = out.strip().splitlines()[-1].split()
+    assert used.startswith("/data/numba-cache/ltdsim-"), out
     assert int(indexes) > 0, "numba wrote no cache index at build time"
-    # Compiling the kernels from scratch takes about 8 s here; loading them a fraction of 1.
+    # the seed's indexes unchanged (times too): every kernel found, none compiled again
+    assert as_seeded == "True", out
+    # Not a timing test: 3 s is far above the ~1 s of a load and far below the ~8 s of
+    # CPU that compiling takes; it shows which of the two happened.
     assert float(seconds) < 3.0, out
 
 
 def test_app_container_serves_the_paper_preset(containers):
     port = dockerenv.free_port()
     base_url = f"http://127.0.0.1:{port}"
-    app = containers.start("app", env={"LTDSIM_HOST": "127.0.0.1", "LTDSIM_PORT": str(port)})
+    app = containers.start(
+        "app", env={"LTDSIM_HOST": "127.0.0.1", "LTDSIM_PORT": str(port)}, read_only=True
+    )
     health = wait_healthy(base_url, containers)
     assert health["pool"]["executor"] == "process"
+    # Read-only but for the data volume: the database and the numba cache live there.
+    touch = containers.daemon.docker("exec", app, "touch", "/home/ltdsim/probe", check=False)
+    assert touch.returncode != 0 and "Read-only file system" in touch.stderr, touch.stderr
+    listing = containers.daemon.docker("exec", app, "ls", "/data", "/data/numba-cache").stdout
+    assert "ltdsim.sqlite" in listing and "ltdsim-" in listing, listing
     # The image's own HEALTHCHECK command agrees.
     probe = containers.daemon.docker(
         "exec", app, "python", "/opt/ltdsim/bin/ltdsim-healthcheck", check=False
@@ -286,6 +325,7 @@ def test_dask_cluster_of_containers_matches_the_process_pool(containers):
     base_url = f"http://127.0.0.1:{port}"
     containers.start(
         "app-dask",
+        read_only=True,
         env={
             "LTDSIM_HOST": "127.0.0.1",
             "LTDSIM_PORT": str(port),
