@@ -1,7 +1,10 @@
-"""Buffer and draw-gear force laws (MODEL.md §2, paper eq. 1-3).
+"""Coupling force laws: buffers and draw gear as spring plus friction (MODEL.md §2, paper
+eq. 1-3) and friction draft gears from measured curves (benchmark SPEC §4).
 
-The kernel `coupling_force` is jit-compiled and shared by every solver backend. A coupling
-row of parameters is laid out as `COUPLING_FIELDS` (see `coupling_table`).
+The kernels `coupling_force` and `gear_rate` are jit-compiled and shared by every solver
+backend. A coupling row of parameters is laid out as `COUPLING_FIELDS` (see
+`coupling_table`); the gear curves of every connection are concatenated in one
+`gear_points` array (`gear_tables`).
 """
 
 from __future__ import annotations
@@ -17,7 +20,70 @@ from engine.consist import Coupling
 KE_BUF, KF_BUF, LIM_BUF, KS_BUF, KE_DRAW, KF_DRAW, LIM_DRAW, KS_DRAW, U_SCALE, HALF_SLACK = range(
     10
 )
-COUPLING_FIELDS = 10
+# the gear_table law (SPEC §4): GEAR_SLOT is the connection's gear state (-1: the
+# spring_friction law), then gears in series, k_t, k_lock [N/m], the rows [from, to) of its
+# draft and buff curves in gear_points, the relaxation rate kappa [1/s] and the rounding
+# delta [N] of the regularised stick-slip law (see `gear_rate`)
+GEAR_SLOT, N_SERIES, K_T, K_LOCK, DRAFT_FROM, DRAFT_TO, BUFF_FROM, BUFF_TO = range(10, 18)
+RELAX, ROUND = 18, 19
+COUPLING_FIELDS = 20
+# rows of gear_points: deflection of one gear [m], loading and unloading force [N]
+GP_DEFLECTION, GP_LOADING, GP_UNLOADING = range(3)
+
+GEAR_RELAXATION_PER_S = 2e4
+"""kappa: how fast the gear force z returns onto a branch it has passed [1/s]. Sliding at a
+travel rate e' it runs (k_t - slope)*e'/kappa beyond the branch: 0.35 % of the 2126 kN
+end force of the benchmark gear at 0.1 m/s with k_t = 7e8 N/m (docs/engine.md)."""
+GEAR_ROUNDING = 1e-3
+"""delta as a fraction of the largest force of the connection's curves: the corner where
+the gear changes from sticking to sliding is rounded over delta (2.1 kN for the benchmark
+gear)."""
+
+
+def gear_tables(couplings: tuple[Coupling, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Parameter rows of the couplings (n-1, COUPLING_FIELDS) and the concatenated gear
+    curves (3, k) in SI units (`coupling_table` is the first)."""
+    table = np.zeros((len(couplings), COUPLING_FIELDS))
+    curves: list[tuple[float, ...]] = []
+    offsets: dict[int, tuple[int, int]] = {}
+    count = 0
+    slot = 0
+    for row, c in zip(table, couplings, strict=True):
+        row[U_SCALE] = c.friction_scale_s_per_m
+        row[HALF_SLACK] = 0.5 * c.slack_m
+        row[GEAR_SLOT] = -1.0
+        if c.gear is None:
+            continue
+        gear = c.gear
+        row[GEAR_SLOT] = slot
+        slot += 1
+        row[N_SERIES] = gear.in_series
+        row[K_T] = gear.transitional_stiffness_n_per_m
+        row[K_LOCK] = gear.lockup_stiffness_n_per_m
+        for side, first, last in (
+            (gear.draft, DRAFT_FROM, DRAFT_TO),
+            (gear.buff, BUFF_FROM, BUFF_TO),
+        ):
+            if id(side) not in offsets:
+                offsets[id(side)] = (count, count + len(side.deflection_m))
+                count += len(side.deflection_m)
+                curves.append(side)
+            row[first], row[last] = offsets[id(side)]
+        # travel of the connection beyond the slack at which the gears lock up
+        row[LIM_DRAW] = gear.in_series * gear.draft.deflection_m[-1]
+        row[LIM_BUF] = gear.in_series * gear.buff.deflection_m[-1]
+        row[RELAX] = GEAR_RELAXATION_PER_S
+        top = max(max(gear.draft.loading_n), max(gear.buff.loading_n), 1.0)
+        row[ROUND] = GEAR_ROUNDING * top
+    points = np.zeros((3, max(count, 1)))
+    k = 0
+    for side in curves:
+        m = len(side.deflection_m)
+        points[GP_DEFLECTION, k : k + m] = side.deflection_m
+        points[GP_LOADING, k : k + m] = side.loading_n
+        points[GP_UNLOADING, k : k + m] = side.unloading_n
+        k += m
+    return table, points
 
 
 def coupling_table(couplings: tuple[Coupling, ...]) -> np.ndarray:
@@ -25,10 +91,10 @@ def coupling_table(couplings: tuple[Coupling, ...]) -> np.ndarray:
 
     A stroke limit of inf (no limit) is stored as 1e300 so that the kernel stays branch-free.
     """
-    table = np.zeros((len(couplings), COUPLING_FIELDS))
+    table = gear_tables(couplings)[0]
     for row, c in zip(table, couplings, strict=True):
-        if c.law != "spring_friction":
-            raise NotImplementedError("the gear_table law is not in the kernel yet")
+        if c.gear is not None:
+            continue
         row[KE_BUF] = c.buffer.elastic_n_per_m
         row[KF_BUF] = c.buffer.friction_n_per_m
         row[LIM_BUF] = min(c.buffer.stroke_limit_m, 1e300)
@@ -116,3 +182,101 @@ def coupling_forces(strokes, stroke_rates, table):
         for k in range(strokes.shape[1]):
             out[i, k] = coupling_force(strokes[i, k], stroke_rates[i, k], table[i])[0]
     return out
+
+
+@njit(cache=True)
+def _branch(g, deflection, force, first, last):
+    """A branch of a gear curve at deflection g >= 0 of one gear [m]: value [N] and slope
+    [N/m], linear between the points (a bisection: O(log k)); past the last point the
+    value is held and the caller adds the lock-up stiffness."""
+    if g >= deflection[last - 1]:
+        return force[last - 1], 0.0
+    lo = first
+    hi = last - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if deflection[mid] <= g:
+            lo = mid
+        else:
+            hi = mid
+    slope = (force[hi] - force[lo]) / (deflection[hi] - deflection[lo])
+    return force[lo] + slope * (g - deflection[lo]), slope
+
+
+@njit(cache=True)
+def gear_envelope(stroke, p, points):
+    """The branches of a gear_table connection at a stroke (SPEC §4.1-4.4).
+
+    Returns (lo, hi, dlo, dhi, de): the lower and upper force bounds [N] (tension positive:
+    in draft hi is the loading branch and lo the unloading one; in buff lo = -loading and
+    hi = -unloading), their slopes d/d(stroke) [N/m], and de = d(travel)/d(stroke) (0 inside
+    the slack, else 1). The travel e beyond the slack is shared by `in_series` gears.
+    """
+    half_slack = p[HALF_SLACK]
+    if stroke > half_slack:
+        e = stroke - half_slack
+        first, last = int(p[DRAFT_FROM]), int(p[DRAFT_TO])
+    elif stroke < -half_slack:
+        e = -half_slack - stroke
+        first, last = int(p[BUFF_FROM]), int(p[BUFF_TO])
+    else:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    ns = p[N_SERIES]
+    g = e / ns
+    deflection = points[GP_DEFLECTION]
+    load, dload = _branch(g, deflection, points[GP_LOADING], first, last)
+    unload, dunload = _branch(g, deflection, points[GP_UNLOADING], first, last)
+    # slopes per travel of the connection: each gear takes 1/ns of it
+    dload /= ns
+    dunload /= ns
+    past = e - ns * deflection[last - 1]
+    if past > 0.0:
+        load += p[K_LOCK] * past
+        unload += p[K_LOCK] * past
+        dload = p[K_LOCK]
+        dunload = p[K_LOCK]
+    if stroke > 0.0:
+        return unload, load, dunload, dload, 1.0
+    # buff: the travel grows as the stroke falls, so d(-branch)/d(stroke) = +slope
+    return -load, -unload, dload, dunload, 1.0
+
+
+@njit(cache=True)
+def _softplus(x):
+    """log(1 + exp(x)) and its derivative, without overflow."""
+    if x > 0.0:
+        q = math.exp(-x)
+        return x + math.log1p(q), 1.0 / (1.0 + q)
+    q = math.exp(x)
+    return math.log1p(q), q / (1.0 + q)
+
+
+@njit(cache=True)
+def gear_rate(stroke, stroke_rate, z, p, points):
+    """Rate of the gear force z of a gear_table connection and its partial derivatives.
+
+    The stick-slip law of SPEC §4.3 with a transitional stiffness k_t, regularised so that
+    it has no events and a smooth Jacobian:
+
+        dz/dt = k_t e' - kappa*delta*[sp((z - hi)/delta) - sp((lo - z)/delta)]
+
+    with sp(x) = log(1 + exp(x)), e' the travel rate and [lo, hi] the branches at the
+    current stroke (`gear_envelope`). Between the branches the relaxation term is below
+    kappa*delta*exp(-gap/delta) and the gear sticks elastically; a gear driven across a
+    branch is pulled back onto it at the rate kappa and so slides along it, (k_t - slope)*e'/
+    kappa beyond it; inside the slack lo = hi = 0 and z relaxes to 0 at the rate kappa. The
+    connection force is z.
+
+    Returns (rate [N/s], d rate/d stroke [N/(m s)], d rate/d stroke_rate [N/m],
+    d rate/dz [1/s]).
+    """
+    lo, hi, dlo, dhi, de = gear_envelope(stroke, p, points)
+    kappa = p[RELAX]
+    delta = p[ROUND]
+    up, s_up = _softplus((z - hi) / delta)
+    down, s_down = _softplus((lo - z) / delta)
+    rate = p[K_T] * de * stroke_rate - kappa * delta * (up - down)
+    d_stroke = kappa * (s_up * dhi + s_down * dlo) * de
+    d_rate = p[K_T] * de
+    d_z = -kappa * (s_up + s_down)
+    return rate, d_stroke, d_rate, d_z

@@ -12,6 +12,11 @@ State vector Y of a train of n vehicles (nc = n - 1 couplings):
     Y[3nc+4]         curving-resistance work [J]
     Y[3nc+5]         traction work [J] (done on the train, >= 0 while it drives forward)
     Y[3nc+6]         dynamic-brake work [J] (taken from the train, >= 0)
+    Y[3nc+7:3nc+7+ng]  z_g  the force [N] of each gear_table connection (benchmark SPEC
+                     §4.3), in the order of the couplings; none for a train without them
+
+For a gear_table connection the friction-work slot holds its device work, the integral of
+F dDelta (the hysteresis loops' area, and what its gears hold at the end).
 
 The speeds follow as v_{i+1} = v_i - w_i. The tolerances thus act on strokes and stroke
 rates, which is what the friction term tanh(u*w) needs (MODEL.md §9).
@@ -35,7 +40,7 @@ from numba import njit
 
 from engine.brakes import BrakeTables, G, brake_tables, fill_fraction
 from engine.consist import Consist
-from engine.devices import coupling_force, coupling_table
+from engine.devices import GEAR_SLOT, coupling_force, coupling_table, gear_rate, gear_tables
 from engine.route import Route, curvature, route_tables, slope_sin
 from engine.traction import (
     CHANNEL_HEAD,
@@ -72,8 +77,11 @@ VEHICLE_FIELDS = 15
 QUADRATURES = 5
 """Work integrals after the per-coupling friction work: brake, resistance, curving,
 traction, dynamic brake."""
-JAC_ROWS = 11
+JAC_ROWS = 16
 """Rows of the Jacobian coefficients `evaluate` fills (see its docstring)."""
+J_GEAR = 11
+"""First of the gear rows of the Jacobian coefficients: dWf/dz, dz'/dy, dz'/dw, dz'/dz and
+the index of the gear state in Y (-1: a spring_friction coupling)."""
 
 
 @dataclass(frozen=True)
@@ -82,6 +90,7 @@ class Train:
 
     vehicles: np.ndarray  # (n, VEHICLE_FIELDS)
     couplings: np.ndarray  # (n-1, COUPLING_FIELDS)
+    gear_points: np.ndarray  # (3, k) the gear curves (engine.devices.gear_tables)
     curve_times_s: np.ndarray
     curve_fractions: np.ndarray
     curve_offsets: np.ndarray
@@ -95,8 +104,23 @@ class Train:
         return self.vehicles.shape[0]
 
     @property
-    def n_state(self) -> int:
+    def n_gears(self) -> int:
+        """Connections with the gear_table law (each carries its force as a state)."""
+        return int((self.couplings[:, GEAR_SLOT] >= 0).sum()) if self.n > 1 else 0
+
+    @property
+    def gear_base(self) -> int:
+        """Index in Y of the first gear force."""
         return 3 * (self.n - 1) + 2 + QUADRATURES
+
+    @property
+    def n_state(self) -> int:
+        return self.gear_base + self.n_gears
+
+    def gear_index(self, coupling: int) -> int:
+        """Index in Y of the force of coupling `coupling` (0-based); -1: spring_friction."""
+        slot = int(self.couplings[coupling, GEAR_SLOT])
+        return self.gear_base + slot if slot >= 0 else -1
 
     @property
     def mass_kg(self) -> np.ndarray:
@@ -121,6 +145,7 @@ class Train:
             self.route.curves,
             self.notches.table,
             self.notches.lag_s,
+            self.gear_points,
         )
 
     def breakpoints(self, t_end: float) -> np.ndarray:
@@ -164,6 +189,7 @@ def build_train(consist: Consist) -> Train:
     return Train(
         vehicles=table,
         couplings=coupling_table(consist.couplings),
+        gear_points=gear_tables(consist.couplings)[1],
         curve_times_s=brakes.curve_times_s,
         curve_fractions=brakes.curve_fractions,
         curve_offsets=brakes.curve_offsets,
@@ -207,6 +233,7 @@ def evaluate(
     curves,
     notch,
     lag,
+    gear_points,
     dY,
     jac,
     dYdt,
@@ -229,7 +256,10 @@ def evaluate(
     jac : (JAC_ROWS, n)  rows: K_i = dF_i/dy_i, C_i = dF_i/dw_i (couplings, first n-1
                    columns), D_i = d(B_i s + R_i + C_i s)/dv_i, dWf_i/dy_i, dWf_i/dw_i
                    (couplings), dWb/dv_i, dWr/dv_i, a_i (accelerations), dWc/dv_i,
-                   dWt/dv_i, dWd/dv_i (curving, traction and dynamic-brake power; vehicles)
+                   dWt/dv_i, dWd/dv_i (curving, traction and dynamic-brake power; vehicles);
+                   for gear_table couplings (J_GEAR...): dWf_i/dz_i, dz_i'/dy_i, dz_i'/dw_i,
+                   dz_i'/dz_i and the index of z_i in Y (-1 for the other law); there
+                   F_i = z_i, so K_i = C_i = 0
     dYdt : (N,)    partial derivative of the right-hand side in t (brake build-up, the
                    lagging notches)
 
@@ -245,8 +275,31 @@ def evaluate(
     force = work[1]
     force[0] = 0.0
     force[n] = 0.0
+    gear_base = 3 * nc + 2 + QUADRATURES
     for i in range(nc):
         w = Y[nc + i]
+        slot = couplings[i, GEAR_SLOT]
+        if slot >= 0.0:
+            # a gear_table connection (SPEC §4): its force is the state z
+            zi = gear_base + int(slot)
+            z = Y[zi]
+            rate, g_y, g_w, g_z = gear_rate(Y[i], w, z, couplings[i], gear_points)
+            force[i + 1] = z
+            jac[0, i] = 0.0
+            jac[1, i] = 0.0
+            jac[3, i] = 0.0
+            jac[4, i] = z
+            jac[J_GEAR, i] = w
+            jac[J_GEAR + 1, i] = g_y
+            jac[J_GEAR + 2, i] = g_w
+            jac[J_GEAR + 3, i] = g_z
+            jac[J_GEAR + 4, i] = zi
+            dY[i] = w
+            dY[2 * nc + 2 + i] = z * w  # device work
+            dY[zi] = rate
+            dYdt[zi] = 0.0
+            continue
+        jac[J_GEAR + 4, i] = -1.0
         f, fr, k, c, k_fr = coupling_force(Y[i], w, couplings[i])
         force[i + 1] = f
         jac[0, i] = k
@@ -412,6 +465,11 @@ def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
         # v_i = v1 - sum_{j<i} w_j
         A[i, 2 * nc] -= D[i] / m[i]
         A[i, nc : nc + i] += D[i] / m[i]
+    for i in range(nc):
+        zi = train.gear_index(i)
+        if zi >= 0:  # F_i = z_i pulls vehicle i back and vehicle i+1 on
+            A[i, zi] -= 1.0 / m[i]
+            A[i + 1, zi] += 1.0 / m[i + 1]
     J = np.zeros((N, N))
     J[np.arange(nc), nc + np.arange(nc)] = 1.0
     J[nc : 2 * nc] = A[:-1] - A[1:]
@@ -419,6 +477,15 @@ def jacobian_matrix(train: Train, jac: np.ndarray) -> np.ndarray:
     J[2 * nc + 1, 2 * nc] = 1.0
     J[2 * nc + 2 + np.arange(nc), np.arange(nc)] = jac[3, :nc]
     J[2 * nc + 2 + np.arange(nc), nc + np.arange(nc)] = jac[4, :nc]
+    # gear_table connections: F_i = z_i, and the rows of z_i' (SPEC §4.3)
+    for i in range(nc):
+        zi = train.gear_index(i)
+        if zi < 0:
+            continue
+        J[2 * nc + 2 + i, zi] = jac[J_GEAR, i]
+        J[zi, i] = jac[J_GEAR + 1, i]
+        J[zi, nc + i] = jac[J_GEAR + 2, i]
+        J[zi, zi] = jac[J_GEAR + 3, i]
     rows = ((3 * nc + 2, jac[5]), (3 * nc + 3, jac[6]), (3 * nc + 4, jac[8]))
     rows += ((3 * nc + 5, jac[9]), (3 * nc + 6, jac[10]))
     for row, coeff in rows:
@@ -451,17 +518,31 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
     diag = work[1]
     upper = work[2]  # upper[i] couples speed i and i+1
     rhs = work[3]
+    # per coupling: kc = dF/dw_i in the solve (-upper) and cst, the part of dF that does
+    # not depend on the speeds (held in work[4] until the back substitution needs it)
+    cst = work[4]
+    for i in range(nc):
+        zi = int(jac[J_GEAR + 4, i])
+        if zi < 0:
+            upper[i] = -(jac[0, i] * inv + jac[1, i])
+            cst[i] = jac[0, i] * r[i] * inv
+        else:
+            # a gear_table connection: F = z and z' = g(y, w, z), so
+            # x_z = (r_z + g_y x_y + g_w x_w) / (alpha - g_z) with x_y = (r_y + x_w) / alpha
+            a = 1.0 / (alpha - jac[J_GEAR + 3, i])
+            k_eff = jac[J_GEAR + 1, i] * a
+            upper[i] = -(k_eff * inv + jac[J_GEAR + 2, i] * a)
+            cst[i] = k_eff * r[i] * inv + r[zi] * a
     for i in range(n):
         m = vehicles[i, 0]
         d = m * alpha + jac[2, i]
         b = m * rv[i]
         if i > 0:
-            d += jac[0, i - 1] * inv + jac[1, i - 1]
-            b += jac[0, i - 1] * r[i - 1] * inv
+            d += -upper[i - 1]
+            b += cst[i - 1]
         if i < nc:
-            d += jac[0, i] * inv + jac[1, i]
-            b -= jac[0, i] * r[i] * inv
-            upper[i] = -(jac[0, i] * inv + jac[1, i])
+            d += -upper[i]
+            b -= cst[i]
         diag[i] = d
         rhs[i] = b
     # Thomas algorithm on the symmetric tridiagonal system
@@ -484,7 +565,15 @@ def solve_linear(alpha, vehicles, jac, r, out, work):
         dw = dv[i] - dv[i + 1]
         out[i] = dy
         out[nc + i] = dw
-        out[2 * nc + 2 + i] = (r[2 * nc + 2 + i] + jac[3, i] * dy + jac[4, i] * dw) * inv
+        zi = int(jac[J_GEAR + 4, i])
+        if zi < 0:
+            out[2 * nc + 2 + i] = (r[2 * nc + 2 + i] + jac[3, i] * dy + jac[4, i] * dw) * inv
+        else:
+            dz = (r[zi] + jac[J_GEAR + 1, i] * dy + jac[J_GEAR + 2, i] * dw) / (
+                alpha - jac[J_GEAR + 3, i]
+            )
+            out[zi] = dz
+            out[2 * nc + 2 + i] = (r[2 * nc + 2 + i] + jac[4, i] * dw + jac[J_GEAR, i] * dz) * inv
     for i in range(n):
         brake_row += jac[5, i] * dv[i]
         resistance_row += jac[6, i] * dv[i]

@@ -17,7 +17,7 @@ import numpy as np
 
 from engine.consist import Consist
 from engine.constants import G
-from engine.devices import HALF_SLACK, LIM_BUF, LIM_DRAW
+from engine.devices import GEAR_SLOT, HALF_SLACK, LIM_BUF, LIM_DRAW, N_SERIES
 from engine.motion import BRAKE_REGULARISATION_M_S, Train
 from engine.steps import (
     P_COMPRESSION,
@@ -38,6 +38,7 @@ FINDING_CODES = (
     "tension_above_limit",
     "deceleration_above_adhesion",
     "solid",
+    "gear_lock_up",
     "brake_holds_at_standstill",
 )
 """What a finding can say, most severe first (the order of ``summary.plausibility``)."""
@@ -85,8 +86,11 @@ def _solid(consist: Consist, train: Train, peaks: np.ndarray) -> list[dict[str, 
     table = train.couplings
     past = dict(zip(("buffers", "draw gear"), _travel_past_limit(train, peaks), strict=True))
     limit_column = {"buffers": LIM_BUF, "draw gear": LIM_DRAW}
+    spring = table[:, GEAR_SLOT] < 0
     for side, depth in past.items():
-        solid = [i for i in range(len(depth)) if depth[i] > 0 and peaks[i, P_SOLID_T] >= 0]
+        solid = [
+            i for i in range(len(depth)) if spring[i] and depth[i] > 0 and peaks[i, P_SOLID_T] >= 0
+        ]
         if not solid:
             continue
         first = min(solid, key=lambda i: peaks[i, P_SOLID_T])
@@ -124,6 +128,60 @@ def _solid(consist: Consist, train: Train, peaks: np.ndarray) -> list[dict[str, 
                     unit="mm",
                 )
             )
+    return out
+
+
+def _lock_up(consist: Consist, train: Train, peaks: np.ndarray) -> list[dict[str, Any]]:
+    """gear_table connections whose gears went past the last point of their curve (SPEC
+    §4.4): the force there comes from the lock-up stiffness, not from the measured gear."""
+    table = train.couplings
+    buff, draft = _travel_past_limit(train, peaks)
+    depth = np.maximum(buff, draft)
+    locked = [
+        i
+        for i in range(len(depth))
+        if table[i, GEAR_SLOT] >= 0 and depth[i] > 0 and peaks[i, P_SOLID_T] >= 0
+    ]
+    if not locked:
+        return []
+    first = min(locked, key=lambda i: peaks[i, P_SOLID_T])
+    deepest = max(locked, key=lambda i: depth[i])
+    per_gear = table[first, LIM_DRAW if draft[first] >= buff[first] else LIM_BUF]
+    per_gear /= table[first, N_SERIES]
+    out = [
+        _finding(
+            "gear_lock_up",
+            f"{device_list([i + 1 for i in locked])}: the draft gears locked up (solid past "
+            f"the {per_gear * 1e3:g} mm of their curve), connection {first + 1} first at "
+            f"{peaks[first, P_SOLID_T]:.2f} s, connection {deepest + 1} up to "
+            f"{depth[deepest] * 1e3:.1f} mm of travel past it; the force there comes from "
+            "the lock-up stiffness, not from the measured characteristic, whose end force "
+            "is the largest the gears themselves give",
+            couplings=[i + 1 for i in locked],
+            time_s=float(peaks[first, P_SOLID_T]),
+            value=float(depth[deepest] * 1e3),
+            limit=0.0,
+            unit="mm",
+        )
+    ]
+    limit = consist.limits.solid_travel_m
+    beyond = [i for i in locked if depth[i] > limit]
+    if beyond:
+        worst = max(beyond, key=lambda i: depth[i])
+        out.append(
+            _finding(
+                "past_stroke_limit",
+                f"{device_list([i + 1 for i in beyond])}: the locked-up draft gears travel "
+                f"up to {depth[worst] * 1e3:.0f} mm past their curve's end (connection "
+                f"{worst + 1}), more than the {limit * 1e3:g} mm a solid gear can give "
+                "(limits.solid_travel_mm): the forces have gone into the vehicles' "
+                "structure and the run is beyond its model there",
+                couplings=[i + 1 for i in beyond],
+                value=float(depth[worst] * 1e3),
+                limit=limit * 1e3,
+                unit="mm",
+            )
+        )
     return out
 
 
@@ -219,6 +277,7 @@ def plausibility(
     a brake holding at standstill. ``series`` may hold only the run's first and last
     sample (a run without series): the brake check then sees the end of the run only."""
     findings = _solid(consist, train, peaks) if peaks.shape[0] else []
+    findings += _lock_up(consist, train, peaks) if peaks.shape[0] else []
     findings += _admissible(consist, peaks) if peaks.shape[0] else []
     findings += _deceleration(consist, stats)
     findings += _brake_holds(consist, series)

@@ -35,6 +35,7 @@ from engine.steps import (
     S_LEAD_STOP_X,
     S_MAX_DECEL,
     S_MAX_DECEL_T,
+    sampled_state,
 )
 from engine.traction import (
     CHANNEL_HEAD,
@@ -211,7 +212,7 @@ def build_result(
     states = samples
     if t_end - times[-1] > 1e-9 * max(dt, 1.0):
         times = np.append(times, t_end)
-        states = np.vstack([states, final_state[: samples.shape[1]]])
+        states = np.vstack([states, sampled_state(final_state, nc)])
     strokes = states[:, :nc].T
     rates = states[:, nc : 2 * nc].T
     speed = np.empty((n, times.size))
@@ -233,6 +234,9 @@ def build_result(
     fade = np.clip(speed / BRAKE_REGULARISATION_M_S, -1.0, 1.0)
     brake_force = brakes.max_force_n[:, None] * fraction * fade
     forces = coupling_forces(strokes, rates, train.couplings) if nc else np.zeros((0, times.size))
+    gears = [i for i in range(nc) if train.gear_index(i) >= 0]
+    # a gear_table connection's force is its state, sampled after the first 2nc+2 columns
+    forces[gears] = states[:, 2 * nc + 2 :].T
     by_coupling = {"stroke_mm": strokes * 1e3, "force_kn": forces * 1e-3}
     by_vehicle = {
         "speed_kmh": speed * 3.6,
@@ -256,6 +260,7 @@ def build_result(
     kinetic0 = 0.5 * float(m.sum()) * v0 * v0
     kinetic = 0.5 * float((m * v_final**2).sum())
     friction_each = Yf[2 * nc + 2 : 3 * nc + 2]
+    is_gear = np.array([train.gear_index(i) >= 0 for i in range(nc)], dtype=bool)
     spring = float(sum(coupling_energy(Yf[i], train.couplings[i]) for i in range(nc)))
     run_m = Yf[2 * nc + 1] - np.concatenate(([0.0], np.cumsum(Yf[:nc])))
     rise = elevation(train.midpoint_m + run_m, train.route) - elevation(
@@ -266,7 +271,7 @@ def build_result(
         "initial_kinetic_j": kinetic0,
         "final_kinetic_j": kinetic,
         "brake_work_j": float(Yf[3 * nc + 2]),
-        "friction_work_j": float(friction_each.sum()),
+        "friction_work_j": float(friction_each[~is_gear].sum()),
         "spring_energy_j": spring,
         "resistance_work_j": float(Yf[3 * nc + 3]),
         "curving_work_j": float(Yf[3 * nc + 4]),
@@ -274,6 +279,10 @@ def build_result(
         "gradient_work_j": gravity,
         "traction_work_j": float(Yf[3 * nc + 5]),
     }
+    if is_gear.any():
+        # the device work of the gear_table connections: their hysteresis loops' area and
+        # what their gears hold at the end (SPEC §4.3)
+        energy["gear_work_j"] = float(friction_each[is_gear].sum())
     supplied = kinetic0 + energy["traction_work_j"]
     accounted = sum(value for key, value in energy.items() if key not in ENERGY_SUPPLIED)
     reference = max(supplied, max(abs(v) for v in energy.values()), 1.0)

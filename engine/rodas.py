@@ -98,6 +98,7 @@ def rodas_advance(
     curves,
     notch,
     lag,
+    gear_points,
     dt,
     samples,
     counters,
@@ -138,8 +139,27 @@ def rodas_advance(
     work_solve = np.zeros((5, n))
     ct, cf, co = curve_times, curve_fractions, curve_offsets
     mp, gf, gs, cv, nt, lg = midpoint, gradient_from, gradient_sin, curves, notch, lag
+    gp = gear_points
     evaluate(
-        t, Y, False, vehicles, couplings, ct, cf, co, mp, gf, gs, cv, nt, lg, f0, jac0, ft0, work
+        t,
+        Y,
+        False,
+        vehicles,
+        couplings,
+        ct,
+        cf,
+        co,
+        mp,
+        gf,
+        gs,
+        cv,
+        nt,
+        lg,
+        gp,
+        f0,
+        jac0,
+        ft0,
+        work,
     )
     counters[C_EVALS] += 1
     rejected = ctrl[CTRL_REJECTED] > 0.5
@@ -203,6 +223,7 @@ def rodas_advance(
                     cv,
                     nt,
                     lg,
+                    gp,
                     fs,
                     jacs,
                     fts,
@@ -252,6 +273,7 @@ def rodas_advance(
                 cv,
                 nt,
                 lg,
+                gp,
                 f1,
                 jac1,
                 ft1,
@@ -310,6 +332,7 @@ def rodas_advance(
                     cv,
                     nt,
                     lg,
+                    gp,
                     f0,
                     jac0,
                     ft0,

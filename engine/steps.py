@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit
 
 from engine.consist import Consist
-from engine.devices import HALF_SLACK, LIM_BUF, LIM_DRAW, coupling_force
-from engine.motion import STANDSTILL_M_S, Train, initial_state, speeds
+from engine.devices import GEAR_SLOT, HALF_SLACK, K_T, LIM_BUF, LIM_DRAW, coupling_force
+from engine.motion import QUADRATURES, STANDSTILL_M_S, Train, initial_state, speeds
 
 Progress = Callable[[float], None]
 """Called with the fraction of the run done, in [0, 1]."""
@@ -25,6 +25,11 @@ H_MAX_S = 0.25
 """Largest step [s]: keeps the dense output of the long stopping phase fine."""
 H_FIRST_S = 1e-4
 """First step tried [s]."""
+STROKE_SCALE_M = 1e-3
+"""Scale of the strokes in the absolute tolerance [m]; a gear force's scale is what the
+transitional stiffness k_t makes of it (7e5 N for the benchmark's 7e8 N/m): the force is
+held as finely as the stroke it stands for. A scale of 1 kN took 1.9x the steps of it on a
+52-vehicle gear train (50 s from rest, rtol 1e-6) with the same peaks to 1e-6."""
 
 
 class SimulationError(RuntimeError):
@@ -88,6 +93,18 @@ def _max_speed(theta, h, Y0, f0, Y1, f1, n):
 
 
 @njit(cache=True)
+def sampled_index(j, nc):
+    """The index in Y of column j of the samples: the strokes, stroke rates, lead speed and
+    position (the first 2nc+2 of Y), then the gear forces (the last ng of Y)."""
+    return j if j < 2 * nc + 2 else j + nc + QUADRATURES
+
+
+def sampled_state(Y: np.ndarray, nc: int) -> np.ndarray:
+    """The columns of the samples from a state: Y[:2nc+2] and the gear forces."""
+    return np.concatenate((Y[: 2 * nc + 2], Y[3 * nc + 2 + QUADRATURES :]))
+
+
+@njit(cache=True)
 def accept_step(
     t0,
     h,
@@ -120,13 +137,19 @@ def accept_step(
         theta_end = hi
 
     # peaks at four points of the step (the start was the end of the previous step)
+    gear_base = 3 * nc + 2 + QUADRATURES
     for q in range(1, 5):
         theta = theta_end * q / 4.0
         tq = t0 + theta * h
         for i in range(nc):
             y = hermite(theta, h, Y0[i], f0[i], Y1[i], f1[i])
-            w = hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
-            force = coupling_force(y, w, couplings[i])[0]
+            slot = couplings[i, GEAR_SLOT]
+            if slot >= 0.0:  # a gear_table connection: its force is a state
+                zi = gear_base + int(slot)
+                force = hermite(theta, h, Y0[zi], f0[zi], Y1[zi], f1[zi])
+            else:
+                w = hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
+                force = coupling_force(y, w, couplings[i])[0]
             if force > peaks[i, P_TENSION]:
                 peaks[i, P_TENSION] = force
                 peaks[i, P_TENSION_T] = tq
@@ -184,7 +207,8 @@ def accept_step(
         theta = (ts - t0) / h
         theta = min(max(theta, 0.0), theta_end)
         for j in range(width):
-            samples[k, j] = hermite(theta, h, Y0[j], f0[j], Y1[j], f1[j])
+            src = sampled_index(j, nc)
+            samples[k, j] = hermite(theta, h, Y0[src], f0[src], Y1[src], f1[src])
         k += 1
     counters[C_SAMPLES] = k
     counters[C_STEPS] += 1
@@ -209,7 +233,7 @@ class Run:
         self.Y = initial_state(train, v0)
         self.kinetic0 = 0.5 * float(train.mass_kg.sum()) * v0 * v0
         scale = np.empty(train.n_state)
-        scale[:nc] = 1e-3
+        scale[:nc] = STROKE_SCALE_M
         # 0.1 m/s: at rtol 1e-6 the stroke rates are then held to 1e-7 m/s, a thousandth
         # of the width 1/u = 1e-4 m/s in which the friction term switches (MODEL.md §9)
         scale[nc : 2 * nc] = 1e-1
@@ -220,13 +244,17 @@ class Run:
         # (a trip from rest) its kinetic energy at the lead speed's scale, so that the
         # works' first joules do not hold the steps to an absolute tolerance of 1e-6 J
         mass = float(train.mass_kg.sum())
-        scale[2 * nc + 2 :] = max(self.kinetic0, 0.5 * mass * speed_scale**2)
+        scale[2 * nc + 2 : train.gear_base] = max(self.kinetic0, 0.5 * mass * speed_scale**2)
+        for i in range(nc):
+            zi = train.gear_index(i)
+            if zi >= 0:
+                scale[zi] = train.couplings[i, K_T] * STROKE_SCALE_M
         self.atol = rtol * scale
         self.t_end = consist.t_end_s
         # without series, sample only the start and the end
         self.dt = consist.scenario.output_interval_s if series else 2.0 * self.t_end
         self.end_at_standstill = consist.scenario.end == "standstill"
-        self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2))
+        self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2 + train.n_gears))
         self.counters = np.zeros(4, dtype=np.int64)
         self.peaks = np.zeros((nc, PEAK_COLUMNS))
         self.peaks[:, P_TENSION_T] = -1.0
@@ -259,7 +287,7 @@ class Run:
 
     def start(self) -> bool:
         """Book t = 0; True if the train already stands."""
-        self.samples[0] = self.Y[: self.samples.shape[1]]
+        self.samples[0] = sampled_state(self.Y, self.train.n - 1)
         self.counters[C_SAMPLES] = 1
         n = self.train.n
         if self.end_at_standstill and speeds(self.Y, n, np.empty(n)).max() < STANDSTILL_M_S:
