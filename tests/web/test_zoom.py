@@ -34,6 +34,18 @@ def paper_run(server: Any) -> dict[str, Any]:
         return wait_succeeded(client, run["id"])
 
 
+@pytest.fixture(scope="module")
+def freight(server: Any) -> dict[str, Any]:
+    """freight-100 as shipped (the service's result cache serves it again if it ran)."""
+    import httpx
+
+    with httpx.Client(
+        base_url=f"{server.base_url}/api/v1", headers=server.headers, timeout=60
+    ) as client:
+        run = client.post("/simulations", json=presets.load("freight-100")).json()
+        return wait_succeeded(client, run["id"])
+
+
 def points_in(page: Any, plot_id: str, window: tuple[float, float]) -> list[int]:
     """Samples of each trace of a plot inside ``window`` [s]."""
     return page.evaluate(
@@ -114,4 +126,41 @@ def test_a_zoom_fetches_its_window_and_zooming_out_restores_the_overview(
     assert not any("from_s" in q for q in fetched)
     for plot_id, before in overview.items():
         assert points_in(page, plot_id, ZOOM) == before, plot_id
+        shown = page.evaluate(
+            "id => Array.from(document.getElementById(id)._fullLayout.xaxis.range)", plot_id
+        )
+        assert shown == pytest.approx([0, 30], abs=0.01), plot_id  # the whole run again
+    console.assert_clean()
+
+
+def test_a_long_train_zoom_fetches_only_its_window(page, server, freight, console):
+    """freight-100 (100 couplings: heatmaps and chosen lines): a zoom asks for its window
+    only, never the whole run again, and the chosen devices' lines get denser in it."""
+    run_id = freight["id"]
+    fetched: list[dict[str, list[str]]] = []
+    page.on(
+        "request",
+        lambda r: (
+            fetched.append(parse_qs(urlparse(r.url).query))
+            if f"/simulations/{run_id}/series" in r.url
+            else None
+        ),
+    )
+    open_run(page, server.base_url, run_id)
+    window = (12.0, 16.0)
+    before = points_in(page, "plot-picked", window)
+    fetched.clear()
+    page.evaluate("() => { delete document.getElementById('run-body').dataset.refined; }")
+    page.evaluate(
+        "w => Plotly.relayout(document.getElementById('plot-forces'), {'xaxis.range': w})",
+        list(window),
+    )
+    page.wait_for_selector("#run-body[data-refined]", timeout=30_000)
+    assert fetched, "the zoom fetched nothing"
+    for query in fetched:  # three heatmaps and the chosen lines: their windows only
+        assert float(query["from_s"][0]) <= window[0] and float(query["to_s"][0]) >= window[1]
+        assert float(query["to_s"][0]) - float(query["from_s"][0]) <= 2.01 * 4.0
+    assert {q["quantities"][0] for q in fetched} >= {"force_kn", "stroke_mm", "brake_force_kn"}
+    after = points_in(page, "plot-picked", window)
+    assert all(a > b for a, b in zip(after, before, strict=True)), (before, after)
     console.assert_clean()

@@ -1457,6 +1457,58 @@ function windowRefiner({ id, body, overview, plots, width, alive }) {
   };
 }
 
+/** [t0, t1] lies within the window {from, to} fetched. */
+function covers(win, range) {
+  return Boolean(win && range && win.from <= range[0] && win.to >= range[1]);
+}
+
+/**
+ * The window a zoom to `range` needs fetched beside the `overview` series (GET /series of
+ * the whole run), {from, to, points}, or null: none when the range is the whole run, the
+ * overview holds every stored sample or `perRange` of them in the range already, or the
+ * window at hand (`current`) covers it with all its samples or as densely. The window
+ * reaches half the range beyond each side (a short pan stays covered); its points give
+ * `perRange` samples over the range, at most REFINE_MAX_VALUES values over `rows` rows.
+ */
+function windowNeeded(overview, range, perRange, rows, current) {
+  const t = overview.t_s || [];
+  if (!range || !overview.downsampled || t.length < 2) return null;
+  const [t0, t1] = range;
+  const first = t[0];
+  const last = t[t.length - 1];
+  if (t0 <= first && t1 >= last) return null;
+  if (t.filter((x) => x >= t0 && x <= t1).length >= perRange) return null;
+  const span = Math.max(t1 - t0, 1e-9);
+  if (covers(current, range)) {
+    const density = (current.points * span) / Math.max(current.to - current.from, 1e-9);
+    if (current.all || density >= perRange / 2) return null;
+  }
+  const from = Math.max(first, t0 - span / 2);
+  const to = Math.min(last, t1 + span / 2);
+  const wanted = Math.ceil((perRange * (to - from)) / span);
+  const points = Math.min(wanted, Math.floor(REFINE_MAX_VALUES / Math.max(rows, 1)));
+  return { from, to, points };
+}
+
+/** One series: the overview's samples before `from` and after `to`, the window's between
+ * (the same rows, in the same order); denser where the engineer zoomed. */
+function withWindow(overview, win, { from, to }, quantities) {
+  const t = overview.t_s || [];
+  let a = 0;
+  while (a < t.length && t[a] < from) a += 1;
+  let b = a;
+  while (b < t.length && t[b] <= to) b += 1;
+  const out = { ...overview, t_s: [...t.slice(0, a), ...win.t_s, ...t.slice(b)] };
+  for (const q of quantities) {
+    out[q] = (overview[q] || []).map((row, k) => [
+      ...row.slice(0, a),
+      ...((win[q] || [])[k] || []),
+      ...row.slice(b),
+    ]);
+  }
+  return out;
+}
+
 // ------------------------------------------------------------------ long trains
 
 /** Samples a plot can show side by side: its drawing area's width in CSS pixels. */
@@ -1765,10 +1817,13 @@ async function renderLongTrain(body, ctx) {
       signed: false,
     },
   ];
+  // the whole run at about a sample a pixel; a zoom adds its window's samples (refineHeatmap)
   const loadHeatmap = async (f, maxPoints) => {
     const series = await api.series(id, { quantities: f.quantity, max_points: maxPoints });
     if (!alive()) return false;
     Object.assign(f, {
+      overview: series,
+      window: null,
       t: series.t_s,
       rows: series[f.quantity] || [],
       points: maxPoints,
@@ -1850,7 +1905,9 @@ async function renderLongTrain(body, ctx) {
   };
 
   // the chosen devices as lines, refetched when the choice or the zoom changes
-  const pickedState = { points: 2 * width, samples: Infinity, t: [], ask: 0 };
+  // the chosen devices' whole run at two samples a pixel (`overview`), and the window of a
+  // zoom merged into it (`window`: {from, to, all, points})
+  const pickedState = { points: 2 * width, overview: null, window: null, ask: 0 };
   let pickedSeries = null;
   const drawPickedLines = (range) => {
     const picked = picker.picked();
@@ -1875,21 +1932,40 @@ async function renderLongTrain(body, ctx) {
       colors: rows.map((_, k) => RUN_COLORS[k % RUN_COLORS.length]),
     });
   };
-  const loadPicked = async (range) => {
+  const PICKED_QUANTITIES = ["force_kn", "stroke_mm"];
+  // the chosen devices again (a new choice: `overview` too), with the window `range` needs
+  const loadPicked = async (range, { overview = true } = {}) => {
     const picked = picker.picked();
     const ask = ++pickedState.ask;
     if (!picked.length) {
       pickedSeries = null;
+      pickedState.overview = null;
+      pickedState.window = null;
     } else {
-      const series = await api.series(id, {
-        quantities: "force_kn,stroke_mm",
-        couplings: picked.join(","),
-        max_points: pickedState.points,
-      });
-      if (!alive() || ask !== pickedState.ask) return;
-      pickedSeries = series;
-      pickedState.samples = series.samples;
-      pickedState.t = series.t_s;
+      const params = { quantities: PICKED_QUANTITIES.join(","), couplings: picked.join(",") };
+      let base = pickedState.overview;
+      if (overview || !base) {
+        base = await api.series(id, { ...params, max_points: 2 * width });
+        if (!alive() || ask !== pickedState.ask) return;
+        pickedState.overview = base;
+        pickedState.window = null;
+      }
+      const need = windowNeeded(base, range, 2 * width, picked.length, null);
+      if (need) {
+        const win = await api.series(id, {
+          ...params,
+          from_s: need.from,
+          to_s: need.to,
+          max_points: need.points,
+        });
+        if (!alive() || ask !== pickedState.ask) return;
+        pickedState.window = { ...need, all: !win.downsampled };
+        pickedState.points = need.points;
+        pickedSeries = withWindow(base, win, need, PICKED_QUANTITIES);
+      } else {
+        pickedState.window = null;
+        pickedSeries = base;
+      }
     }
     await drawPickedLines(range);
   };
@@ -1933,9 +2009,8 @@ async function renderLongTrain(body, ctx) {
       .then(async (series) => {
         if (!alive()) return;
         if (ask0 === pickedState.ask) {
-          pickedState.samples = series.samples;
-          pickedState.t = series.t_s;
-          pickedSeries = picked0.length ? series : null;
+          pickedState.overview = picked0.length ? series : null;
+          pickedSeries = pickedState.overview;
           await drawPickedLines(xrange);
         }
         const names = vehicleNames(consist, series);
@@ -1969,30 +2044,34 @@ async function renderLongTrain(body, ctx) {
   await Promise.all(draws);
   if (!alive()) return false;
 
-  // zoomed in: finer columns, from finer samples when those at hand are too few (fetched for
-  // the whole run: /series has no time range), at most REFINE_MAX_VALUES values a request
+  // zoomed in: finer columns, and the window's own samples (GET /series with from_s/to_s, at
+  // about a sample a pixel, at most REFINE_MAX_VALUES values) merged into the overview's;
+  // back to a range the overview covers, the overview alone
   const timePlots = [...heatmaps.map((f) => f.el), elPicked].filter((el) => el.on);
-  const finerPoints = (state, rows, perPixel, range) => {
-    if (!range || !state.t || state.points >= state.samples) return 0;
-    const [t0, t1] = range;
-    const shown = state.t.filter((x) => x >= t0 && x <= t1).length;
-    if (shown >= (perPixel * width) / 2) return 0;
-    const span = Math.max(t1 - t0, 1e-9);
-    const wanted = Math.ceil((perPixel * width * end) / span);
-    const points = Math.min(
-      wanted,
-      state.samples,
-      Math.floor(REFINE_MAX_VALUES / Math.max(rows, 1)),
-    );
-    return points > state.points * 1.2 ? points : 0;
-  };
-  // the work a range needs of a heatmap (a finer fetch, finer columns), or null for none
+  // the work a range needs of a heatmap (a window fetched, finer columns), or null for none
   const refineHeatmap = (f, range) => {
-    if (!f.t) return null;
-    const points = finerPoints(f, f.numbers.length, 1, range);
-    if (!points && columnsFor(f, range) <= f.columns * 1.3) return null;
+    if (!f.overview) return null;
+    const need = windowNeeded(f.overview, range, width, f.numbers.length, f.window);
+    const keep = !need && f.window && covers(f.window, range);
+    if (!need && !keep && f.window) {
+      f.window = null;
+      Object.assign(f, { t: f.overview.t_s, rows: f.overview[f.quantity] || [] });
+      return redrawHeatmap(f, shownRange(f.el));
+    }
+    if (!need && columnsFor(f, range) <= f.columns * 1.3) return null;
     return (async () => {
-      if (points && !(await loadHeatmap(f, points))) return;
+      if (need) {
+        const win = await api.series(id, {
+          quantities: f.quantity,
+          from_s: need.from,
+          to_s: need.to,
+          max_points: need.points,
+        });
+        if (!alive()) return;
+        const merged = withWindow(f.overview, win, need, [f.quantity]);
+        f.window = { ...need, all: !win.downsampled };
+        Object.assign(f, { t: merged.t_s, rows: merged[f.quantity], points: need.points });
+      }
       await redrawHeatmap(f, shownRange(f.el));
     })();
   };
@@ -2002,10 +2081,12 @@ async function renderLongTrain(body, ctx) {
     refineTimer = setTimeout(async () => {
       if (!alive()) return;
       const jobs = heatmaps.map((f) => refineHeatmap(f, range)).filter(Boolean);
-      const pickedPoints = finerPoints(pickedState, picker.picked().length, 2, range);
-      if (pickedPoints) {
-        pickedState.points = pickedPoints;
-        jobs.push(loadPicked(shownRange(elPicked)));
+      const rows = picker.picked().length;
+      const base = pickedState.overview;
+      const pickedNeed = base && windowNeeded(base, range, 2 * width, rows, pickedState.window);
+      const pickedBack = base && !pickedNeed && pickedState.window;
+      if (pickedNeed || (pickedBack && !covers(pickedState.window, range))) {
+        jobs.push(loadPicked(shownRange(elPicked), { overview: false }));
       }
       if (!jobs.length) return;
       refining.textContent = "refining…";
