@@ -185,12 +185,11 @@ def coupling_forces(strokes, stroke_rates, table):
 
 
 @njit(cache=True)
-def _branch(g, deflection, force, first, last):
-    """A branch of a gear curve at deflection g >= 0 of one gear [m]: value [N] and slope
-    [N/m], linear between the points (a bisection: O(log k)); past the last point the
-    value is held and the caller adds the lock-up stiffness."""
+def _segment(g, deflection, first, last):
+    """The point k in [first, last - 1) that starts the segment of deflection g [m] of a
+    gear curve (bisection: O(log k)); last - 1 past its last point."""
     if g >= deflection[last - 1]:
-        return force[last - 1], 0.0
+        return last - 1
     lo = first
     hi = last - 1
     while hi - lo > 1:
@@ -199,8 +198,18 @@ def _branch(g, deflection, force, first, last):
             lo = mid
         else:
             hi = mid
-    slope = (force[hi] - force[lo]) / (deflection[hi] - deflection[lo])
-    return force[lo] + slope * (g - deflection[lo]), slope
+    return lo
+
+
+@njit(cache=True)
+def _branch(g, k, deflection, force, last):
+    """A branch of a gear curve at deflection g of one gear [m] in the segment from point k:
+    value [N] and slope [N/m], linear between the points; past the last point the value is
+    held (the caller adds the lock-up stiffness)."""
+    if k == last - 1:
+        return force[k], 0.0
+    slope = (force[k + 1] - force[k]) / (deflection[k + 1] - deflection[k])
+    return force[k] + slope * (g - deflection[k]), slope
 
 
 @njit(cache=True)
@@ -224,8 +233,10 @@ def gear_envelope(stroke, p, points):
     ns = p[N_SERIES]
     g = e / ns
     deflection = points[GP_DEFLECTION]
-    load, dload = _branch(g, deflection, points[GP_LOADING], first, last)
-    unload, dunload = _branch(g, deflection, points[GP_UNLOADING], first, last)
+    # the loading and unloading branches of a curve share its deflections
+    k = _segment(g, deflection, first, last)
+    load, dload = _branch(g, k, deflection, points[GP_LOADING], last)
+    unload, dunload = _branch(g, k, deflection, points[GP_UNLOADING], last)
     # slopes per travel of the connection: each gear takes 1/ns of it
     dload /= ns
     dunload /= ns
