@@ -11,7 +11,7 @@ import uuid
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import delete, func, or_, select, text, update
+from sqlalchemy import case, delete, func, or_, select, text, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, contains_eager, defer, joinedload, object_session
 
@@ -344,6 +344,25 @@ def heartbeat(session: Session, *, instance: str, token: str, lease_timeout_s: f
         session.execute(update(Instance).where(Instance.id == instance).values(**lease))
         session.commit()
     return found
+
+
+def hand_back(session: Session, *, instance: str) -> int:
+    """At the end of a drain (SIGTERM), the runs ``instance`` was still computing go back
+    to the queue, and their start is not counted: ``attempts`` bounds the stops of the
+    service while a run ran (MAX_ATTEMPTS, `claim_unfinished`), to tell a run that takes
+    the service down from a service that was asked to stop. How many."""
+    handed = session.execute(
+        update(Run)
+        .where(Run.owner == instance, Run.status == "running")
+        .values(
+            status="queued",
+            progress=0.0,
+            started_at=None,
+            attempts=case((Run.attempts > 0, Run.attempts - 1), else_=0),
+        )
+    )
+    session.commit()
+    return handed.rowcount or 0
 
 
 def release(session: Session, *, instance: str, token: str) -> None:

@@ -312,6 +312,16 @@ class RunManager:
             )
         self._writes.put(None)  # the writer ends after what is queued (dropped: stopping)
         self._writer.join(timeout=_WRITES_FLUSH_S)
+        if drain_s > 0:
+            # A drain (SIGTERM) is a stop that was asked for: what it handed back is queued
+            # again without its start counted. Other stops (SIGINT, a test's) leave them
+            # running, counted, for claim_unfinished. After the writer: a progress mark it
+            # wrote would mark them running again.
+            try:
+                with self.sessions() as session:
+                    runs.hand_back(session, instance=self.instance_id)
+            except Exception:  # they stay running and count as a stop
+                log.exception("could not hand back the running runs of %s", self.instance_id)
         try:
             with self.sessions() as session:
                 runs.release(session, instance=self.instance_id, token=self.token)

@@ -239,8 +239,11 @@ def test_sigterm_drains_and_exits_cleanly(tmp_path: Path) -> None:
         data = tmp_path / "data"
         # the run that could finish did, and its result is stored
         assert _stored(data, finishing).status == "succeeded"
-        # the long one is handed back, unfinished; the queued ones never started
-        assert _stored(data, long).status in ("queued", "running")
+        # the long one is handed back to the queue, its start not counted (a stop that was
+        # asked for is not one of the MAX_ATTEMPTS the service may die while it runs);
+        # the queued ones never started
+        handed_back = _stored(data, long)
+        assert (handed_back.status, handed_back.attempts) == ("queued", 0)
         for run_id in queued:
             run = _stored(data, run_id)
             assert (run.status, run.attempts, run.started_at) == ("queued", 0, None)
@@ -251,6 +254,6 @@ def test_sigterm_drains_and_exits_cleanly(tmp_path: Path) -> None:
             for run_id in (long, *queued):
                 assert wait_for(client, run_id, timeout_s=30)["status"] == "succeeded"
             assert client.get(f"{API}/simulations").json()["total"] == 4
-        assert _stored(data, long).attempts == 2
+        assert _stored(data, long).attempts == 1  # the start that computed it
     finally:
         server.stop()
