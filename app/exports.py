@@ -169,12 +169,15 @@ def series_notes(
         low = "the start" if from_s is None else f"{from_s:g} s"
         high = "the end" if to_s is None else f"{to_s:g} s"
         window = f"{low} to {high}"
-    sampling = (
-        f"{kept} of {selection['samples']} stored samples, down-sampled keeping each "
-        "column's min and max in every bucket (no peak lost)"
-        if selection["downsampled"]
-        else f"all {selection['samples']} stored samples"
-    )
+    if selection["samples"] == 0:
+        sampling = "no stored sample in the window"
+    elif selection["downsampled"]:
+        sampling = (
+            f"{kept} of {selection['samples']} stored samples, down-sampled keeping each "
+            "column's min and max in every bucket (no peak lost)"
+        )
+    else:
+        sampling = f"all {selection['samples']} stored samples"
     units = "; ".join(
         f"{name}{'' if name == 't_s' else ('_cN' if name in COUPLING_QUANTITIES else '_vN')} "
         f"[{UNITS[name][0]}] {UNITS[name][1]}"
@@ -212,7 +215,8 @@ def _table(selection: dict[str, Any]) -> tuple[list[str], np.ndarray, list[str]]
     quantity_of = ["t_s"]
     for quantity in QUANTITIES:
         if quantity in selection:
-            rows = np.asarray(selection[quantity], dtype=float).reshape(-1, len(selection["t_s"]))
+            # (rows, samples) as app.series.select makes them; 2-D even with no sample
+            rows = np.asarray(selection[quantity], dtype=float)
             blocks.append(rows)
             quantity_of.extend([quantity] * rows.shape[0])
     return names, np.concatenate(blocks, axis=0).T, quantity_of

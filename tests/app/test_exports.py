@@ -70,6 +70,13 @@ def test_open_ended_and_outside_windows(client: httpx.Client, braking_run: dict[
     beyond = _series(client, braking_run["id"], from_s=100.0, to_s=200.0).json()
     assert beyond["t_s"] == [] and beyond["samples"] == 0
     assert beyond["force_kn"] == [[] for _ in beyond["couplings"]]
+    # ... and as files: the header and no rows (the fuzzer found a 500 here once)
+    text = _series(client, braking_run["id"], from_s=100.0, format="csv").text
+    assert pd.read_csv(io.StringIO(text), comment="#").empty
+    assert _comment_lines(text)["samples"] == "no stored sample in the window"
+    table = _series(client, braking_run["id"], to_s=-1.0, format="parquet")
+    frame = pd.read_parquet(io.BytesIO(table.content))
+    assert frame.empty and "force_kn_c4" in frame.columns
 
 
 @pytest.mark.parametrize(
