@@ -92,8 +92,10 @@ def get_run(session: Session, *, run_id: str) -> Run | None:
     connection is given back (`end_read`).
 
     ``series_format`` and ``owner`` are deferred too: stored after the series, SQLite
-    reaches them only through its overflow pages (see `list_runs`), which made a finished
-    run's status poll, the most frequent request, cost about 1 ms more."""
+    reaches them only through its overflow pages (see `list_runs`): reading a finished run
+    and making its answer took 3.2-3.5 ms of CPU instead of 1.3-1.6 (60 paper runs stored,
+    read at random; with one run, its pages cached, no difference). The status poll is
+    the most frequent request."""
     if not _findable(run_id):
         return None
     query = select(Run).options(joinedload(Run.note), defer(Run.series_format), defer(Run.owner))
