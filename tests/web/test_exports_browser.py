@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pandas as pd
 import pytest
 
+from app.exports import download_name
 from engine import presets
 from tests.web.test_browser_dashboard import wait_for_results
 
@@ -75,3 +77,22 @@ def test_maxima_table_sorts_and_downloads_carry_the_train_name(page, server, api
             frame = pd.read_csv(io.StringIO(path.read_text(encoding="utf-8")), comment="#")
             assert frame["coupling"].tolist() == [c["index"] for c in couplings]
     console.assert_clean()
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["Paper train", "Güterzug Ost / 12", 'Wagon #3, "tank"', "貨物列車", "  -- a --  ", "x" * 80],
+)
+def test_the_page_names_a_download_as_the_service_does(page, server, name):
+    # With an API key the page saves the file itself (a blob) under the name it computes:
+    # it must be the service's Content-Disposition name (app/exports.py download_name).
+    page.goto(f"{server.base_url}/#/runs")
+    page.wait_for_load_state("load")
+    run_id = "3f2a9c1b0123456789abcdef01234567"
+    from_page = page.evaluate(
+        """async ([name, id]) => (await import('./js/api.js'))
+              .downloadName(name, id, 'series', 'csv')""",
+        [name, run_id],
+    )
+    expected = download_name(SimpleNamespace(name=name, id=run_id), "series", "csv")
+    assert from_page == expected
