@@ -17,6 +17,9 @@ PostgreSQL, the single writer on SQLite) and a save that names the version it st
 from __future__ import annotations
 
 import copy
+import json
+import logging
+import re
 import unicodedata
 import uuid
 from dataclasses import dataclass
@@ -35,6 +38,7 @@ from app.service import consist_for_queue
 from app.settings import Settings
 from engine import presets
 
+log = logging.getLogger("ltdsim.service")
 Sort = Literal["updated", "name"]
 M = TypeVar("M", bound=BaseModel)
 
@@ -398,7 +402,8 @@ BUILTIN_TAG = "built-in"
 
 @dataclass(frozen=True)
 class BuiltinTemplate:
-    """A template made from a preset's first vehicle of ``kind``; ``change`` alters it."""
+    """A template made from a preset's first vehicle of ``kind`` (or its vehicle number
+    ``index``, from 0); ``change`` alters it (None for a key: that key removed)."""
 
     id: str
     name: str
@@ -406,6 +411,7 @@ class BuiltinTemplate:
     kind: str
     description: str
     change: dict[str, Any] | None = None
+    index: int | None = None
 
 
 BUILTIN_TEMPLATES = (
@@ -461,8 +467,63 @@ def template_consist(preset: dict[str, Any], vehicles: list[dict[str, Any]], nam
 def builtin_template_consist(template: BuiltinTemplate) -> dict[str, Any]:
     """The consist of a built-in template, built from its preset (never retyped)."""
     preset = presets.load(template.preset)
-    vehicle = next(v for v in preset["vehicles"] if v.get("kind") == template.kind)
-    return template_consist(preset, [{**vehicle, **(template.change or {})}], template.name)
+    vehicles = preset["vehicles"]
+    if template.index is None:
+        vehicle = next(v for v in vehicles if v.get("kind") == template.kind)
+    else:
+        vehicle = vehicles[template.index]
+    changed = {**vehicle, **(template.change or {})}
+    vehicle = {key: value for key, value in changed.items() if value is not None}
+    consist = template_consist(preset, [vehicle], template.name)
+    # the paper's scenario: a template's is never run, and a preset's (a 5000 s trip, a
+    # driver's schedule for its remote units) need not fit one vehicle or this service
+    paper = presets.load("paper")
+    consist.update(scenario=paper["scenario"], solver=paper["solver"])
+    return consist
+
+
+# What makes a locomotive class: the vehicle itself, not how a train runs it (its name, its
+# running resistance as lead or trailing unit, whether it is a remote unit).
+_CLASS_KEYS = ("mass_t", "length_m", "brake", "traction", "dynamic_brake")
+
+
+def locomotive_class(vehicle: dict[str, Any]) -> str:
+    return json.dumps({key: vehicle.get(key) for key in _CLASS_KEYS}, sort_keys=True)
+
+
+def builtin_templates() -> list[BuiltinTemplate]:
+    """BUILTIN_TEMPLATES and a template for each other locomotive class of the shipped
+    presets (``locomotive-<preset>``, ``-2``, ... for a second class there): the first
+    locomotive of the class that is not a remote unit, as that preset has it."""
+    out = list(BUILTIN_TEMPLATES)
+    known = {
+        locomotive_class(builtin_template_consist(t)["vehicles"][0])
+        for t in out
+        if t.kind == "locomotive"
+    }
+    for name in presets.names():
+        vehicles = presets.load(name)["vehicles"]
+        found = 0
+        for index, vehicle in sorted(
+            enumerate(vehicles), key=lambda item: bool(item[1].get("remote"))
+        ):
+            if vehicle.get("kind") != "locomotive" or locomotive_class(vehicle) in known:
+                continue
+            known.add(locomotive_class(vehicle))
+            found += 1
+            stem = re.sub(r"\s+\d+$", "", str(vehicle.get("name", ""))) or "unit"
+            out.append(
+                BuiltinTemplate(
+                    f"locomotive-{name}" + (f"-{found}" if found > 1 else ""),
+                    f"locomotive {stem} ({name})",
+                    name,
+                    "locomotive",
+                    f"the locomotive {vehicle.get('name')!r} of the {name} preset",
+                    {"remote": None},
+                    index,
+                )
+            )
+    return out
 
 
 def seed_builtin_templates(session: Session, *, settings: Settings) -> list[str]:
@@ -473,20 +534,14 @@ def seed_builtin_templates(session: Session, *, settings: Settings) -> list[str]
     primary key keeps one, the other's insert is rolled back and skipped.
     """
     stored = []
-    for template in BUILTIN_TEMPLATES:
+    for template in builtin_templates():
         if session.get(Train, template.id) is not None:
             continue
-        new = read_new_train(
-            {
-                "consist": builtin_template_consist(template),
-                "name": template.name,
-                "description": template.description,
-                "tags": [BUILTIN_TAG, template.kind],
-                "kind": "template",
-                "message": f"built-in, from the {template.preset} preset",
-            },
-            settings=settings,
-        )
+        try:
+            new = _builtin_train(template, settings)
+        except ConsistRejected as rejected:  # a preset this service would not run: skipped
+            log.warning("built-in template %s not stored: %s", template.id, rejected.issues)
+            continue
         try:
             _store(session, train_id=template.id, new=new)
         except IntegrityError:
@@ -494,6 +549,20 @@ def seed_builtin_templates(session: Session, *, settings: Settings) -> list[str]
             continue
         stored.append(template.id)
     return stored
+
+
+def _builtin_train(template: BuiltinTemplate, settings: Settings) -> NewTrain:
+    return read_new_train(
+        {
+            "consist": builtin_template_consist(template),
+            "name": template.name,
+            "description": template.description,
+            "tags": [BUILTIN_TAG, template.kind],
+            "kind": "template",
+            "message": f"built-in, from the {template.preset} preset",
+        },
+        settings=settings,
+    )
 
 
 def _store(session: Session, *, train_id: str, new: NewTrain) -> TrainEntry:

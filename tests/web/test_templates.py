@@ -38,12 +38,25 @@ def test_built_in_templates_are_made_from_the_presets_once(tmp_path):
     db.upgrade(engine)
     sessions = db.make_sessionmaker(engine)
     with sessions() as session:
-        assert set(trains.seed_builtin_templates(session, settings=settings)) == BUILT_IN
+        seeded = set(trains.seed_builtin_templates(session, settings=settings))
+    assert seeded >= BUILT_IN
     with sessions() as session:  # a second start stores nothing again
         assert trains.seed_builtin_templates(session, settings=settings) == []
         items, total = trains.list_trains(session, kind="template", limit=50, offset=0, sort="name")
-        assert total == len(BUILT_IN)
+        assert total == len(seeded)
         assert all(e.latest.number == 1 and "built-in" in e.tags for e in items)
+        # every locomotive class of every shipped preset is a template (mass, length, brake,
+        # traction, dynamic brake; not the name, the resistance or a remote unit's role)
+        classes = {
+            trains.locomotive_class(v)
+            for e in items
+            for v in trains.get_train(session, train_id=e.train.id).latest.consist["vehicles"]
+            if v["kind"] == "locomotive"
+        }
+        for name in presets.names():
+            for v in presets.load(name)["vehicles"]:
+                if v["kind"] == "locomotive":
+                    assert trains.locomotive_class(v) in classes, (name, v["name"])
         # each is its preset's vehicle, as it is there (the empty wagon: at the stated tare)
         freight = presets.load("freight-100")
         wagon = next(v for v in freight["vehicles"] if v["kind"] == "wagon")
@@ -121,12 +134,13 @@ def test_templates_come_from_the_service_and_saved_ones_survive_a_restart(
     base = own_server.base_url
     with httpx.Client(base_url=f"{base}/api/v1") as api:
         served = api.get("/trains", params={"kind": "template", "limit": 100}).json()
-    assert {t["id"] for t in served["items"]} == BUILT_IN
+    served_ids = {t["id"] for t in served["items"]}
+    assert served_ids >= BUILT_IN
 
     open_editor(page, base)
     load_preset(page, "freight-100")
     options = template_options(page)
-    assert set(options) == BUILT_IN  # the service's list, nothing of the page's own
+    assert set(options) == served_ids  # the service's list, nothing of the page's own
     wagon = next(v for v in presets.load("freight-100")["vehicles"] if v["kind"] == "wagon")
     assert options["loaded-wagon"] == f"loaded wagon — {wagon['mass_t']} t, {wagon['length_m']:g} m"
     empty = page.locator('#insert-source option[value="empty-wagon"]')
@@ -160,7 +174,7 @@ def test_templates_come_from_the_service_and_saved_ones_survive_a_restart(
     own_server.restart()
     open_editor(page, base)
     options = template_options(page)
-    assert set(options) == BUILT_IN | {own_id}
+    assert set(options) == served_ids | {own_id}
     assert options[own_id] == "part-loaded wagon — 61.5 t, 15 m"
 
     # ten copies of it at the end: named on from the train's wagons, the template's values
@@ -188,7 +202,7 @@ def test_templates_come_from_the_service_and_saved_ones_survive_a_restart(
     page.once("dialog", lambda d: d.accept())
     page.get_by_role("button", name="delete template half wagon").click()
     wait_toast(page, "Deleted template")
-    assert set(template_options(page)) == BUILT_IN
+    assert set(template_options(page)) == served_ids
     with httpx.Client(base_url=f"{base}/api/v1") as api:
         assert api.get(f"/trains/{own_id}").status_code == 404
 
