@@ -116,11 +116,11 @@ def test_runs_are_renamed_tagged_searched_and_paged_at_1280_px(page, server, api
     page.goto(f"{server.base_url}/#/runs")
     page.wait_for_selector("#runs-table tbody tr[data-run-id]")
     # the list uses the page's width: nothing scrolls sideways, no button is cut off
+    shot(page, "1280")
     width = fits_the_width(page)
     assert width["buttons"] > 0
     assert width["box_overflow"] <= ROUNDING_PX and width["page_overflow"] <= 0, width
     assert width["buttons_right"] <= width["box_right"], width
-    shot(page, "1280")
 
     # search, and pages of 10: 13 runs match
     drawn = loads(page)
