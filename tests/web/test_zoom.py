@@ -46,6 +46,20 @@ def freight(server: Any) -> dict[str, Any]:
         return wait_succeeded(client, run["id"])
 
 
+def series_requests(page: Any, run_id: str) -> list[dict[str, list[str]]]:
+    """The query of every GET /series of the run the page makes from now on (a live list)."""
+    fetched: list[dict[str, list[str]]] = []
+    page.on(
+        "request",
+        lambda r: (
+            fetched.append(parse_qs(urlparse(r.url).query))
+            if f"/simulations/{run_id}/series" in r.url
+            else None
+        ),
+    )
+    return fetched
+
+
 def points_in(page: Any, plot_id: str, window: tuple[float, float]) -> list[int]:
     """Samples of each trace of a plot inside ``window`` [s]."""
     return page.evaluate(
@@ -67,15 +81,7 @@ def test_a_zoom_fetches_its_window_and_zooming_out_restores_the_overview(
     page, server, api, paper_run, console, shot
 ):
     run_id = paper_run["id"]
-    fetched: list[dict[str, list[str]]] = []
-    page.on(
-        "request",
-        lambda r: (
-            fetched.append(parse_qs(urlparse(r.url).query))
-            if f"/simulations/{run_id}/series" in r.url
-            else None
-        ),
-    )
+    fetched = series_requests(page, run_id)
     open_run(page, server.base_url, run_id)
     overview = {p: points_in(page, p, ZOOM) for p in ("plot-forces", "plot-strokes", "plot-brake")}
     assert not any("from_s" in q for q in fetched)  # the overview is the whole run
@@ -137,15 +143,7 @@ def test_a_long_train_zoom_fetches_only_its_window(page, server, freight, consol
     """freight-100 (100 couplings: heatmaps and chosen lines): a zoom asks for its window
     only, never the whole run again, and the chosen devices' lines get denser in it."""
     run_id = freight["id"]
-    fetched: list[dict[str, list[str]]] = []
-    page.on(
-        "request",
-        lambda r: (
-            fetched.append(parse_qs(urlparse(r.url).query))
-            if f"/simulations/{run_id}/series" in r.url
-            else None
-        ),
-    )
+    fetched = series_requests(page, run_id)
     open_run(page, server.base_url, run_id)
     window = (12.0, 16.0)
     before = points_in(page, "plot-picked", window)
