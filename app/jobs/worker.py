@@ -17,15 +17,18 @@ from app.jobs.task import load_task, run_task, throttled
 
 def worker_main(conn: Connection, task_spec: str, nice: int = 0) -> None:
     """Entry point of a worker process (multiprocessing ``spawn``); ``nice``: added to its
-    niceness first, so that on cores shared with the server its requests come first."""
+    niceness once warmed up, so that on cores shared with the server its requests come
+    first while runs are computed."""
     import engine
 
-    if nice:
-        os.nice(nice)
     parent_pid = os.getppid()
     task = load_task(task_spec)
     # Compile / load the numba kernel once per process, not once per request.
     engine.warm_up()
+    if nice:
+        # After the warm-up: at niceness 10 on a host with a load of 14, a compilation of
+        # the kernels was starved past the load test's 2 minutes of start-up.
+        os.nice(nice)
     conn.send(("ready", os.getpid()))
 
     def orphaned() -> None:
