@@ -1,4 +1,4 @@
-"""The `ltdsim` command: simulate, presets, bench, serve, hash-key."""
+"""The `ltdsim` command: simulate, presets, benchmark, bench, serve, hash-key."""
 
 from __future__ import annotations
 
@@ -70,6 +70,39 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    """Run one train of the international LTD benchmark from its preset; print the
+    figures the results paper compares, and with --out write the outputs as CSV."""
+    from engine import benchmark, presets, simulate
+
+    if args.rebuild_presets is not None:
+        data = Path(args.rebuild_presets) if args.rebuild_presets else None
+        for train in benchmark.TRAINS:
+            path = benchmark.write_preset(train, data)
+            print(f"wrote {path}")
+        return 0
+    if args.train is None:
+        print("ltdsim benchmark: give a train (1-4) or --rebuild-presets", file=sys.stderr)
+        return EXIT_INVALID
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    consist = presets.load(benchmark.preset_name(args.train))
+    if args.duration is not None:
+        consist["scenario"]["duration_s"] = args.duration
+        consist["scenario"]["max_duration_s"] = args.duration
+    result = simulate(consist)
+    figures = benchmark.figures(result, consist, args.train)
+    if out is not None:
+        for name, table in benchmark.output_tables(result, consist, args.train).items():
+            table.to_csv(out / f"train{args.train}_{name}.csv", index=False, float_format="%.6g")
+        (out / f"train{args.train}_figures.json").write_text(
+            json.dumps(figures, indent=2) + "\n", encoding="utf-8"
+        )
+    print(json.dumps(figures, indent=2))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.service:
         # The service's load test lives in the app, so the engine stays free of it.
@@ -130,6 +163,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("presets", help="list the shipped consists")
     p.set_defaults(func=_cmd_presets)
+
+    p = sub.add_parser(
+        "benchmark", help="run a train of the international LTD benchmark (docs/benchmark.md)"
+    )
+    p.add_argument("train", nargs="?", type=int, choices=(1, 2, 3, 4), help="train 1-4")
+    p.add_argument("--out", help="folder for the outputs as CSV (SPEC §11 layout)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default 5000)")
+    p.add_argument(
+        "--rebuild-presets",
+        nargs="?",
+        const="",
+        metavar="DATA_DIR",
+        help="write engine/presets/benchmark-t*.json from the benchmark's tables "
+        "(default ../shared/benchmarks/ltd-intl-2017)",
+    )
+    p.set_defaults(func=_cmd_benchmark)
 
     p = sub.add_parser("bench", help="benchmark the solvers (docs/performance.md)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -19,7 +19,10 @@ TINY = 0.05
 """A peak below 5 % of the run's largest peak is 'tiny' (a coupling that barely pulls):
 its relative error means nothing, so it is compared with 0.5 % of the largest peak."""
 
-CASES = ["paper", "mixed", *[name for name in engine.presets.names() if name != "paper"]]
+BRAKING = [n for n in engine.presets.names() if n != "paper" and not n.startswith("benchmark-")]
+CASES = ["paper", "mixed", *BRAKING]
+"""The braking presets; the benchmark's 5000 s trips have their own, shortened checks
+(tests/engine/test_benchmark_presets.py): scipy's Radau would take hours on them."""
 
 
 def case_data(case: str) -> dict:
