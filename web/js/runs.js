@@ -682,6 +682,8 @@ export async function mountRun(root, id, { openEditorWith }) {
     "Cancel run",
   );
   const title = h("h2", { id: "run-title" }, "Run");
+  // what the run's notes and tags say (changed in the runs list), and its train's hash
+  const meta = h("div", { id: "run-meta", class: "hint" });
   head.append(
     h(
       "div",
@@ -691,6 +693,7 @@ export async function mountRun(root, id, { openEditorWith }) {
       h("span", { class: "spacer" }),
       h("a", { href: "#/runs" }, "← all runs"),
     ),
+    meta,
     h("div", { class: "toolbar", id: "run-progress-row" }, progress, progressText, cancel),
   );
 
@@ -726,6 +729,17 @@ export async function mountRun(root, id, { openEditorWith }) {
     if (gen !== generation) return;
     title.textContent = run.name || `Run ${id}`;
     document.title = `${run.name || id} — ltdsim`;
+    clear(meta).append(
+      runIdentity(run),
+      run.tags && run.tags.length
+        ? h(
+            "div",
+            { class: "run-tags", id: "run-meta-tags" },
+            run.tags.map((tag) => h("span", { class: "badge" }, tag)),
+          )
+        : null,
+      run.notes ? h("p", { class: "run-notes-full", id: "run-meta-notes" }, run.notes) : null,
+    );
     clear(status).append(statusBadge(run.status));
     if (run.cached) status.append(h("span", { class: "badge" }, "cached result"));
     progress.value = run.status === "succeeded" ? 1 : run.progress || 0;
