@@ -195,4 +195,14 @@ def test_runs_are_renamed_tagged_searched_and_paged_at_1280_px(page, server, api
     width = fits_the_width(page)
     assert width["box_overflow"] <= ROUNDING_PX and width["page_overflow"] <= 0, width
     shot(page, "edited")
+    # the run's own page shows its notes and tags under its new name
+    page.click(f'tr[data-run-id="{target}"] td.run-name a')
+    page.wait_for_selector("#run-meta-notes")
+    assert page.inner_text("#run-title") == f"{word} emergency brake"
+    assert page.inner_text("#run-meta-notes") == saved["notes"]
+    assert page.locator("#run-meta-tags .badge").all_inner_texts() == ["Check", "freight"]
+    # back in the list, its search is still there
+    page.click("text=← all runs")
+    range_text(page, "1–1 of 1")
+    assert page.input_value("#runs-search") == "COUPLER 1 REPLACED"
     console.assert_clean()
