@@ -10,9 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.storage import COUPLING_QUANTITIES, VEHICLE_QUANTITIES
+from app.storage import (
+    COUPLING_QUANTITIES,
+    LOCOMOTIVE_QUANTITIES,
+    TRAIN_QUANTITIES,
+    VEHICLE_QUANTITIES,
+)
 
 QUANTITIES = COUPLING_QUANTITIES + VEHICLE_QUANTITIES
+"""What a selection gives by default, and what the CSV and Parquet exports write."""
+TRIP_QUANTITIES = LOCOMOTIVE_QUANTITIES + TRAIN_QUANTITIES
+"""A trip's series, given only when named in ``quantities``: ``notch`` and
+``tractive_force_kn`` one row per locomotive (all of them, in the order of the result's
+``locomotives``), ``lead_position_m`` one value per sample like ``t_s``."""
 
 
 class SelectionError(ValueError):
@@ -145,10 +155,17 @@ def select(
         wanted = [q for q in QUANTITIES if q in series]
     else:
         wanted = list(dict.fromkeys(q.strip() for q in quantities.split(",") if q.strip()))
-        unknown = [q for q in wanted if q not in QUANTITIES]
+        known = QUANTITIES + TRIP_QUANTITIES
+        unknown = [q for q in wanted if q not in known]
         if unknown:
             raise SelectionError(
-                "quantities", f"quantities: unknown {unknown[0]!r} (known: {', '.join(QUANTITIES)})"
+                "quantities", f"quantities: unknown {unknown[0]!r} (known: {', '.join(known)})"
+            )
+        missing = [q for q in wanted if q in TRIP_QUANTITIES and q not in series]
+        if missing:
+            raise SelectionError(
+                "quantities",
+                f"quantities: this run has no stored {missing[0]!r} (computed before trips had it)",
             )
     coupling_numbers = _parse_numbers(
         couplings, param="couplings", count=n_couplings, what="coupling"
@@ -157,8 +174,11 @@ def select(
 
     selected: dict[str, np.ndarray] = {}
     for quantity in wanted:
-        numbers = coupling_numbers if quantity in COUPLING_QUANTITIES else vehicle_numbers
         data = np.asarray(series[quantity]).reshape(-1, len(t_all))
+        if quantity in TRIP_QUANTITIES:
+            selected[quantity] = data[:, window]
+            continue
+        numbers = coupling_numbers if quantity in COUPLING_QUANTITIES else vehicle_numbers
         rows = data[[n - 1 for n in numbers]] if numbers else data[:0]
         selected[quantity] = rows[:, window]
     samples = len(t_s)
@@ -173,7 +193,8 @@ def select(
         indices = np.arange(samples)
     out: dict[str, object] = {"t_s": t_s[indices]}
     for quantity, rows in selected.items():
-        out[quantity] = rows[:, indices]
+        # a train quantity is one value per sample, as t_s
+        out[quantity] = rows[0, indices] if quantity in TRAIN_QUANTITIES else rows[:, indices]
     out.update(
         couplings=coupling_numbers,
         vehicles=vehicle_numbers,

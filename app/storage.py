@@ -26,12 +26,15 @@ import numpy as np
 
 import engine
 from engine.jit_cache import source_digest
-from engine.result import COUPLING_SERIES, VEHICLE_SERIES
+from engine.result import COUPLING_SERIES, LOCOMOTIVE_SERIES, TRAIN_SERIES, VEHICLE_SERIES
 
 SERIES_FORMAT = "npz-v1"
 # the series' layout is the engine's (engine.result); storage keeps it under these names
 COUPLING_QUANTITIES = COUPLING_SERIES
 VEHICLE_QUANTITIES = VEHICLE_SERIES
+# a trip's: one row per locomotive (the result's ``locomotives``), one value per sample
+LOCOMOTIVE_QUANTITIES = LOCOMOTIVE_SERIES
+TRAIN_QUANTITIES = TRAIN_SERIES
 
 
 @functools.cache

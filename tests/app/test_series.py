@@ -96,3 +96,89 @@ def test_bad_selection_names_the_parameter(kwargs: dict, param: str) -> None:
     with pytest.raises(SelectionError) as error:
         select(_series(4), **arguments)
     assert error.value.param == param
+
+
+def _trip_series(m: int = 5000) -> dict[str, np.ndarray]:
+    series = _series(4, m)
+    t = series["t_s"]
+    # two locomotives: the lead's notch steps 0 -> 8 -> -3, the remote's 1 s later
+    lead = np.where(t < 10, 0.0, np.where(t < 30, 8.0, -3.0))
+    remote = np.where(t < 11, 0.0, np.where(t < 31, 8.0, -3.0))
+    series["notch"] = np.stack([lead, remote])
+    series["tractive_force_kn"] = 50.0 * series["notch"]
+    series["lead_position_m"] = 3000.0 + 5.0 * t
+    return series
+
+
+def test_trip_quantities_only_when_named() -> None:
+    series = _trip_series()
+    default = select(series, quantities=None, couplings=None, vehicles=None, max_points=0)
+    # the default (and so the CSV and Parquet exports' columns) stays the seed's five
+    assert not {"notch", "tractive_force_kn", "lead_position_m"} & set(default)
+    picked = select(
+        series,
+        quantities="speed_kmh,notch,lead_position_m",
+        couplings=None,
+        vehicles="1",
+        max_points=200,
+    )
+    assert picked["notch"].shape[0] == 2  # every locomotive, whatever `vehicles` says
+    assert picked["lead_position_m"].ndim == 1
+    assert len(picked["lead_position_m"]) == len(picked["t_s"]) == picked["notch"].shape[1]
+    assert picked["downsampled"] is True
+    # the notch's extremes survive the down-sampling like any other series
+    assert picked["notch"].max() == 8.0 and picked["notch"].min() == -3.0
+    # position and time stay paired: x = 3000 + 5 t at every kept sample (exact in float64
+    # to a few ulps of 28 km)
+    np.testing.assert_allclose(
+        picked["lead_position_m"], 3000.0 + 5.0 * picked["t_s"], rtol=0, atol=1e-9
+    )
+
+
+def test_trip_quantities_in_a_window() -> None:
+    picked = select(
+        _trip_series(),
+        quantities="tractive_force_kn,lead_position_m",
+        couplings=None,
+        vehicles=None,
+        max_points=0,
+        from_s=20.0,
+        to_s=40.0,
+    )
+    assert picked["t_s"][0] >= 20.0 and picked["t_s"][-1] <= 40.0
+    assert picked["tractive_force_kn"].shape == (2, len(picked["t_s"]))
+    empty = select(
+        _trip_series(),
+        quantities="notch,lead_position_m",
+        couplings=None,
+        vehicles=None,
+        max_points=100,
+        from_s=500.0,
+    )
+    assert empty["notch"].shape == (2, 0) and len(empty["lead_position_m"]) == 0
+
+
+def test_trip_quantity_a_run_lacks_names_the_parameter() -> None:
+    with pytest.raises(SelectionError) as caught:
+        select(_series(), quantities="notch", couplings=None, vehicles=None, max_points=0)
+    assert caught.value.param == "quantities" and "notch" in str(caught.value)
+
+
+def test_engine_series_of_a_trip_are_selectable() -> None:
+    # the engine's result of a short benchmark trip carries what the page asks for
+    import engine
+    from engine import presets
+
+    consist = presets.load("benchmark-t1")
+    consist["scenario"]["duration_s"] = 3.0
+    result = engine.simulate(engine.parse_consist(consist))
+    picked = select(
+        {k: np.asarray(v, dtype=float) for k, v in result.series.items()},
+        quantities="notch,tractive_force_kn,lead_position_m",
+        couplings=None,
+        vehicles=None,
+        max_points=0,
+    )
+    assert picked["notch"].shape[0] == len(result.locomotives) > 0
+    # the trip starts at 3 km (SPEC §6): the lead's position starts there, to 1 mm
+    assert abs(picked["lead_position_m"][0] - 3000.0) < 1e-3
