@@ -102,10 +102,19 @@ def test_every_preset_converts_to_si(name):
         data["scenario"]["initial_speed_kmh"] / 3.6, rel=1e-15
     )
     default = data["couplings"]["default"]
-    limit = default["buffer"].get("stroke_limit_mm")
-    expected = math.inf if limit is None else limit / 1000
     overridden = {o["index"] for o in data["couplings"].get("overrides", [])}
     plain = [c for c in consist.couplings if c.index not in overridden]
+    if default.get("law", "spring_friction") == "gear_table":
+        # the tabulated gears (issue 11): rows [mm, kN, kN] of one gear -> m, N
+        rows = data["couplings"]["gear_curves"][default["gear"]["draft"]]["table"]
+        for c in plain:
+            assert c.law == "gear_table" and c.buffer is None
+            assert c.slack_m == pytest.approx(default["slack_mm"] / 1000, rel=1e-15)
+            assert c.gear.draft.deflection_m[-1] == pytest.approx(rows[-1][0] / 1000, rel=1e-15)
+            assert c.gear.draft.loading_n[-1] == pytest.approx(rows[-1][1] * 1000, rel=1e-15)
+        return
+    limit = default["buffer"].get("stroke_limit_mm")
+    expected = math.inf if limit is None else limit / 1000
     assert all(c.buffer.stroke_limit_m == expected for c in plain)
 
 
