@@ -28,6 +28,7 @@ import {
   trainStats,
 } from "./model.js";
 import { plotFillCurves, plotGradient } from "./plots.js";
+import { refreshTripPlots, tripSections } from "./trip.js";
 import {
   checkNumber,
   choicesOf,
@@ -3116,6 +3117,19 @@ function render({ focus = null } = {}) {
   ]);
   clear(root);
   root.append(toolbar(), vehiclesCard(), couplingsCard(), brakeCard(), scenarioCard());
+  // whole trips (web/js/trip.js): traction, driver, curves, draft gears, with the editor's inputs
+  root.append(
+    ...tripSections({
+      consist: state.consist,
+      field,
+      labelled,
+      labelFor,
+      headerFor,
+      removeButton,
+      choices,
+      changed,
+    }),
+  );
   for (const [id, top, left] of boxScroll) {
     const el = id && root.querySelector(`#${CSS.escape(id)}`);
     if (el) Object.assign(el, { scrollTop: top, scrollLeft: left });
@@ -3127,6 +3141,7 @@ function render({ focus = null } = {}) {
   renderWarnings();
   refreshFillPreview();
   refreshGradientPreview();
+  refreshTripPlots(root, state.consist);
   const again =
     (focus && focus(root)) ||
     (focusPath && inputAt(root, focusPath)) ||

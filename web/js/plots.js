@@ -636,3 +636,18 @@ export function setTimeRange(elements, range) {
   const update = range ? { "xaxis.range": range } : { "xaxis.autorange": true };
   return Promise.all(elements.map((el) => P.relayout(el, update)));
 }
+
+/**
+ * A figure of given traces on the house layout (title, axis titles, fonts, grid): for the
+ * trip sections (web/js/trip.js, trip-plots.js), whose traces are their own. `layout` is
+ * merged over the base, an axis's keys over the base axis's.
+ */
+export function plotFigure(el, { traces, title, xtitle, ytitle, layout = {} }) {
+  const base = baseLayout(title, xtitle, ytitle);
+  base.margin = { l: 56, r: 12, t: 32, b: 44 };
+  const { xaxis, yaxis, ...rest } = layout;
+  Object.assign(base, rest);
+  if (xaxis) base.xaxis = { ...base.xaxis, ...xaxis };
+  if (yaxis) base.yaxis = { ...base.yaxis, ...yaxis };
+  return draw(el, traces, base);
+}

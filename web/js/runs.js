@@ -19,6 +19,7 @@ import {
   shownRange,
 } from "./plots.js";
 import { ensureSchema, unitOf } from "./schema.js";
+import { renderTripPlots } from "./trip-plots.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 // the page learns of a finished run at most this late (the results are to be drawn within
@@ -1787,6 +1788,9 @@ async function renderLongTrain(body, ctx) {
       tableSlot,
     ),
   );
+  // a trip's figures (web/js/trip-plots.js), first on the page when the run has locomotives
+  const tripSlot = h("div", { class: "plots trip-plots", id: "trip-plots" });
+  toolbar.after(tripSlot);
 
   // the heatmaps: one series request each, about one sample per pixel column
   const width = plotWidthPx(elForce);
@@ -2013,6 +2017,7 @@ async function renderLongTrain(body, ctx) {
   const drawLoop = loopDrawer(id, result, deviceSelect, elLoop, xrange);
   deviceSelect.addEventListener("change", drawLoop);
   const draws = [
+    renderTripPlots(tripSlot, { id, consist, result, alive }),
     plotEnvelope(elEnvelope, couplings, worst, picked0),
     ...heatmaps.map((f, k) =>
       heatmapsLoaded[k]

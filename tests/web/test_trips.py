@@ -1,0 +1,205 @@
+"""Whole trips in a real browser (issue #11, "Dashboard"): the benchmark trains loaded from
+their presets, edited, run for a shortened trip and read (lead speed and notch against time
+and distance, the heatmap), the locomotives' effort plot against engine.traction, the
+driver's schedule and a pasted draft-gear curve drawn as its loop."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+
+from engine import presets
+from tests.web.test_browser_dashboard import load_preset, open_editor
+
+pytestmark = pytest.mark.browser
+
+RUN_TIMEOUT_MS = 180_000
+
+
+def draft(page: Any) -> dict[str, Any]:
+    """The consist as the editor holds it (its draft in localStorage)."""
+    return json.loads(page.evaluate("localStorage.getItem('ltdsim.draft')"))
+
+
+def as_loaded(consist: dict[str, Any], held: dict[str, Any]) -> dict[str, Any]:
+    """A preset as the editor holds it: what the editor adds to every train (web/js/model.js
+    normalise) is taken from `held` where the preset has none: a vehicle without a brake says
+    so (brake {enabled: false}, what an absent brake means, MODEL.md §6) and the train gets
+    a brake system with the default fill curve (unused: the benchmark has no air brake).
+    Every field the preset has must be there unchanged."""
+    out = json.loads(json.dumps(consist))
+    for vehicle in out["vehicles"]:
+        vehicle.setdefault("brake", {"enabled": False})
+    if "brake_system" not in out:
+        out["brake_system"] = held["brake_system"]
+    return out
+
+
+@pytest.mark.parametrize("name", ["benchmark-t1", "benchmark-t3"])
+def test_benchmark_preset_loads_whole(page, server, console, name):
+    open_editor(page, server.base_url)
+    load_preset(page, name)
+    held = draft(page)
+    assert held == as_loaded(presets.load(name), held)
+
+
+def open_benchmark(page: Any, base_url: str, name: str = "benchmark-t1") -> None:
+    open_editor(page, base_url)
+    load_preset(page, name)
+    page.wait_for_selector("#trip-card")
+
+
+def plot_traces(page: Any, plot_id: str) -> list[dict[str, Any]]:
+    return page.evaluate(
+        """id => document.getElementById(id).data.map(
+               t => ({name: t.name, type: t.type, x: t.x ? Array.from(t.x) : null,
+                      y: t.y ? Array.from(t.y) : null, rows: t.z ? t.z.length : null}))""",
+        plot_id,
+    )
+
+
+def test_edits_keep_the_rest_of_the_train(page, server, console):
+    open_benchmark(page, server.base_url)
+    preset = presets.load("benchmark-t1")
+    locos = [k for k, v in enumerate(preset["vehicles"]) if "traction" in v]
+    assert page.locator("#locomotives-table tbody tr").count() == len(locos)
+    assert page.locator("#schedule-table tbody tr").count() == len(
+        preset["scenario"]["driver"]["notches"]
+    )
+    assert page.locator("#curves-table tbody tr").count() == len(
+        preset["scenario"]["track"]["curves"]
+    )
+    # a shortened trip, a locomotive's power and a schedule row's notch: only those move
+    page.fill("#duration", "30")
+    k = locos[0]
+    page.fill(f'[data-path="vehicles[{k}].traction.max_power_kw"]', "3000")
+    page.fill('[data-path="scenario.driver.notches[1][1]"]', "2")
+    held = draft(page)
+    expected = as_loaded(preset, held)
+    expected["scenario"]["duration_s"] = 30
+    expected["vehicles"][k]["traction"]["max_power_kw"] = 3000
+    expected["scenario"]["driver"]["notches"][1][1] = 2
+    assert held == expected
+
+
+def test_a_short_trip_runs_and_reads(page, server, api, console, shot):
+    open_benchmark(page, server.base_url)
+    page.fill("#duration", "30")
+    page.click("#run-button")
+    page.wait_for_url(lambda url: "#/runs/" in url, timeout=RUN_TIMEOUT_MS)
+    run_id = page.url.rsplit("#/runs/", 1)[1]
+    page.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
+    shot(page, "trip")
+    # the run is the preset's train, shortened: the service stored it with every field
+    stored = api.get(f"/simulations/{run_id}/consist").json()
+    preset = presets.load("benchmark-t1")
+    preset["scenario"]["duration_s"] = 30
+    assert stored == as_loaded(preset, stored)
+
+    served = api.get(
+        f"/simulations/{run_id}/series",
+        params={"quantities": "speed_kmh,notch,lead_position_m", "vehicles": "1", "max_points": 0},
+    ).json()
+    time_plot = plot_traces(page, "plot-trip-time")
+    names = [t["name"] for t in time_plot]
+    assert names[0] == "lead speed" and sum(n.startswith("notch") for n in names) == len(
+        served["notch"]
+    )
+    # the page's lines are the service's numbers (at most down-sampled: extremes kept)
+    assert max(time_plot[0]["y"]) == pytest.approx(max(served["speed_kmh"][0]), abs=1e-9)
+    assert max(time_plot[1]["y"]) == pytest.approx(max(served["notch"][0]), abs=1e-9)
+    assert max(served["notch"][0]) > 0  # the driver notched up within 30 s (rows at 2, 19 s)
+    distance = plot_traces(page, "plot-trip-distance")
+    speed_line = next(t for t in distance if t["name"] == "lead speed")
+    # x is the lead's track position in km: it starts at the preset's 3 km
+    assert speed_line["x"][0] == pytest.approx(served["lead_position_m"][0] / 1000, abs=1e-9)
+    assert speed_line["x"][0] == pytest.approx(3.0, abs=1e-6)
+    assert any(t["name"] == "elevation" for t in distance)
+    # the long-train figures are there for a trip too
+    heat = plot_traces(page, "plot-forces")
+    assert heat[0]["type"] == "heatmap" and heat[0]["rows"] == len(preset["vehicles"]) - 1
+    assert len(plot_traces(page, "plot-envelope")) >= 2
+
+
+def test_effort_plot_is_engine_traction(page, server, console):
+    from engine.traction import dynamic_brake_force, traction_force
+
+    open_benchmark(page, server.base_url)
+    vehicle = presets.load("benchmark-t1")["vehicles"][0]
+    t, db = vehicle["traction"], vehicle["dynamic_brake"]
+    page.wait_for_function("() => (document.getElementById('plot-effort').data || []).length")
+    traces = {tr["name"]: tr for tr in plot_traces(page, "plot-effort")}
+    assert len(traces) == 16  # 8 traction notches, 8 of the dynamic brake
+    # speeds on each piece of the laws: the effort limit, the power hyperbola, the dynamic
+    # brake's ramp, plateau and power limit (5, 43 km/h band of the preset)
+    for kmh in (0.5, 2.0, 4.5, 10.0, 25.0, 42.5, 60.0, 100.0):
+        v = kmh / 3.6
+        for n in (1, 3, 5, 8):
+            line = traces[f"notch {n}"]
+            j = line["x"].index(kmh)
+            expected = traction_force(n, v, t["max_effort_kn"] * 1e3, t["max_power_kw"] * 1e3)[0]
+            # the same formula in float64 on both sides: equal to rounding
+            assert line["y"][j] == pytest.approx(expected * 1e-3, rel=1e-12, abs=1e-12)
+            brake = traces[f"DB {n}"]
+            expected_db = dynamic_brake_force(
+                n,
+                v,
+                db["max_force_kn"] * 1e3,
+                db["max_power_kw"] * 1e3,
+                db["full_force_from_kmh"] / 3.6,
+                db["full_force_to_kmh"] / 3.6,
+            )[0]
+            assert brake["y"][j] == pytest.approx(-expected_db * 1e-3, rel=1e-12, abs=1e-12)
+    # an edit of the power redraws the curves from the new value: notch 8 at 60 km/h is on
+    # the hyperbola, F = P/v
+    page.fill('[data-path="vehicles[0].traction.max_power_kw"]', "2000")
+    page.wait_for_function(
+        """() => { const t = document.getElementById('plot-effort').data[14];
+                   return Math.abs(t.y[120] - 2000 / (60 / 3.6)) < 1e-9; }"""
+    )
+
+
+def test_pasted_gear_curve_is_a_loop(page, server, console):
+    open_benchmark(page, server.base_url)
+    box = page.locator('[data-gear-csv="fig3"]')
+    box.fill("# mm; loading; unloading\n0;0;0\n20;100;40\n40;300;120\n")
+    page.locator('[data-gear-apply="fig3"]').click()
+    page.wait_for_function(
+        """() => { const el = [...document.querySelectorAll('[data-gear-plot]')]
+                     .find(e => e.dataset.gearPlot === 'fig3');
+                   return el && el.data && el.data[0].x.length === 6; }"""
+    )
+    loop = page.evaluate(
+        """() => { const t = [...document.querySelectorAll('[data-gear-plot]')]
+                     .find(e => e.dataset.gearPlot === 'fig3').data[0];
+                   return {x: Array.from(t.x), y: Array.from(t.y)}; }"""
+    )
+    # up the loading branch, back down the unloading one
+    assert loop == {"x": [0, 20, 40, 40, 20, 0], "y": [0, 100, 300, 120, 40, 0]}
+    assert draft(page)["couplings"]["gear_curves"]["fig3"]["table"] == [
+        [0, 0, 0],
+        [20, 100, 40],
+        [40, 300, 120],
+    ]
+    # a row that is not three numbers is named and changes nothing
+    box.fill("0,0,0\n20,100\n")
+    page.locator('[data-gear-apply="fig3"]').click()
+    note = page.locator('[data-gear-note="fig3"]')
+    assert "line 2" in note.inner_text()
+    assert len(draft(page)["couplings"]["gear_curves"]["fig3"]["table"]) == 3
+
+
+def test_schedule_and_curvature_plots(page, server, console):
+    open_benchmark(page, server.base_url)
+    preset = presets.load("benchmark-t1")
+    rows = preset["scenario"]["driver"]["notches"]
+    page.wait_for_function("() => (document.getElementById('plot-schedule').data || []).length")
+    step = plot_traces(page, "plot-schedule")[0]
+    # notch 0 from t = 0, then every row of the printed schedule
+    assert step["x"][1:] == [r[0] for r in rows] and step["y"][1:] == [r[1] for r in rows]
+    curvature = plot_traces(page, "plot-curvature")[0]
+    first = preset["scenario"]["track"]["curves"][0]
+    assert curvature["x"][0] == first["start_m"]
+    assert curvature["y"][1] == pytest.approx(1000 / first["radius_m"], rel=1e-12)

@@ -1,0 +1,862 @@
+// The editor's sections for whole trips (issue #11): locomotives' traction and dynamic
+// brake with their effort against speed per notch, the driver's schedule, curves, and the
+// measured draft-gear curves. The editor (editor.js) places them and lends its inputs bound
+// to JSON paths (`ctx.field`), so units, bounds and hints come from the served schema.
+
+import { parseNumber } from "./csv.js";
+import { h } from "./dom.js";
+import { getPath } from "./model.js";
+import { plotFigure } from "./plots.js";
+
+// ------------------------------------------------------------------ the engine's force laws
+// These mirror engine/traction.py (SPEC §8.1, §8.2) line for line, for the effort plot only:
+// the run itself is computed by the engine. tests/web/test_trips.py compares the plotted
+// numbers with engine.traction's at several speeds and notches.
+
+export const NOTCHES = 8; // engine.traction.NOTCHES
+const DB_PLATEAU_SLOPE_N_PER_M_S = 10.0; // engine.traction.DB_PLATEAU_SLOPE_N_PER_M_S
+const DB_LOW_NOTCH_DIVISOR = 8.7; // engine.traction.DB_LOW_NOTCH_DIVISOR
+const DB_MID_NOTCH_DIVISOR = 7.5; // engine.traction.DB_MID_NOTCH_DIVISOR
+
+/** Tractive effort [N] at integer notch n and speed v [m/s] (engine.traction.traction_force). */
+export function tractionForce(n, v, maxEffort, maxPower) {
+  if (n <= 0) return 0;
+  const share = n / NOTCHES;
+  const effort = share * maxEffort;
+  const power = share * share * maxPower;
+  return effort * v <= power ? effort : power / v;
+}
+
+/** Dynamic-brake force magnitude [N] at integer notch n and speed v >= 0 [m/s]
+ * (engine.traction.dynamic_brake_force). */
+export function dynamicBrakeForce(n, speed, maxForce, maxPower, vFrom, vTo) {
+  if (n <= 0) return 0;
+  let force = (maxForce * speed) / vFrom;
+  if (n >= 7) {
+    if (speed > vTo) force = maxPower / speed;
+    else if (speed > vFrom) force = maxForce - DB_PLATEAU_SLOPE_N_PER_M_S * speed;
+  } else {
+    const divisor = n <= 3 ? DB_LOW_NOTCH_DIVISOR : DB_MID_NOTCH_DIVISOR;
+    const plateau = (maxForce * n) / divisor - DB_PLATEAU_SLOPE_N_PER_M_S * speed;
+    if (plateau < force) force = plateau;
+    if (speed > 0 && maxPower / speed < force) force = maxPower / speed;
+  }
+  return force > 0 ? force : 0;
+}
+
+/** Effort curves of one locomotive vehicle: per notch, kN against km/h (traction positive,
+ * dynamic brake negative), in the JSON's units as the schema keeps them. */
+export function effortCurves(vehicle, { topKmh = 120, step = 0.5 } = {}) {
+  const kmh = [];
+  for (let x = 0; x <= topKmh + 1e-9; x += step) kmh.push(Math.round(x * 1e6) / 1e6);
+  const curves = [];
+  const t = vehicle.traction;
+  const db = vehicle.dynamic_brake;
+  for (let n = 1; n <= NOTCHES; n += 1) {
+    if (t) {
+      const te = t.max_effort_kn * 1e3;
+      const p = t.max_power_kw * 1e3;
+      curves.push({ notch: n, kn: kmh.map((x) => tractionForce(n, x / 3.6, te, p) * 1e-3) });
+    }
+    if (db) {
+      const args = [
+        db.max_force_kn * 1e3,
+        db.max_power_kw * 1e3,
+        db.full_force_from_kmh / 3.6,
+        db.full_force_to_kmh / 3.6,
+      ];
+      curves.push({
+        notch: -n,
+        kn: kmh.map((x) => -dynamicBrakeForce(n, x / 3.6, ...args) * 1e-3),
+      });
+    }
+  }
+  return { kmh, curves };
+}
+
+// ------------------------------------------------------------------ what a trip has
+
+const locomotiveIndices = (c) => (c.vehicles || []).flatMap((v, k) => (v && v.traction ? [k] : []));
+
+/** Whether the consist has anything of a whole trip (then the sections are shown). */
+export function isTrip(c) {
+  const s = c.scenario || {};
+  const cp = c.couplings || {};
+  return (
+    locomotiveIndices(c).length > 0 ||
+    !!s.driver ||
+    ((s.track || {}).curves || []).length > 0 ||
+    (cp.default || {}).law === "gear_table" ||
+    Object.keys(cp.gear_curves || {}).length > 0
+  );
+}
+
+// ------------------------------------------------------------------ sections
+
+/**
+ * The trip's sections, or [] for a train without any. ctx: {consist, field, labelled,
+ * labelFor, headerFor, removeButton, changed, choices} from the editor.
+ */
+export function tripSections(ctx) {
+  if (!isTrip(ctx.consist)) return [];
+  return [
+    h(
+      "section",
+      { class: "card", id: "trip-card", "aria-labelledby": "trip-title" },
+      h("div", { class: "card-head" }, h("h2", { id: "trip-title" }, "Whole trip")),
+      h(
+        "p",
+        { class: "hint", id: "trip-summary" },
+        tripSummary(ctx.consist),
+        " Shorten the run with the scenario's Duration below.",
+      ),
+      locomotivesSection(ctx),
+      driverSection(ctx),
+      curvesSection(ctx),
+      gearSection(ctx),
+    ),
+  ];
+}
+
+/** After the editor drew its sections: the figures (they need the elements in the page). */
+export function refreshTripPlots(root, consist) {
+  if (!root || !isTrip(consist)) return;
+  refreshEffort(root, consist);
+  refreshSchedule(root, consist);
+  refreshCurvature(root, consist);
+  for (const name of Object.keys((consist.couplings || {}).gear_curves || {})) {
+    refreshGearLoop(root, consist, name);
+  }
+}
+
+function tripSummary(c) {
+  const locos = locomotiveIndices(c);
+  const remote = locos.filter((k) => c.vehicles[k].remote).length;
+  const s = c.scenario || {};
+  const d = s.driver;
+  const cp = c.couplings || {};
+  const parts = [
+    `${locos.length} locomotive(s) with traction (${remote} remote)`,
+    d
+      ? `a driver's schedule of ${d.notches.length} rows${d.repeat ? " with a repeat" : ""}`
+      : "no driver",
+    `${((s.track || {}).curves || []).length} curve(s)`,
+    `couplings: ${(cp.default || {}).law || "spring_friction"}, ${(cp.overrides || []).length} override(s)`,
+    `${Object.keys(cp.gear_curves || {}).length} gear curve(s)`,
+  ];
+  return parts.join(" · ") + ".";
+}
+
+function scroller(path, ...children) {
+  return h("div", { class: "table-scroll trip-table", dataset: { path } }, ...children);
+}
+
+// ---- locomotives
+
+const TRACTION_FIELDS = [
+  ["traction.max_effort_kn", "Te max"],
+  ["traction.max_power_kw", "P max"],
+  ["dynamic_brake.max_force_kn", "DB max"],
+  ["dynamic_brake.max_power_kw", "P db"],
+  ["dynamic_brake.full_force_from_kmh", "DB full from"],
+  ["dynamic_brake.full_force_to_kmh", "DB full to"],
+];
+
+function locomotivesSection(ctx) {
+  const c = ctx.consist;
+  const locos = locomotiveIndices(c);
+  if (!locos.length) return h("p", { class: "hint" }, "No vehicle has traction.");
+  const first = locos[0];
+  const pick = h(
+    "select",
+    { id: "effort-loco", "aria-label": "locomotive of the effort plot" },
+    locos.map((k) => h("option", { value: String(k) }, `${k + 1}: ${c.vehicles[k].name || ""}`)),
+  );
+  pick.value = String(first);
+  const root = () => pick.closest("#trip-card");
+  pick.addEventListener("change", () => refreshEffort(root(), ctx.consist));
+  const after = () => refreshEffort(root(), ctx.consist);
+  const path0 = (key) => `vehicles[${first}].${key}`;
+  return h(
+    "div",
+    { class: "split" },
+    h(
+      "div",
+      {},
+      h("h3", {}, "Locomotives ", h("span", { class: "hint" }, "traction and dynamic brake")),
+      scroller(
+        "vehicles",
+        h(
+          "table",
+          { class: "grid compact", id: "locomotives-table" },
+          h(
+            "thead",
+            {},
+            h(
+              "tr",
+              {},
+              h("th", {}, "#"),
+              h("th", {}, "name"),
+              h("th", {}, "remote"),
+              TRACTION_FIELDS.map(([key, label]) => ctx.headerFor(label, path0(key))),
+            ),
+          ),
+          h(
+            "tbody",
+            {},
+            locos.map((k) => {
+              const v = c.vehicles[k];
+              return h(
+                "tr",
+                { dataset: { vehicle: String(k) } },
+                h("td", {}, String(k + 1)),
+                h("td", {}, v.name || ""),
+                h(
+                  "td",
+                  {},
+                  ctx.field(`vehicles[${k}].remote`, "bool", { label: `vehicle ${k + 1} remote` }),
+                ),
+                TRACTION_FIELDS.map(([key, label]) => {
+                  const group = key.split(".")[0];
+                  return h(
+                    "td",
+                    {},
+                    v[group]
+                      ? ctx.field(`vehicles[${k}].${key}`, "num", {
+                          label: `vehicle ${k + 1} ${label}`,
+                          class: "w-num",
+                          after,
+                        })
+                      : "—",
+                  );
+                }),
+              );
+            }),
+          ),
+        ),
+      ),
+      h(
+        "div",
+        { class: "toolbar" },
+        h("label", { class: "inline", for: "effort-loco" }, "Plot"),
+        pick,
+      ),
+    ),
+    h("div", {
+      class: "plot small",
+      id: "plot-effort",
+      role: "img",
+      "aria-label": "effort against speed per notch",
+    }),
+  );
+}
+
+function refreshEffort(root, c) {
+  const el = root && root.querySelector("#plot-effort");
+  const pick = root && root.querySelector("#effort-loco");
+  if (!el || !pick) return;
+  const v = c.vehicles[Number(pick.value)];
+  if (!v || !v.traction) return;
+  const valid = (o) => o && Object.values(o).every((x) => Number.isFinite(Number(x)));
+  if (!valid(v.traction) || (v.dynamic_brake && !valid(v.dynamic_brake))) return;
+  const { kmh, curves } = effortCurves(v);
+  const traces = curves.map((curve) => ({
+    type: "scatter",
+    mode: "lines",
+    x: kmh,
+    y: curve.kn,
+    name: curve.notch > 0 ? `notch ${curve.notch}` : `DB ${-curve.notch}`,
+    line: { width: 1.5, dash: curve.notch > 0 ? "solid" : "dot" },
+    hovertemplate: `notch ${curve.notch}<br>%{x:.1f} km/h<br>%{y:.1f} kN<extra></extra>`,
+  }));
+  return plotFigure(el, {
+    traces,
+    title: `Effort vs speed per notch, ${v.name || "locomotive"}`,
+    xtitle: "speed [km/h]",
+    ytitle: "force [kN]  (< 0 dynamic brake)",
+  });
+}
+
+// ---- the driver
+
+function driverSection(ctx) {
+  const c = ctx.consist;
+  const s = c.scenario;
+  const d = s.driver;
+  if (!d) {
+    return h(
+      "div",
+      {},
+      h("h3", {}, "Driver"),
+      h(
+        "button",
+        {
+          type: "button",
+          id: "add-driver",
+          onclick: () => {
+            s.driver = { notches: [[0, 0]] };
+            ctx.changed({ structural: true });
+          },
+        },
+        "Add a driver's schedule",
+      ),
+    );
+  }
+  const after = () => refreshSchedule(document.getElementById("trip-card"), ctx.consist);
+  const repeat = h("input", { type: "checkbox", id: "driver-repeat", checked: !!d.repeat });
+  repeat.addEventListener("change", () => {
+    if (repeat.checked) {
+      const last = d.notches[d.notches.length - 1];
+      d.repeat = { start_s: d.notches[0][0], period_s: Math.max(1, last[0] - d.notches[0][0]) };
+    } else delete d.repeat;
+    ctx.changed({ structural: true });
+  });
+  const row = (k) =>
+    h(
+      "tr",
+      {},
+      h(
+        "td",
+        {},
+        ctx.field(`scenario.driver.notches[${k}][0]`, "num", {
+          label: `schedule row ${k + 1} time`,
+          class: "w-num",
+          after,
+        }),
+      ),
+      h(
+        "td",
+        {},
+        ctx.field(`scenario.driver.notches[${k}][1]`, "num", {
+          label: `schedule row ${k + 1} notch`,
+          class: "w-int",
+          after,
+        }),
+      ),
+      h(
+        "td",
+        {},
+        ctx.removeButton(
+          `remove schedule row ${k + 1}`,
+          () => {
+            d.notches.splice(k, 1);
+            ctx.changed({ structural: true });
+          },
+          d.notches.length <= 1,
+        ),
+      ),
+    );
+  return h(
+    "div",
+    { class: "split" },
+    h(
+      "div",
+      {},
+      h("h3", {}, "Driver ", h("span", { class: "hint" }, "notch against time; < 0 dynamic brake")),
+      h(
+        "div",
+        { class: "form-row" },
+        ctx.labelled(
+          ctx.labelFor("Lag", "scenario.driver.lag_s"),
+          ctx.field("scenario.driver.lag_s", "num", { class: "w-num", id: "driver-lag" }),
+        ),
+        ctx.labelled(
+          ctx.labelFor("Remote delay", "scenario.driver.remote_delay_s"),
+          ctx.field("scenario.driver.remote_delay_s", "num", {
+            class: "w-num",
+            id: "driver-remote-delay",
+          }),
+        ),
+        ctx.labelled("Repeat a block", repeat),
+        d.repeat
+          ? ctx.labelled(
+              ctx.labelFor("from", "scenario.driver.repeat.start_s"),
+              ctx.field("scenario.driver.repeat.start_s", "num", { class: "w-num", after }),
+            )
+          : null,
+        d.repeat
+          ? ctx.labelled(
+              ctx.labelFor("period", "scenario.driver.repeat.period_s"),
+              ctx.field("scenario.driver.repeat.period_s", "num", { class: "w-num", after }),
+            )
+          : null,
+      ),
+      scroller(
+        "scenario.driver.notches",
+        h(
+          "table",
+          { class: "grid compact", id: "schedule-table" },
+          h(
+            "thead",
+            {},
+            h("tr", {}, h("th", {}, "time [s]"), h("th", {}, "notch"), h("th", {}, "")),
+          ),
+          h(
+            "tbody",
+            {},
+            d.notches.map((_, k) => row(k)),
+          ),
+        ),
+      ),
+      h(
+        "div",
+        { class: "toolbar" },
+        h(
+          "button",
+          {
+            type: "button",
+            id: "add-schedule-row",
+            onclick: () => {
+              const last = d.notches[d.notches.length - 1];
+              d.notches.push([Number(last[0]) + 10, Number(last[1])]);
+              ctx.changed({ structural: true });
+            },
+          },
+          "Add row",
+        ),
+      ),
+    ),
+    h("div", {
+      class: "plot small",
+      id: "plot-schedule",
+      role: "img",
+      "aria-label": "the driver's notch against time",
+    }),
+  );
+}
+
+function refreshSchedule(root, c) {
+  const el = root && root.querySelector("#plot-schedule");
+  const d = c.scenario.driver;
+  if (!el || !d) return;
+  const rows = d.notches.filter(
+    (r) => Number.isFinite(Number(r[0])) && Number.isFinite(Number(r[1])),
+  );
+  const x = [0, ...rows.map((r) => Number(r[0]))];
+  const y = [0, ...rows.map((r) => Number(r[1]))];
+  const traces = [
+    {
+      type: "scatter",
+      mode: "lines",
+      x,
+      y,
+      line: { shape: "hv", width: 1.5 },
+      name: "command",
+      hovertemplate: "from %{x:.0f} s: notch %{y}<extra></extra>",
+    },
+  ];
+  const shapes = d.repeat
+    ? [
+        {
+          type: "rect",
+          xref: "x",
+          yref: "paper",
+          x0: d.repeat.start_s,
+          x1: d.repeat.start_s + d.repeat.period_s,
+          y0: 0,
+          y1: 1,
+          fillcolor: "rgba(82,96,109,0.08)",
+          line: { width: 0 },
+        },
+      ]
+    : [];
+  return plotFigure(el, {
+    traces,
+    title: d.repeat ? "Driver's schedule (shaded: the repeated block)" : "Driver's schedule",
+    xtitle: "time [s]",
+    ytitle: "notch  (< 0 dynamic brake)",
+    layout: { shapes, showlegend: false, yaxis: { range: [-NOTCHES - 0.5, NOTCHES + 0.5] } },
+  });
+}
+
+// ---- curves
+
+const CURVE_FIELDS = [
+  ["start_m", "start"],
+  ["entry_m", "entry"],
+  ["arc_m", "arc"],
+  ["exit_m", "exit"],
+  ["radius_m", "radius"],
+];
+
+function curvesSection(ctx) {
+  const track = ctx.consist.scenario.track;
+  const curves = track.curves || [];
+  const after = () => refreshCurvature(document.getElementById("trip-card"), ctx.consist);
+  const path0 = (key) => `scenario.track.curves[0].${key}`;
+  return h(
+    "div",
+    { class: "split" },
+    h(
+      "div",
+      {},
+      h("h3", {}, "Curves ", h("span", { class: "hint" }, "track positions, as the gradient")),
+      h(
+        "div",
+        { class: "form-row" },
+        ctx.labelled(
+          ctx.labelFor("Curving resistance k", "scenario.track.curve_resistance_n_m_per_t"),
+          ctx.field("scenario.track.curve_resistance_n_m_per_t", "num", { class: "w-num" }),
+        ),
+      ),
+      scroller(
+        "scenario.track.curves",
+        h(
+          "table",
+          { class: "grid compact", id: "curves-table" },
+          h(
+            "thead",
+            {},
+            h(
+              "tr",
+              {},
+              CURVE_FIELDS.map(([key, label]) => ctx.headerFor(label, path0(key))),
+              h("th", {}, ""),
+            ),
+          ),
+          h(
+            "tbody",
+            {},
+            curves.map((_, j) =>
+              h(
+                "tr",
+                {},
+                CURVE_FIELDS.map(([key, label]) =>
+                  h(
+                    "td",
+                    {},
+                    ctx.field(`scenario.track.curves[${j}].${key}`, "num", {
+                      label: `curve ${j + 1} ${label}`,
+                      class: "w-num",
+                      after,
+                    }),
+                  ),
+                ),
+                h(
+                  "td",
+                  {},
+                  ctx.removeButton(`remove curve ${j + 1}`, () => {
+                    curves.splice(j, 1);
+                    ctx.changed({ structural: true });
+                  }),
+                ),
+              ),
+            ),
+          ),
+        ),
+      ),
+      h(
+        "div",
+        { class: "toolbar" },
+        h(
+          "button",
+          {
+            type: "button",
+            id: "add-curve",
+            onclick: () => {
+              // 500 m past the last curve's end, a copy of it (or of nothing: the schema's
+              // bounds then mark what to fill in)
+              const last = curves[curves.length - 1];
+              const end = last ? last.start_m + last.entry_m + last.arc_m + last.exit_m : 0;
+              track.curves = [
+                ...curves,
+                last ? { ...last, start_m: end + 500 } : { start_m: 0, arc_m: 0, radius_m: null },
+              ];
+              ctx.changed({ structural: true });
+            },
+          },
+          "Add curve",
+        ),
+      ),
+    ),
+    h("div", {
+      class: "plot small",
+      id: "plot-curvature",
+      role: "img",
+      "aria-label": "curvature along the track",
+    }),
+  );
+}
+
+/** Curvature 1/R [1/km] along the track: 0, linear over the entry, 1/R over the arc, linear
+ * back over the exit (SPEC §7, as engine.route reads a curve). */
+export function curvatureProfile(curves) {
+  const x = [];
+  const y = [];
+  for (const cv of curves) {
+    const [s, e, a, q, r] = ["start_m", "entry_m", "arc_m", "exit_m", "radius_m"].map((k) =>
+      Number(cv[k] ?? 0),
+    );
+    if (![s, e, a, q, r].every(Number.isFinite) || r === 0) continue;
+    const k = 1000 / r;
+    x.push(s, s + e, s + e + a, s + e + a + q);
+    y.push(0, k, k, 0);
+  }
+  return { x, y };
+}
+
+function refreshCurvature(root, c) {
+  const el = root && root.querySelector("#plot-curvature");
+  if (!el) return;
+  const { x, y } = curvatureProfile(c.scenario.track.curves || []);
+  return plotFigure(el, {
+    traces: [
+      {
+        type: "scatter",
+        mode: "lines",
+        x,
+        y,
+        name: "1/R",
+        line: { width: 1.5 },
+        hovertemplate: "%{x:.0f} m: %{y:.3f} 1/km<extra></extra>",
+      },
+    ],
+    title: "Curvature (sign: the hand)",
+    xtitle: "track position [m]",
+    ytitle: "1/R [1/km]",
+    layout: { showlegend: false },
+  });
+}
+
+// ---- draft gears
+
+/**
+ * Rows [deflection mm, loading kN, unloading kN] from CSV or a spreadsheet's cells (comma,
+ * semicolon, tab or spaces between cells; header and # lines skipped before the data).
+ * @returns {{table: number[][], errors: string[]}}
+ */
+export function parseGearCsv(text) {
+  const table = [];
+  const errors = [];
+  String(text)
+    .replace(/^\uFEFF/, "")
+    .split(/\r\n|\r|\n/)
+    .forEach((line, k) => {
+      const trimmed = line.trim();
+      if (trimmed === "" || trimmed.startsWith("#")) return;
+      const cells =
+        trimmed.includes("\t") || trimmed.includes(";")
+          ? trimmed.split(/[\t;]/)
+          : trimmed.split(/[,\s]+/);
+      const row = cells.slice(0, 3).map(parseNumber);
+      if (row.length === 3 && row.every(Number.isFinite)) table.push(row);
+      else if (table.length) errors.push(`line ${k + 1}: expected mm, loading kN, unloading kN`);
+    });
+  if (!table.length && !errors.length) errors.push("no rows of three numbers");
+  return { table, errors };
+}
+
+function gearSection(ctx) {
+  const cp = ctx.consist.couplings;
+  const curves = cp.gear_curves || {};
+  const names = Object.keys(curves);
+  const overrides = (cp.overrides || []).filter((o) => o.law || o.gear);
+  const d = cp.default || {};
+  return h(
+    "div",
+    {},
+    h(
+      "h3",
+      {},
+      "Draft gears ",
+      h("span", { class: "hint" }, "measured loading and unloading curves"),
+    ),
+    h(
+      "div",
+      { class: "form-row" },
+      ctx.labelled(
+        "Law of every coupling",
+        ctx.field("couplings.default.law", "select", {
+          options: ctx.choices("couplings.default.law"),
+          structural: true,
+          id: "default-law",
+        }),
+      ),
+      d.gear
+        ? [
+            ctx.labelled(
+              "draft gear",
+              ctx.field("couplings.default.gear.draft", "select", {
+                options: names.map((n) => [n, n]),
+              }),
+            ),
+            ctx.labelled(
+              "buff gear",
+              ctx.field("couplings.default.gear.buff", "select", {
+                options: names.map((n) => [n, n]),
+              }),
+            ),
+            ctx.labelled(
+              ctx.labelFor("in series", "couplings.default.gear.in_series"),
+              ctx.field("couplings.default.gear.in_series", "int", { class: "w-int" }),
+            ),
+            ctx.labelled(
+              ctx.labelFor("k_t", "couplings.default.gear.transitional_stiffness_n_per_m"),
+              ctx.field("couplings.default.gear.transitional_stiffness_n_per_m", "num", {
+                class: "w-num",
+              }),
+            ),
+            ctx.labelled(
+              ctx.labelFor("lock-up", "couplings.default.gear.lockup_stiffness_n_per_m"),
+              ctx.field("couplings.default.gear.lockup_stiffness_n_per_m", "num", {
+                class: "w-num",
+              }),
+            ),
+          ]
+        : null,
+    ),
+    h(
+      "p",
+      { class: "hint", id: "gear-overrides" },
+      overrides.length
+        ? `${overrides.length} coupling(s) with their own law or gear: ` +
+            overrides
+              .slice(0, 12)
+              .map((o) => `#${o.index} ${o.law || d.law || ""}${o.gear ? " (gear)" : ""}`)
+              .join(", ") +
+            (overrides.length > 12 ? ", …" : "")
+        : "No coupling has its own law or gear; the overrides above (slack, say) are merged over the default.",
+    ),
+    h(
+      "div",
+      { class: "gear-curves" },
+      names.map((name) => gearCurveCard(ctx, name)),
+    ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h(
+        "button",
+        {
+          type: "button",
+          id: "add-gear-curve",
+          onclick: () => {
+            let k = names.length + 1;
+            while (`gear ${k}` in curves) k += 1;
+            cp.gear_curves = {
+              ...curves,
+              [`gear ${k}`]: {
+                table: [
+                  [0, 0, 0],
+                  [10, 100, 50],
+                ],
+              },
+            };
+            ctx.changed({ structural: true });
+          },
+        },
+        "Add gear curve",
+      ),
+    ),
+  );
+}
+
+const gearCsv = (table) => table.map((r) => r.join(",")).join("\n");
+
+function gearCurveCard(ctx, name) {
+  const cp = ctx.consist.couplings;
+  const curve = cp.gear_curves[name];
+  const note = h("p", { class: "hint", dataset: { gearNote: name } });
+  const box = h("textarea", {
+    rows: 6,
+    cols: 26,
+    "aria-label": `CSV of gear curve ${name}`,
+    dataset: { gearCsv: name, path: `couplings.gear_curves[${JSON.stringify(name)}].table` },
+  });
+  box.value = gearCsv(curve.table || []);
+  const apply = (text, source) => {
+    const { table, errors } = parseGearCsv(text);
+    if (errors.length) {
+      note.textContent = errors.slice(0, 3).join("; ");
+      note.classList.add("error-text");
+      return;
+    }
+    note.classList.remove("error-text");
+    note.textContent = `${table.length} rows from ${source}`;
+    curve.table = table;
+    box.value = gearCsv(table);
+    ctx.changed();
+    refreshGearLoop(box.closest("#trip-card"), ctx.consist, name);
+  };
+  const upload = h("input", {
+    type: "file",
+    accept: ".csv,.tsv,.txt,text/csv,text/plain",
+    "aria-label": `upload CSV of gear curve ${name}`,
+    dataset: { gearUpload: name },
+    onchange: async (e) => {
+      const file = e.target.files[0];
+      if (file) apply(await file.text(), file.name);
+    },
+  });
+  return h(
+    "div",
+    { class: "gear-curve", dataset: { gear: name } },
+    h("h4", {}, `Gear curve “${name}”`),
+    h(
+      "div",
+      { class: "split" },
+      h(
+        "div",
+        {},
+        h("span", { class: "hint" }, "rows: deflection mm, loading kN, unloading kN"),
+        box,
+        h(
+          "div",
+          { class: "toolbar" },
+          h(
+            "button",
+            {
+              type: "button",
+              dataset: { gearApply: name },
+              onclick: () => apply(box.value, "the box"),
+            },
+            "Apply",
+          ),
+          upload,
+        ),
+        note,
+      ),
+      h("div", {
+        class: "plot small",
+        dataset: { gearPlot: name },
+        role: "img",
+        "aria-label": `loading and unloading loop of gear curve ${name}`,
+      }),
+    ),
+  );
+}
+
+/** The gear's loop: up the loading branch, back down the unloading one, closed at 0. */
+export function gearLoop(table) {
+  const rows = (table || []).filter((r) => r.every((x) => Number.isFinite(Number(x))));
+  const x = [...rows.map((r) => Number(r[0])), ...rows.map((r) => Number(r[0])).reverse()];
+  const y = [...rows.map((r) => Number(r[1])), ...rows.map((r) => Number(r[2])).reverse()];
+  return { x, y };
+}
+
+function refreshGearLoop(root, c, name) {
+  const el =
+    root && [...root.querySelectorAll("[data-gear-plot]")].find((e) => e.dataset.gearPlot === name);
+  const curve = getPath(c, ["couplings", "gear_curves", name]);
+  if (!el || !curve) return;
+  const { x, y } = gearLoop(curve.table);
+  return plotFigure(el, {
+    traces: [
+      {
+        type: "scatter",
+        mode: "lines+markers",
+        x,
+        y,
+        name,
+        fill: "toself",
+        fillcolor: "rgba(82,96,109,0.12)",
+        marker: { size: 3 },
+        hovertemplate: "%{x:.1f} mm: %{y:.1f} kN<extra></extra>",
+      },
+    ],
+    title: `Loading and unloading, ${name}`,
+    xtitle: "deflection of one gear [mm]",
+    ytitle: "force [kN]",
+    layout: { showlegend: false },
+  });
+}
