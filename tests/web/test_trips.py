@@ -189,6 +189,11 @@ def test_pasted_gear_curve_is_a_loop(page, server, console):
     note = page.locator('[data-gear-note="fig3"]')
     assert "line 2" in note.inner_text()
     assert len(draft(page)["couplings"]["gear_curves"]["fig3"]["table"]) == 3
+    # what only the service knows (unloading above loading) comes back at the curve's box
+    box.fill("0,0,0\n20,100,140\n")
+    page.locator('[data-gear-apply="fig3"]').click()
+    page.wait_for_selector('[data-gear-csv="fig3"].invalid')
+    assert "unloading force (140 kN) must not exceed" in page.locator("#editor-errors").inner_text()
 
 
 def test_schedule_and_curvature_plots(page, server, console):
@@ -203,3 +208,59 @@ def test_schedule_and_curvature_plots(page, server, console):
     first = preset["scenario"]["track"]["curves"][0]
     assert curvature["x"][0] == first["start_m"]
     assert curvature["y"][1] == pytest.approx(1000 / first["radius_m"], rel=1e-12)
+
+
+# a measurement, not a check: deselected by default (pyproject addopts); run it with
+# `LTDSIM_MEASURE=N pytest -m measure tests/web/test_trips.py -s`; speed is printed, never
+# asserted (house rule)
+@pytest.mark.measure
+def test_measure_benchmark_t3_editor(browser, server, api, capsys):
+    """Prints the medians of N (at least 3) loads of benchmark-t3 (243 vehicles) in the
+    editor, from the click on Load to the rows and the trip's figures drawn, an edit of a
+    locomotive's power until the effort plot has redrawn, and a 30 s trip's result page."""
+    import os
+    import statistics
+    import time
+
+    runs = max(3, int(os.environ.get("LTDSIM_MEASURE", "3")))
+    loads, edits, drawn = [], [], []
+    for k in range(runs):
+        context = browser.new_context(viewport={"width": 1280, "height": 800})
+        view = context.new_page()
+        open_editor(view, server.base_url)
+        view.select_option("#preset-select", "benchmark-t3")
+        start = time.perf_counter()
+        view.click("#load-preset")
+        view.wait_for_function(
+            """() => document.querySelectorAll('#vehicles-table tbody tr').length === 243
+                     && (document.getElementById('plot-effort') || {}).data"""
+        )
+        loads.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        view.fill('[data-path="vehicles[0].traction.max_power_kw"]', str(3000 + k))
+        view.wait_for_function(
+            """p => { const t = document.getElementById('plot-effort').data[14];
+                      return Math.abs(t.y[120] - p / (60 / 3.6)) < 1e-9; }""",
+            arg=3000 + k,
+        )
+        edits.append(time.perf_counter() - start)
+        consist = presets.load("benchmark-t3")
+        consist["name"] = f"benchmark-t3 measured {k} {time.time()}"
+        consist["scenario"]["duration_s"] = 30
+        run = api.post("/simulations", json=consist).json()
+        deadline = time.monotonic() + RUN_TIMEOUT_MS / 1000
+        while api.get(f"/simulations/{run['id']}").json()["status"] != "succeeded":
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        start = time.perf_counter()
+        view.goto(f"{server.base_url}/#/runs/{run['id']}")
+        view.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
+        drawn.append(time.perf_counter() - start)
+        context.close()
+    load = os.getloadavg()[0]
+    with capsys.disabled():
+        print(
+            f"\nbenchmark-t3 editor load {statistics.median(loads):.2f} s, effort redraw "
+            f"after an edit {statistics.median(edits) * 1e3:.0f} ms, 30 s trip's results "
+            f"drawn {statistics.median(drawn):.2f} s (medians of {runs}; load {load:.1f})"
+        )

@@ -5,7 +5,7 @@
 
 import { parseNumber } from "./csv.js";
 import { h } from "./dom.js";
-import { getPath } from "./model.js";
+import { formatPath, getPath } from "./model.js";
 import { plotFigure } from "./plots.js";
 
 // ------------------------------------------------------------------ the engine's force laws
@@ -761,7 +761,7 @@ function gearCurveCard(ctx, name) {
     rows: 6,
     cols: 26,
     "aria-label": `CSV of gear curve ${name}`,
-    dataset: { gearCsv: name, path: `couplings.gear_curves[${JSON.stringify(name)}].table` },
+    dataset: { gearCsv: name, path: formatPath(["couplings", "gear_curves", name, "table"]) },
   });
   box.value = gearCsv(curve.table || []);
   const apply = (text, source) => {
