@@ -73,7 +73,10 @@ class Settings(BaseSettings):
     )
     max_vehicles: int = Field(500, ge=1, description="most vehicles in a consist")
     max_simulated_s: float = Field(
-        3600.0, gt=0, description="longest simulated time (duration or max_duration) [s]"
+        10800.0,
+        gt=0,
+        description="longest simulated time (duration or max_duration) [s]; 3 h covers a "
+        "heavy-haul trip and the benchmark's 5000 s",
     )
     max_series_values: int = Field(
         50_000_000, ge=1, description="most stored series values per run (samples x rows)"

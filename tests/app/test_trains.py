@@ -16,6 +16,7 @@ from typing import Any
 import httpx
 import pytest
 from alembic import command
+from alembic.script import ScriptDirectory
 from sqlalchemy import inspect, text
 
 from app import db
@@ -538,8 +539,9 @@ def test_the_migration_adds_the_library_and_keeps_the_runs(empty_database: str) 
             )
         db.upgrade(sql)
         with sql.connect() as connection:
+            head = ScriptDirectory.from_config(config).get_current_head()
             assert connection.execute(text("SELECT version_num FROM alembic_version")).scalar() == (
-                "0003"
+                head
             )
             assert connection.execute(text("SELECT name FROM runs")).scalars().all() == ["kept"]
             config.attributes["connection"] = connection
