@@ -37,7 +37,7 @@ def as_loaded(consist: dict[str, Any], held: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-@pytest.mark.parametrize("name", ["benchmark-t1", "benchmark-t3"])
+@pytest.mark.parametrize("name", ["benchmark-t1", "benchmark-t2", "benchmark-t3", "benchmark-t4"])
 def test_benchmark_preset_loads_whole(page, server, console, name):
     open_editor(page, server.base_url)
     load_preset(page, name)
@@ -264,3 +264,22 @@ def test_measure_benchmark_t3_editor(browser, server, api, capsys):
             f"after an edit {statistics.median(edits) * 1e3:.0f} ms, 30 s trip's results "
             f"drawn {statistics.median(drawn):.2f} s (medians of {runs}; load {load:.1f})"
         )
+
+
+def test_a_short_train_trip_reads_too(page, server, api, console):
+    # benchmark-t1's first 10 vehicles: its two locomotives at the head and 8 wagons (9
+    # couplings: one line per device)
+    consist = presets.load("benchmark-t1")
+    consist["name"] = "benchmark-t1, first 10 vehicles"
+    consist["vehicles"] = consist["vehicles"][:10]
+    consist["couplings"]["overrides"] = [
+        o for o in consist["couplings"]["overrides"] if o["index"] <= 9
+    ]
+    consist["scenario"]["duration_s"] = 10
+    run = api.post("/simulations", json=consist)
+    assert run.status_code in (200, 201, 202), run.text
+    page.goto(f"{server.base_url}/#/runs/{run.json()['id']}")
+    page.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
+    names = [t["name"] for t in plot_traces(page, "plot-trip-time")]
+    assert names == ["lead speed", "notch, loco1 1", "notch, loco1 2"]
+    assert len(plot_traces(page, "plot-forces")) == 9  # the short-train view's lines

@@ -1316,7 +1316,10 @@ function renderResults(body, ctx) {
 
   const cNames = couplingNames(result, series);
   const vNames = vehicleNames(consist, series);
-  const draws = [];
+  // a trip's figures (web/js/trip-plots.js), after the toolbar when the run has locomotives
+  const tripSlot = h("div", { class: "plots trip-plots", id: "trip-plots" });
+  body.querySelector(".plot-toolbar").after(tripSlot);
+  const draws = [renderTripPlots(tripSlot, { id, consist, result, alive: ctx.alive })];
   if (hasDevices) {
     draws.push(
       plotLines(elStroke, {
