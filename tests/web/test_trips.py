@@ -283,3 +283,18 @@ def test_a_short_train_trip_reads_too(page, server, api, console):
     names = [t["name"] for t in plot_traces(page, "plot-trip-time")]
     assert names == ["lead speed", "notch, loco1 1", "notch, loco1 2"]
     assert len(plot_traces(page, "plot-forces")) == 9  # the short-train view's lines
+
+
+def test_a_coupling_gets_its_own_law(page, server, console):
+    open_benchmark(page, server.base_url)
+    preset = presets.load("benchmark-t1")
+    page.fill("#own-law-index", "3")  # coupling 3 has an override already (no slack)
+    page.click("#give-own-law")
+    page.wait_for_selector("#own-laws-table")
+    overrides = draft(page)["couplings"]["overrides"]
+    own = next(o for o in overrides if o["index"] == 3)
+    # the other law than the default's, on the override that was there, its slack kept
+    assert own == {"index": 3, "slack_mm": 0.0, "law": "spring_friction"}
+    page.select_option('[data-path="couplings.overrides[0].law"]', "")  # back to the default
+    held = draft(page)
+    assert held == as_loaded(preset, held)

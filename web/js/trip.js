@@ -650,7 +650,6 @@ function gearSection(ctx) {
   const cp = ctx.consist.couplings;
   const curves = cp.gear_curves || {};
   const names = Object.keys(curves);
-  const overrides = (cp.overrides || []).filter((o) => o.law || o.gear);
   const d = cp.default || {};
   return h(
     "div",
@@ -705,18 +704,7 @@ function gearSection(ctx) {
           ]
         : null,
     ),
-    h(
-      "p",
-      { class: "hint", id: "gear-overrides" },
-      overrides.length
-        ? `${overrides.length} coupling(s) with their own law or gear: ` +
-            overrides
-              .slice(0, 12)
-              .map((o) => `#${o.index} ${o.law || d.law || ""}${o.gear ? " (gear)" : ""}`)
-              .join(", ") +
-            (overrides.length > 12 ? ", …" : "")
-        : "No coupling has its own law or gear; the overrides above (slack, say) are merged over the default.",
-    ),
+    ownLaws(ctx, names),
     h(
       "div",
       { class: "gear-curves" },
@@ -747,6 +735,101 @@ function gearSection(ctx) {
         },
         "Add gear curve",
       ),
+    ),
+  );
+}
+
+/** The couplings whose override gives a law or gear of their own, each with a select of its
+ * law and gears ("" = as the default), and a way to give one more coupling its own law. */
+function ownLaws(ctx, names) {
+  const cp = ctx.consist.couplings;
+  const d = cp.default || {};
+  const rows = (cp.overrides || []).flatMap((o, k) => (o.law || o.gear ? [k] : []));
+  const asDefault = (what) => [["", `as the default (${what || "—"})`]];
+  const gears = (which) => [...asDefault((d.gear || {})[which]), ...names.map((n) => [n, n])];
+  const number = h("input", {
+    type: "number",
+    id: "own-law-index",
+    min: 1,
+    max: Math.max(1, ctx.consist.vehicles.length - 1),
+    step: 1,
+    class: "w-int",
+    "aria-label": "coupling number to give its own law",
+  });
+  const give = () => {
+    const index = Number(number.value);
+    if (!Number.isInteger(index) || index < 1) return;
+    const other = d.law === "gear_table" ? "spring_friction" : "gear_table";
+    const found = (cp.overrides || []).find((o) => o.index === index);
+    if (found) found.law = found.law || other;
+    else cp.overrides = [...(cp.overrides || []), { index, law: other }];
+    ctx.changed({ structural: true });
+  };
+  return h(
+    "div",
+    { id: "own-laws" },
+    rows.length
+      ? scroller(
+          "couplings.overrides",
+          h(
+            "table",
+            { class: "grid compact", id: "own-laws-table" },
+            h(
+              "thead",
+              {},
+              h(
+                "tr",
+                {},
+                h("th", {}, "coupling #"),
+                h("th", {}, "law"),
+                h("th", {}, "draft gear"),
+                h("th", {}, "buff gear"),
+              ),
+            ),
+            h(
+              "tbody",
+              {},
+              rows.map((k) =>
+                h(
+                  "tr",
+                  {},
+                  h("td", {}, String(cp.overrides[k].index)),
+                  h(
+                    "td",
+                    {},
+                    ctx.field(`couplings.overrides[${k}].law`, "select?", {
+                      options: [...asDefault(d.law), ...ctx.choices("couplings.default.law")],
+                      label: `coupling ${cp.overrides[k].index} law`,
+                      structural: true,
+                    }),
+                  ),
+                  ["draft", "buff"].map((which) =>
+                    h(
+                      "td",
+                      {},
+                      ctx.field(`couplings.overrides[${k}].gear.${which}`, "select?", {
+                        options: gears(which),
+                        label: `coupling ${cp.overrides[k].index} ${which} gear`,
+                      }),
+                    ),
+                  ),
+                ),
+              ),
+            ),
+          ),
+        )
+      : h(
+          "p",
+          { class: "hint" },
+          "No coupling has a law or gear of its own; the overrides above (slack, say) are " +
+            "merged over the default.",
+        ),
+    h(
+      "div",
+      { class: "toolbar" },
+      h("label", { class: "inline", for: "own-law-index" }, "Coupling"),
+      number,
+      h("button", { type: "button", id: "give-own-law", onclick: give }, "Give it its own law"),
     ),
   );
 }
