@@ -189,6 +189,18 @@ def test_pasted_gear_curve_is_a_loop(page, server, console):
     note = page.locator('[data-gear-note="fig3"]')
     assert "line 2" in note.inner_text()
     assert len(draft(page)["couplings"]["gear_curves"]["fig3"]["table"]) == 3
+    # a new curve starts as a copy of the first, drawn as its own loop
+    page.click("#add-gear-curve")
+    page.wait_for_function(
+        """() => [...document.querySelectorAll('[data-gear-plot]')]
+                   .some(e => e.dataset.gearPlot === 'gear 2' && e.data)"""
+    )
+    assert draft(page)["couplings"]["gear_curves"]["gear 2"]["table"] == [
+        [0, 0, 0],
+        [20, 100, 40],
+        [40, 300, 120],
+    ]
+    box = page.locator('[data-gear-csv="fig3"]')
     # what only the service knows (unloading above loading) comes back at the curve's box
     box.fill("0,0,0\n20,100,140\n")
     page.locator('[data-gear-apply="fig3"]').click()
@@ -298,3 +310,25 @@ def test_a_coupling_gets_its_own_law(page, server, console):
     page.select_option('[data-path="couplings.overrides[0].law"]', "")  # back to the default
     held = draft(page)
     assert held == as_loaded(preset, held)
+
+
+def test_curves_and_schedule_rows_are_added(page, server, console):
+    open_benchmark(page, server.base_url)
+    preset = presets.load("benchmark-t1")
+    curves = preset["scenario"]["track"]["curves"]
+    page.click("#add-track-curve")
+    page.wait_for_function(
+        "n => document.querySelectorAll('#curves-table tbody tr').length === n",
+        arg=len(curves) + 1,
+    )
+    last = curves[-1]
+    end = last["start_m"] + last["entry_m"] + last["arc_m"] + last["exit_m"]
+    added = draft(page)["scenario"]["track"]["curves"][-1]
+    assert added == {**last, "start_m": end + 500}
+    rows = preset["scenario"]["driver"]["notches"]
+    page.click("#add-schedule-row")
+    page.wait_for_function(
+        "n => document.querySelectorAll('#schedule-table tbody tr').length === n",
+        arg=len(rows) + 1,
+    )
+    assert draft(page)["scenario"]["driver"]["notches"][-1] == [rows[-1][0] + 10, rows[-1][1]]

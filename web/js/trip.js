@@ -7,6 +7,7 @@ import { parseNumber } from "./csv.js";
 import { h } from "./dom.js";
 import { formatPath, getPath } from "./model.js";
 import { plotFigure } from "./plots.js";
+import { instance } from "./schema.js";
 
 // ------------------------------------------------------------------ the engine's force laws
 // These mirror engine/traction.py (SPEC §8.1, §8.2) line for line, for the effort plot only:
@@ -552,15 +553,17 @@ function curvesSection(ctx) {
           "button",
           {
             type: "button",
-            id: "add-curve",
+            id: "add-track-curve",
             onclick: () => {
-              // 500 m past the last curve's end, a copy of it (or of nothing: the schema's
-              // bounds then mark what to fill in)
+              // 500 m past the last curve's end, a copy of it; the first: the schema's
+              // defaults, and the service names the fields still to fill in
               const last = curves[curves.length - 1];
               const end = last ? last.start_m + last.entry_m + last.arc_m + last.exit_m : 0;
               track.curves = [
                 ...curves,
-                last ? { ...last, start_m: end + 500 } : { start_m: 0, arc_m: 0, radius_m: null },
+                last
+                  ? { ...last, start_m: end + 500 }
+                  : instance(["scenario", "track", "curves", 0], {}),
               ];
               ctx.changed({ structural: true });
             },
@@ -721,15 +724,10 @@ function gearSection(ctx) {
           onclick: () => {
             let k = names.length + 1;
             while (`gear ${k}` in curves) k += 1;
-            cp.gear_curves = {
-              ...curves,
-              [`gear ${k}`]: {
-                table: [
-                  [0, 0, 0],
-                  [10, 100, 50],
-                ],
-              },
-            };
+            // a copy of the first curve to edit, or the free position alone: the service
+            // then says how many rows a curve needs (no table typed into the page)
+            const first = names.length ? curves[names[0]].table : [[0, 0, 0]];
+            cp.gear_curves = { ...curves, [`gear ${k}`]: { table: first.map((r) => [...r]) } };
             ctx.changed({ structural: true });
           },
         },
