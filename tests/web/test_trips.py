@@ -332,3 +332,12 @@ def test_curves_and_schedule_rows_are_added(page, server, console):
         arg=len(rows) + 1,
     )
     assert draft(page)["scenario"]["driver"]["notches"][-1] == [rows[-1][0] + 10, rows[-1][1]]
+
+
+def test_schedule_inputs_take_the_schemas_units_and_bounds(page, server, console):
+    open_benchmark(page, server.base_url)
+    headers = page.locator("#schedule-table thead th").all_inner_texts()
+    assert headers[0] == "time [s]"  # the schema's x-unit of the row's first item
+    notch = page.locator('[data-path="scenario.driver.notches[0][1]"]')
+    # -8 ... 8 from the schema (engine.schema NOTCHES), not from the page
+    assert (notch.get_attribute("min"), notch.get_attribute("max")) == ("-8", "8")

@@ -390,7 +390,13 @@ function driverSection(ctx) {
           h(
             "thead",
             {},
-            h("tr", {}, h("th", {}, "time [s]"), h("th", {}, "notch"), h("th", {}, "")),
+            h(
+              "tr",
+              {},
+              ctx.headerFor("time", "scenario.driver.notches[0][0]"),
+              ctx.headerFor("notch", "scenario.driver.notches[0][1]"),
+              h("th", {}, ""),
+            ),
           ),
           h(
             "tbody",
