@@ -117,11 +117,15 @@ def accuracy_case(
 
 def scaling_case(sizes: tuple[int, ...], repeats: int, quick: bool) -> Row:
     """The freight scenario at each size: median time, steps, the cost of one step attempt
-    per vehicle (the linear step cost the kernel is built for) and the peaks' deviation
-    from the compiled path at a 100x tighter tolerance (a scipy reference of the 200-wagon
-    train would take about 10 minutes; the compiled path is checked against scipy on the
-    accuracy rows and in tests/engine)."""
-    times, parts, deviations = {}, [], []
+    per vehicle and the peaks' deviation from the compiled path at a 100x tighter
+    tolerance (a scipy reference of the 200-wagon train would take about 10 minutes; the
+    compiled path is checked against scipy on the accuracy rows and in tests/engine).
+
+    The target is the cost per attempt per vehicle, flat within ±25 % of its mean over the
+    sizes (issue #11): the kernel's step is linear in the train's length. The ratio of the
+    wall times is printed, not a target: behind one locomotive the emergency brake drives a
+    200-wagon train solid, a different regime at each size (docs/performance.md)."""
+    times, parts, deviations, costs = {}, [], [], []
     steps = 0
     for size in sizes:
         consist = freight(size)
@@ -130,22 +134,51 @@ def scaling_case(sizes: tuple[int, ...], repeats: int, quick: bool) -> Row:
         solver = result.summary["solver"]
         steps = solver["steps"]
         attempts = solver["steps"] + solver["rejected_steps"]
-        per_vehicle_us = times[size] / (attempts * (size + 1)) * 1e6
+        costs.append(times[size] / (attempts * (size + 1)) * 1e6)
         reference = simulate(_with_solver(consist, "compiled", rtol / 100.0), series=False)
         deviations.append(peak_deviation(result, reference))
         parts.append(
             f"{size}: {times[size] * 1e3:.0f} ms, {steps} steps, "
-            f"{per_vehicle_us:.2f} us/attempt/vehicle, dev {deviations[-1]:.3%}"
+            f"{costs[-1]:.2f} us/attempt/vehicle, dev {deviations[-1]:.3%}"
         )
     ratio = times[sizes[-1]] / times[sizes[0]]
+    mean = statistics.fmean(costs)
+    spread = max(abs(c / mean - 1.0) for c in costs)
     return Row(
         case=f"scaling {'/'.join(map(str, sizes))} wagons",
-        target=f"time({sizes[-1]})/time({sizes[0]}) <= 12" if not quick else "runs",
+        target="us/attempt/vehicle within ±25 % of the mean" if not quick else "runs",
         median_s=times[sizes[-1]],
         steps=steps,
         peak_deviation=max(deviations),
-        extra="; ".join(parts) + f"; ratio {ratio:.1f} (dev: vs compiled at rtol/100)",
-        ok=ratio <= 12 if not quick else True,
+        extra="; ".join(parts)
+        + f"; cost spread {spread:.0%} of the mean; wall ratio {ratio:.1f} (dev: vs compiled "
+        "at rtol/100)",
+        ok=spread <= 0.25 if not quick else True,
+    )
+
+
+def benchmark_case(train: int, target_factor: float, repeats: int, quick: bool) -> Row:
+    """A train of the international LTD benchmark from its preset (docs/benchmark.md): the
+    real-time factor (simulated / wall time) and the peaks' deviation from the compiled
+    path at a 100x tighter tolerance (scipy's Radau would take hours on 5000 s). Quick
+    mode runs the first 100 s."""
+    consist = presets.load(f"benchmark-t{train}")
+    duration = 100.0 if quick else consist["scenario"]["duration_s"]
+    consist["scenario"].update(duration_s=duration, max_duration_s=duration)
+    rtol = consist["solver"]["rtol"]
+    median, result = _timed(consist, repeats)
+    reference = simulate(_with_solver(consist, "compiled", rtol / 100.0), series=False)
+    deviation = peak_deviation(result, reference)
+    factor = duration / median
+    vehicles = len(consist["vehicles"])
+    return Row(
+        case=f"benchmark-t{train} ({vehicles} vehicles, {duration:g} s trip)",
+        target=f">= {target_factor:g}x real time, peaks within 1%" if not quick else "runs",
+        median_s=median,
+        steps=result.summary["solver"]["steps"],
+        peak_deviation=deviation,
+        extra=f"{factor:.0f}x real time (dev: vs compiled at rtol/100)",
+        ok=(factor >= target_factor and deviation <= 0.01) if not quick else True,
     )
 
 
@@ -175,7 +208,10 @@ def run_rows(quick: bool = False) -> list[Row]:
             1 if quick else 3,
         )
     )
-    rows.append(scaling_case((25, 50) if quick else (25, 50, 100, 200), 1 if quick else 3, quick))
+    sizes = (25, 50) if quick else (25, 50, 100, 200, 400)
+    rows.append(scaling_case(sizes, 1 if quick else 3, quick))
+    rows.append(benchmark_case(1, 500.0, 1 if quick else 3, quick))
+    rows.append(benchmark_case(3, 80.0, 1, quick))
     count = 40 if quick else 1000
     workers = os.cpu_count() or 1
     start = time.perf_counter()

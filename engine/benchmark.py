@@ -35,10 +35,11 @@ NOTCH_LAG_S = 5.0
 """SPEC §9.4 [T choice]: a first-order lag of 5 s on the signed notch."""
 REMOTE_DELAY_S = 3.0
 """SPEC §9.5: remote units receive the lead's command 3 s later."""
-RTOL = 1e-4
-"""Our choice: the trips are long and the in-train forces smooth between the slack
-events; benchmark-t1's peaks over 300 s at rtol 1e-4 are those of 1e-6 to 0.01 % at a
-seventh of the steps (docs/benchmark.md measures it over the whole trips)."""
+RTOL = {1: 1e-5, 2: 1e-5, 3: 1e-4, 4: 1e-4}
+"""Our choice per train: the loosest of 1e-4 and 1e-5 at which every connection's peaks
+over the whole trip are within 1 % of a run at rtol 1e-6 (docs/benchmark.md). Measured:
+train 1 at 1e-4 2.4 % (a 66 kN tail connection), at 1e-5 0.04 %; train 3 at 1e-4 0.79 %.
+Trains 2 and 4 take those of the trains they are built from (1 twice; 3 with a remote)."""
 COUPLER_SLACK_MM = 10.0
 """SPEC §4.1: 10 mm of total coupler slack; drawbars have none."""
 GEAR_CURVE = "fig3"
@@ -235,7 +236,7 @@ def build_preset(train: int, data: Path | None = None) -> dict[str, Any]:
             "track": _track(data),
             "driver": _driver(train, data),
         },
-        "solver": {"rtol": RTOL},
+        "solver": {"rtol": RTOL[train]},
     }
 
 
@@ -358,6 +359,11 @@ def figures(result: Any, consist: dict[str, Any], train: int) -> dict[str, Any]:
         "mean_max_tension_kn": float(np.mean([c["max_tension_kn"] for c in couplings])),
         "mean_max_compression_kn": float(np.mean([c["max_compression_kn"] for c in couplings])),
         "deflection_at_compared_position": deflection,
+        "largest_gear_deflection_mm": max(
+            float(deflections_mm(max(c["max_stroke_mm"], -c["min_stroke_mm"]), slack)[0])
+            for c, slack in zip(couplings, slack_of, strict=True)
+        ),
+        "plausibility": [f["code"] for f in result.summary["plausibility"]],
         "energy_balance_residual": result.summary["energy_balance_residual"],
         "solver": result.summary["solver"],
     }

@@ -11,11 +11,11 @@ from engine.bench import run_rows
 def test_quick_bench_reports_every_case_with_accuracy():
     rows = run_rows(quick=True)
     cases = [r.case for r in rows]
-    assert len(rows) == 5, cases
+    assert len(rows) == 7, cases
     for row in rows:
         assert math.isfinite(row.median_s) and row.median_s > 0
     accuracy = [r for r in rows if r.peak_deviation is not None]
-    assert len(accuracy) == 3
+    assert len(accuracy) == 5
     # the compiled path against the scipy path at a 100x tighter tolerance: the issue's
     # accuracy targets (0.5 % seed case, 1 % freight) must hold whatever the timings
     assert accuracy[0].peak_deviation < 0.005
@@ -25,6 +25,14 @@ def test_quick_bench_reports_every_case_with_accuracy():
     scaling = accuracy[2]
     assert scaling.case.startswith("scaling") and scaling.peak_deviation < 0.01
     assert scaling.extra.count("us/attempt/vehicle") == 2
+    # the benchmark trains' first 100 s: only that the rows run and measure. Their target
+    # (peaks within 1 % of rtol/100) is the whole trip's, not the start-up's: in the first
+    # 100 s the compressions are a few kN beside 0.5-1.6 MN of tension later, and the
+    # bench's floor (1 % of the window's largest peak) turns a 0.5 kN difference into
+    # 10 %. The whole trip's convergence is tested in test_benchmark_presets.py (slow).
+    for row in accuracy[3:]:
+        assert row.case.startswith("benchmark-t") and math.isfinite(row.peak_deviation), row
+        assert "x real time" in row.extra
 
 
 def test_bench_cli_prints_json_rows(capsys, monkeypatch):

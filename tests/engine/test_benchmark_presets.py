@@ -185,3 +185,35 @@ def test_outputs_in_the_participants_layout(short_trip):
     figures = benchmark.figures(result, consist, 1)
     assert figures["largest_tension"]["kn"] == max(c["max_tension_kn"] for c in result.couplings)
     assert figures["deflection_at_compared_position"]["position"] == 10  # SPEC §11
+
+
+@pytest.mark.slow
+def test_train_1_whole_trip_keeps_to_the_speed_board_and_converges():
+    """benchmark-t1 for the whole 5000 s: the lead passes 3-50 km within 110 % of the line
+    speed board (SPEC §13 speed_board.csv: the controls were generated so that it does),
+    the energy balance closes, and every connection's peaks are within 1 % of a run at a
+    10x tighter tolerance (engine.bench's measure; the bench takes 100x)."""
+    import copy
+
+    import engine
+    from engine.bench import peak_deviation
+
+    consist = presets.load("benchmark-t1")
+    result = engine.simulate(consist)
+    tight = copy.deepcopy(consist)
+    tight["solver"]["rtol"] = consist["solver"]["rtol"] / 10
+    reference = engine.simulate(tight, series=False)
+    assert peak_deviation(result, reference) < 0.01
+    assert abs(result.summary["energy_balance_residual"]) < 1e-4
+
+    board = benchmark.read_table(DATA / "speed_board.csv")
+    position = result.series["lead_position_m"]
+    speed = result.series["speed_kmh"][0]
+    assert position.max() > 50_000
+    worst = 0.0
+    for row in board:
+        inside = (position >= float(row["from_m"])) & (position < float(row["to_m"]))
+        inside &= position >= benchmark.SECTION_M[0]
+        if inside.any():
+            worst = max(worst, float(speed[inside].max()) / float(row["limit_kmh"]))
+    assert 0.9 < worst <= 1.10
