@@ -151,6 +151,16 @@ def _locomotive_series(train: Train, times: np.ndarray, speed: np.ndarray) -> di
     return {"notch": notch, "tractive_force_kn": force * 1e-3}
 
 
+def locomotive_entries(consist: Consist) -> list[dict[str, Any]]:
+    """The result's ``locomotives``: the vehicles with traction, front to rear (the rows of
+    the locomotive series), with number, name and whether remote."""
+    return [
+        {"vehicle": i + 1, "name": v.name, "remote": v.remote}
+        for i, v in enumerate(consist.vehicles)
+        if v.traction is not None
+    ]
+
+
 def worst_couplings(couplings: list[dict[str, Any]]) -> dict[str, dict[str, Any] | None]:
     """The coupling of the largest compression and the one of the largest tension, from a
     result's ``couplings`` (the first of equals; None for a train without couplings, or
@@ -344,14 +354,10 @@ def build_result(
         "warnings": warnings,
         "plausibility": findings,
     }
-    locomotives = [
-        {"vehicle": int(i) + 1, "name": names[i], "remote": consist.vehicles[i].remote}
-        for i in train.locomotives
-    ]
     return Result(
         summary=summary,
         couplings=couplings,
         series=series,
         energy=energy,
-        locomotives=locomotives,
+        locomotives=locomotive_entries(consist),
     )
