@@ -29,8 +29,8 @@ from pydantic import BaseModel, Field
 
 from app import __version__
 from app.models import Run
-from app.series import QUANTITIES, csv_columns
-from app.storage import COUPLING_QUANTITIES
+from app.series import TABLE_QUANTITIES, TRAIN_QUANTITIES, csv_columns
+from app.storage import COUPLING_QUANTITIES, LOCOMOTIVE_QUANTITIES
 from engine.plausibility import FINDING_CODES
 from engine.schema import Scenario
 
@@ -46,6 +46,9 @@ UNITS = {
     "speed_kmh": ("km/h", "speed of vehicle N"),
     "brake_force_kn": ("kN", "brake force of vehicle N"),
     "cylinder_fraction": ("-", "brake cylinder pressure of vehicle N, p/p_max"),
+    "notch": ("-", "notch of locomotive N from the front, traction > 0, dynamic brake < 0"),
+    "tractive_force_kn": ("kN", "force at the rail of locomotive N from the front"),
+    "lead_position_m": ("m", "track position of the lead vehicle's front"),
 }
 # Decimals of each quantity in a CSV: 0.1 µm of stroke, 1 N of force, 0.1 mm/s of speed,
 # 1e-5 of cylinder pressure; finer than any plot or comparison needs, and far coarser than
@@ -56,13 +59,22 @@ CSV_DECIMALS = {
     "speed_kmh": 4,
     "brake_force_kn": 3,
     "cylinder_fraction": 5,
+    "notch": 5,
+    "tractive_force_kn": 3,
+    "lead_position_m": 4,
 }
 # A sample that is not on the output grid (the final state of a run that ends between two
 # samples) is written to the microsecond.
 OFF_GRID_DECIMALS = 6
 
 # The findings of engine.plausibility that name couplings: a flag column each.
-COUPLING_FLAGS = ("solid", "past_stroke_limit", "compression_above_limit", "tension_above_limit")
+COUPLING_FLAGS = (
+    "solid",
+    "gear_lock_up",
+    "past_stroke_limit",
+    "compression_above_limit",
+    "tension_above_limit",
+)
 assert set(COUPLING_FLAGS) <= set(FINDING_CODES)
 
 
@@ -158,6 +170,14 @@ def run_metadata(run: Run) -> ExportMetadata:
     )
 
 
+def _column_suffix(name: str) -> str:
+    if name == "t_s" or name in TRAIN_QUANTITIES:
+        return ""
+    if name in COUPLING_QUANTITIES:
+        return "_cN"
+    return "_lN" if name in LOCOMOTIVE_QUANTITIES else "_vN"
+
+
 def series_notes(
     selection: dict[str, Any], *, from_s: float | None, to_s: float | None
 ) -> dict[str, str]:
@@ -179,9 +199,8 @@ def series_notes(
     else:
         sampling = f"all {selection['samples']} stored samples"
     units = "; ".join(
-        f"{name}{'' if name == 't_s' else ('_cN' if name in COUPLING_QUANTITIES else '_vN')} "
-        f"[{UNITS[name][0]}] {UNITS[name][1]}"
-        for name in ("t_s", *QUANTITIES)
+        f"{name}{_column_suffix(name)} [{UNITS[name][0]}] {UNITS[name][1]}"
+        for name in ("t_s", *TABLE_QUANTITIES)
         if name == "t_s" or name in selection
     )
     return {"time_window": window, "samples": sampling, "units": units}
@@ -213,10 +232,12 @@ def _table(selection: dict[str, Any]) -> tuple[list[str], np.ndarray, list[str]]
     names = csv_columns(selection)
     blocks = [np.asarray(selection["t_s"], dtype=float)[None, :]]
     quantity_of = ["t_s"]
-    for quantity in QUANTITIES:
+    for quantity in TABLE_QUANTITIES:
         if quantity in selection:
-            # (rows, samples) as app.series.select makes them; 2-D even with no sample
+            # (rows, samples) as app.series.select makes them (a train quantity one value
+            # per sample); 2-D even with no sample
             rows = np.asarray(selection[quantity], dtype=float)
+            rows = rows[None, :] if rows.ndim == 1 else rows
             blocks.append(rows)
             quantity_of.extend([quantity] * rows.shape[0])
     return names, np.concatenate(blocks, axis=0).T, quantity_of
@@ -240,7 +261,7 @@ def iter_series_csv(
         table[:, column] = np.round(table[:, column], CSV_DECIMALS[quantity_of[column]]) + 0.0
     precision = ", ".join(
         [f"t_s {time_decimals} decimals (the output interval)"]
-        + [f"{q} {CSV_DECIMALS[q]}" for q in QUANTITIES if q in selection]
+        + [f"{q} {CSV_DECIMALS[q]}" for q in TABLE_QUANTITIES if q in selection]
     )
     lines = {
         "ltdsim series": "one row per sample; columns after the header row",
@@ -302,6 +323,10 @@ class CouplingMaximaRow(BaseModel):
     solid: bool | None = Field(
         description="its device went solid (plausibility finding 'solid'); null: a run "
         "stored before plausibility was checked"
+    )
+    gear_lock_up: bool | None = Field(
+        description="a tabulated draft gear driven past its curve's last point, into "
+        "lock-up ('gear_lock_up')"
     )
     past_stroke_limit: bool | None = Field(
         description="compressed past what a closed device can give ('past_stroke_limit')"
@@ -402,7 +427,7 @@ def maxima_csv(run: Run) -> str:
         "ltdsim maxima": "one row per coupling; columns after the header row",
         **meta,
         "units": "; ".join(f"{k} [{u}]" for k, u in MAXIMA_UNITS.items()),
-        "flags": "solid, past_stroke_limit, compression_above_limit, tension_above_limit: "
+        "flags": f"{', '.join(COUPLING_FLAGS)}: "
         "the run's plausibility findings naming the coupling (empty: not checked)",
     }
     # Text quoted: a "#" in a vehicle's name then stays text for pandas.read_csv(comment="#")

@@ -225,15 +225,26 @@ def to_json(selection: dict[str, object]) -> dict[str, object]:
     }
 
 
+TABLE_QUANTITIES = QUANTITIES + TRIP_QUANTITIES
+"""The quantities of a table (CSV, Parquet) in their column order."""
+
+
 def csv_columns(selection: dict[str, object]) -> list[str]:
-    """``t_s, stroke_mm_c1, ..., force_kn_c10, speed_kmh_v1, ...``"""
+    """``t_s, stroke_mm_c1, ..., force_kn_c10, speed_kmh_v1, ..., notch_l1, ...,
+    lead_position_m``: couplings by number (c), vehicles by number (v), locomotives by
+    their place among the locomotives from the front (l: the result's ``locomotives``)."""
     header = ["t_s"]
-    for quantity in QUANTITIES:
-        if quantity in selection:
-            suffix, numbers = (
-                ("c", selection["couplings"])
-                if quantity in COUPLING_QUANTITIES
-                else ("v", selection["vehicles"])
-            )
-            header.extend(f"{quantity}_{suffix}{n}" for n in numbers)  # type: ignore[union-attr]
+    for quantity in TABLE_QUANTITIES:
+        if quantity not in selection:
+            continue
+        if quantity in TRAIN_QUANTITIES:
+            header.append(quantity)
+            continue
+        if quantity in COUPLING_QUANTITIES:
+            suffix, numbers = "c", selection["couplings"]
+        elif quantity in VEHICLE_QUANTITIES:
+            suffix, numbers = "v", selection["vehicles"]
+        else:
+            suffix, numbers = "l", range(1, np.asarray(selection[quantity]).shape[0] + 1)
+        header.extend(f"{quantity}_{suffix}{n}" for n in numbers)  # type: ignore[union-attr]
     return header

@@ -3,6 +3,9 @@ client would send it, under the service's default limits."""
 
 from __future__ import annotations
 
+import io
+
+import pandas as pd
 import pytest
 
 import engine
@@ -42,3 +45,20 @@ def test_benchmark_t1_whole_trip_through_rest(client) -> None:
     assert series["lead_position_m"][0] == 3000.0  # SPEC §10
     assert series["lead_position_m"][-1] > 50_000.0  # past the compared section
     assert len(series["notch"]) == 2 and max(series["notch"][0]) == 8.0
+    # the downloads carry a trip's quantities too, named by the locomotives' place
+    csv_text = client.get(
+        f"{API}/simulations/{run['id']}/series",
+        params={"quantities": "notch,lead_position_m", "format": "csv", "max_points": 0},
+    ).text
+    table = pd.read_csv(io.StringIO(csv_text), comment="#")
+    assert list(table.columns) == ["t_s", "notch_l1", "notch_l2", "lead_position_m"]
+    assert table["lead_position_m"].iloc[0] == 3000.0
+    assert table["notch_l2"].max() == 8.0
+    assert "notch_lN [-]" in csv_text
+    parquet = client.get(
+        f"{API}/simulations/{run['id']}/series",
+        params={"quantities": "tractive_force_kn", "format": "parquet", "from_s": 100, "to_s": 200},
+    )
+    frame = pd.read_parquet(io.BytesIO(parquet.content))
+    assert list(frame.columns) == ["t_s", "tractive_force_kn_l1", "tractive_force_kn_l2"]
+    assert frame["t_s"].between(100, 200).all() and (frame["tractive_force_kn_l1"] > 0).all()

@@ -77,7 +77,9 @@ def get_simulation_series(
     quantities: Annotated[
         str | None,
         Query(
-            description="comma-separated: stroke_mm, force_kn, speed_kmh, brake_force_kn, cylinder_fraction (default all)"
+            description="comma-separated: stroke_mm, force_kn, speed_kmh, brake_force_kn, "
+            "cylinder_fraction (default: these five), and for a trip notch, tractive_force_kn "
+            "(one row per locomotive, front to rear) and lead_position_m (one value per sample)"
         ),
     ] = None,
     couplings: Annotated[
