@@ -25,6 +25,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
+from openpyxl.cell.cell import ILLEGAL_CHARACTERS_RE
 from pydantic import BaseModel, Field
 
 from app import __version__
@@ -442,8 +443,10 @@ def maxima_xlsx(run: Run) -> bytes:
     unrounded: the 15 significant digits a spreadsheet keeps) and sheet ``run`` (metadata, summary figures and warnings)."""
     buffer = io.BytesIO()
     with pd.ExcelWriter(buffer, engine="openpyxl") as writer:
-        maxima_frame(run).to_excel(writer, sheet_name="maxima", index=False, freeze_panes=(1, 1))
-        pd.DataFrame(_summary_rows(run), columns=["what", "value"]).to_excel(
+        maxima_frame(run).map(_xlsx_text).to_excel(
+            writer, sheet_name="maxima", index=False, freeze_panes=(1, 1)
+        )
+        pd.DataFrame(_summary_rows(run), columns=["what", "value"]).map(_xlsx_text).to_excel(
             writer, sheet_name="run", index=False
         )
         writer.sheets["run"].column_dimensions["A"].width = 28
@@ -463,3 +466,9 @@ def _text_stays_text(sheet: Any) -> None:
         for cell in row:
             if cell.data_type == "f":
                 cell.data_type = "s"
+
+
+def _xlsx_text(value: Any) -> Any:
+    """Text an XLSX cell can hold: the control characters the format refuses (a name may
+    carry them; openpyxl raised on them, a 500 found in review) become U+FFFD."""
+    return ILLEGAL_CHARACTERS_RE.sub("\ufffd", value) if isinstance(value, str) else value

@@ -27,6 +27,7 @@ from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import SQLAlchemyError
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import __version__, db
@@ -387,8 +388,14 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         app.state.db_engine = engine
         app.state.sessions = manager.sessions
         app.state.manager = manager
-        with manager.sessions() as session:
-            seeded = seed_builtin_templates(session, settings=settings)
+        try:
+            with manager.sessions() as session:
+                seeded = seed_builtin_templates(session, settings=settings)
+        except SQLAlchemyError as exc:
+            # the templates are a convenience: a database busy or restarting at this moment
+            # must not stop the service from starting; the next start stores them
+            log.warning("built-in vehicle templates not stored this start: %s", exc)
+            seeded = []
         if seeded:
             log.info("built-in vehicle templates stored: %s", ", ".join(seeded))
         requeued = manager.start()

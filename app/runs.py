@@ -450,8 +450,11 @@ def cancelled_among(session: Session, *, run_ids: list[str]) -> list[str]:
 
 def delete_run(session: Session, *, run_id: str) -> None:
     """Delete a run with its notes and tags."""
-    # Explicitly, child rows first: SQLite enforces no foreign keys unless asked per
+    # The run's row is locked first, as update_run takes it first: in the other order a
+    # PATCH and a DELETE of one run deadlocked on PostgreSQL (found in review). Then
+    # explicitly, child rows first: SQLite enforces no foreign keys unless asked per
     # connection, so ON DELETE CASCADE alone would leave them behind there.
+    session.execute(select(Run.id).where(Run.id == run_id).with_for_update())
     session.execute(delete(RunTag).where(RunTag.run_id == run_id))
     session.execute(delete(RunNote).where(RunNote.run_id == run_id))
     session.execute(delete(Run).where(Run.id == run_id))

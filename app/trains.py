@@ -20,7 +20,6 @@ import copy
 import json
 import logging
 import re
-import unicodedata
 import uuid
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
@@ -33,7 +32,14 @@ from sqlalchemy.orm import Session, defer
 
 from app.consist_input import ConsistRejected, issue
 from app.models import Train, TrainTag, TrainVersion, utcnow
-from app.schemas.trains import NAME_MAX, TrainCreate, TrainPatch, VersionCreate, storable
+from app.schemas.trains import (
+    NAME_MAX,
+    TrainCreate,
+    TrainPatch,
+    VersionCreate,
+    fold,
+    storable,
+)
 from app.service import consist_for_queue
 from app.settings import Settings
 from engine import presets
@@ -168,12 +174,6 @@ def _vehicles(consist: Any, settings: Settings) -> int:
 
 
 # ---- text
-
-
-def fold(text: str) -> str:
-    """``text`` as searches compare it: Unicode-normalized and case-folded (in Python, the
-    same on every database; "Straße" is found as "STRASSE")."""
-    return unicodedata.normalize("NFKC", text).casefold()
 
 
 def _search_text(name: str, description: str) -> str:

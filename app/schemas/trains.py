@@ -7,6 +7,7 @@ The consist inside a body is not modelled here: the engine validates it
 
 from __future__ import annotations
 
+import unicodedata
 from datetime import datetime
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -36,11 +37,35 @@ def storable(text: str) -> str:
 
 
 _Storable = AfterValidator(storable)
+
+TAG_KEY_MAX = 200
+"""Width of the tag tables' key column (the folded tag)."""
+
+
+def fold(text: str) -> str:
+    """``text`` as searches compare it: Unicode-normalized and case-folded (in Python, the
+    same on every database; "Straße" is found as "STRASSE")."""
+    return unicodedata.normalize("NFKC", text).casefold()
+
+
+def _foldable(tag: str) -> str:
+    # folding may lengthen text up to 18 times (U+FDFA): the key must fit its column
+    if len(fold(tag)) > TAG_KEY_MAX:
+        raise PydanticCustomError(
+            "tag_key_long",
+            f"is {len(fold(tag))} characters once case-folded, more than {TAG_KEY_MAX}",
+        )
+    return tag
+
+
 Name = Annotated[
     str, StringConstraints(strip_whitespace=True, min_length=1, max_length=NAME_MAX), _Storable
 ]
 Tag = Annotated[
-    str, StringConstraints(strip_whitespace=True, min_length=1, max_length=TAG_MAX), _Storable
+    str,
+    StringConstraints(strip_whitespace=True, min_length=1, max_length=TAG_MAX),
+    _Storable,
+    AfterValidator(_foldable),
 ]
 Description = Annotated[str, StringConstraints(max_length=DESCRIPTION_MAX), _Storable]
 Message = Annotated[

@@ -363,3 +363,18 @@ def test_a_non_ascii_name_gets_filename_star(base_url: str) -> None:
         f"filename*=UTF-8''g%C3%BCterzug-ost-12-{short}-series.csv"
     )
     header.encode("latin-1")  # a header value must be latin-1: it is plain ASCII here
+
+
+def test_control_characters_in_names_do_not_break_the_workbook(base_url: str) -> None:
+    # a name may carry C0 controls; openpyxl refuses them in a cell (a 500, found in
+    # review): the workbook shows U+FFFD in their place, the CSV keeps the name
+    consist = small_consist(2, name="train\x01 A")
+    consist["vehicles"][1]["name"] = "wagon\x07"
+    with httpx.Client(base_url=base_url, timeout=60) as http:
+        run = wait_for(http, submit(http, consist)["id"])
+        book = http.get(f"{API}/simulations/{run['id']}/maxima", params={"format": "xlsx"})
+    assert book.status_code == 200, book.text
+    sheets = pd.read_excel(io.BytesIO(book.content), sheet_name=None)
+    assert sheets["maxima"]["rear_vehicle"].tolist() == ["wagon\ufffd"]
+    run_sheet = dict(zip(sheets["run"]["what"], sheets["run"]["value"], strict=True))
+    assert "train\ufffd A" in run_sheet.values()

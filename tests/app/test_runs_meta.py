@@ -150,6 +150,9 @@ def test_an_unknown_run_is_404(api: httpx.Client) -> None:
         ({"tags": ["x" * 51]}, "tags[0]", "at most 50 characters"),
         ({"tags": ["a,b"]}, "tags[0]", "must not contain a comma"),
         ({"tags": [str(k) for k in range(21)]}, "tags", "at most 20"),
+        # 50 characters that fold to 900 (U+FDFA): the key column holds 200; was a 500 on
+        # PostgreSQL (found in review)
+        ({"tags": ["\ufdfa" * 50]}, "tags[0]", "once case-folded, more than 200"),
         ({"nmae": "typo"}, "nmae", "unknown field"),
     ],
 )
@@ -249,6 +252,10 @@ def test_a_deleted_run_takes_its_tags_with_it(api: httpx.Client) -> None:
         ({"status": "done"}, "status"),
         ({"q": "x" * 201}, "q"),
         ({"tag": [str(k) for k in range(21)]}, "tag"),
+        # the same bound on comma-separated tags: 1100 in one value made SQLite's query too
+        # deep, answered as a false 503 (found in review)
+        ({"tag": ",".join(f"t{k}" for k in range(1100))}, "tag"),
+        ({"tag": "x" * 51}, "tag"),
         ({"limit": 0}, "limit"),
     ],
 )

@@ -92,6 +92,9 @@ def test_a_short_trip_runs_and_reads(page, server, api, console, shot):
     run_id = page.url.rsplit("#/runs/", 1)[1]
     page.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
     shot(page, "trip")
+    # the header under the title: the run's identity, no "null" for what it lacks
+    meta = page.inner_text("#run-meta")
+    assert meta.startswith(f"run {run_id[:8]}") and "null" not in meta, meta
     # the run is the preset's train, shortened: the service stored it with every field
     stored = api.get(f"/simulations/{run_id}/consist").json()
     preset = presets.load("benchmark-t1")

@@ -730,16 +730,19 @@ export async function mountRun(root, id, { openEditorWith }) {
     if (gen !== generation) return;
     title.textContent = run.name || `Run ${id}`;
     document.title = `${run.name || id} — ltdsim`;
+    // append() writes a null as the text "null": only the parts the run has
     clear(meta).append(
-      runIdentity(run),
-      run.tags && run.tags.length
-        ? h(
-            "div",
-            { class: "run-tags", id: "run-meta-tags" },
-            run.tags.map((tag) => h("span", { class: "badge" }, tag)),
-          )
-        : null,
-      run.notes ? h("p", { class: "run-notes-full", id: "run-meta-notes" }, run.notes) : null,
+      ...[
+        runIdentity(run),
+        run.tags && run.tags.length
+          ? h(
+              "div",
+              { class: "run-tags", id: "run-meta-tags" },
+              run.tags.map((tag) => h("span", { class: "badge" }, tag)),
+            )
+          : null,
+        run.notes ? h("p", { class: "run-notes-full", id: "run-meta-notes" }, run.notes) : null,
+      ].filter(Boolean),
     );
     clear(status).append(statusBadge(run.status));
     if (run.cached) status.append(h("span", { class: "badge" }, "cached result"));

@@ -119,11 +119,19 @@ export async function renderTripPlots(slot, { id, consist, result, alive }) {
   const x = series.lead_position_m || [];
   const km = x.map((m) => m / 1000);
   // the route under the trip: its elevation from the gradient over the positions covered
-  const lo = Math.min(...x);
-  const hi = Math.max(...x);
+  // a loop, not Math.min(...x): a long trip's samples overflow the call's arguments;
+  // no sample (nothing stored): a flat profile at 0
+  let lo = x.length ? Infinity : 0;
+  let hi = x.length ? -Infinity : 0;
+  for (const m of x) {
+    if (m < lo) lo = m;
+    if (m > hi) hi = m;
+  }
   const steps = 200;
   const profileX = Array.from({ length: steps + 1 }, (_, k) => lo + ((hi - lo) * k) / steps);
-  const elevation = elevationAt(consist.scenario.track.gradient, profileX);
+  // track is optional in the consist: absent, the train runs on level straight track
+  const track = (consist.scenario && consist.scenario.track) || {};
+  const elevation = elevationAt(track.gradient, profileX);
   await plotFigure(elDistance, {
     traces: [
       {

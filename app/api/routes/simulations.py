@@ -16,7 +16,7 @@ from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic
 from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
 from app.schemas.runs import RunPatch, RunStatus, ValidationReport, run_public
-from app.schemas.trains import TAGS_MAX
+from app.schemas.trains import TAG_MAX, TAGS_MAX
 
 router = APIRouter(tags=["simulations"])
 
@@ -233,6 +233,19 @@ def list_simulations(
     """Stored runs, newest first, that match ``q``, ``tag`` and ``status``, a page at a
     time, with the number that match in all (``total``)."""
     tags = [part for value in tag for part in value.split(",")]
+    # the bound of the repeated parameter also holds for the comma-separated tags (a
+    # thousand of them in one value made SQLite's query too deep: a false 503)
+    if len(tags) > TAGS_MAX or any(len(t) > TAG_MAX for t in tags):
+        raise HTTPException(
+            status.HTTP_422_UNPROCESSABLE_CONTENT,
+            [
+                {
+                    "loc": ["query", "tag"],
+                    "path": "tag",
+                    "msg": f"at most {TAGS_MAX} tags of at most {TAG_MAX} characters each",
+                }
+            ],
+        )
     items, total = runs.list_runs(
         session, limit=limit, offset=offset, q=q, tags=tags, statuses=run_status
     )
