@@ -35,11 +35,12 @@ NOTCH_LAG_S = 5.0
 """SPEC §9.4 [T choice]: a first-order lag of 5 s on the signed notch."""
 REMOTE_DELAY_S = 3.0
 """SPEC §9.5: remote units receive the lead's command 3 s later."""
-RTOL = {1: 1e-5, 2: 1e-5, 3: 1e-4, 4: 1e-4}
+RTOL = {1: 1e-5, 2: 1e-5, 3: 1e-4, 4: 1e-5}
 """Our choice per train: the loosest of 1e-4 and 1e-5 at which every connection's peaks
-over the whole trip are within 1 % of a run at rtol 1e-6 (docs/benchmark.md). Measured:
-train 1 at 1e-4 2.4 % (a 66 kN tail connection), at 1e-5 0.04 %; train 3 at 1e-4 0.79 %.
-Trains 2 and 4 take those of the trains they are built from (1 twice; 3 with a remote)."""
+over the whole trip are within 1 % of a run at rtol 1e-6 (docs/benchmark.md). Measured at
+1e-4: train 1 2.4 % (a 66 kN tail connection), train 3 0.79 %, train 4 2.0 % (the tail
+connection, 131 against 129 kN); at 1e-5 trains 1 and 3 are within 0.04 %. Train 2 takes
+train 1's (it is train 1 twice)."""
 COUPLER_SLACK_MM = 10.0
 """SPEC §4.1: 10 mm of total coupler slack; drawbars have none."""
 GEAR_CURVE = "fig3"
