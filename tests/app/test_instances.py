@@ -6,12 +6,15 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from types import SimpleNamespace
 from typing import Any
 
 import httpx
 import pytest
+from sqlalchemy import select
 
-from app import db, runs
+from app import db
+from app.models import Run
 from app.settings import Settings
 from tests.app.conftest import fresh_postgres_database, serve_app, small_consist, submit, wait_for
 
@@ -38,10 +41,15 @@ def _settings(url: str, instance: str) -> Settings:
 
 
 def _stored(url: str, run_id: str) -> Any:
+    """The run's owner and attempts as stored (read in the session: get_run defers the
+    owner, which the API never shows)."""
     sql = db.make_engine(url)
     try:
         with db.make_sessionmaker(sql)() as session:
-            return runs.get_run(session, run_id=run_id)
+            row = session.execute(
+                select(Run.owner, Run.attempts).where(Run.id == run_id)
+            ).one_or_none()
+            return None if row is None else SimpleNamespace(owner=row.owner, attempts=row.attempts)
     finally:
         sql.dispose()
 
