@@ -2084,6 +2084,9 @@ async function renderLongTrain(body, ctx) {
       return redrawHeatmap(f, shownRange(f.el));
     }
     if (!need && columnsFor(f, range) <= f.columns * 1.3) return null;
+    // numbered: an answer that comes back after a newer zoom's is dropped, not drawn
+    f.request = (f.request || 0) + 1;
+    const request = f.request;
     return (async () => {
       if (need) {
         const win = await api.series(id, {
@@ -2092,7 +2095,7 @@ async function renderLongTrain(body, ctx) {
           to_s: need.to,
           max_points: need.points,
         });
-        if (!alive()) return;
+        if (!alive() || request !== f.request) return;
         const merged = withWindow(f.overview, win, need, [f.quantity]);
         f.window = { ...need, all: !win.downsampled };
         Object.assign(f, { t: merged.t_s, rows: merged[f.quantity], points: need.points });
