@@ -16,8 +16,10 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, contains_eager, defer, joinedload, object_session
 
 import engine
+from app.bodies import validated_body
 from app.models import UNFINISHED, Instance, Run, RunNote, RunTag, utcnow
 from app.schemas.runs import RunPatch
+from app.schemas.trains import fold, unique_tags
 from app.storage import SERIES_FORMAT, content_hash, decode_series, encode_series
 
 
@@ -131,8 +133,6 @@ def list_runs(
     and deferred they cost one more query per item. Notes and tags come by an outer join
     of their own small table (app.models.RunNote), in the same query.
     """
-    from app.trains import fold  # app.trains imports app.service, which imports this module
-
     if not _findable(q or "", *tags):
         return [], 0
     where = []
@@ -175,16 +175,12 @@ def read_patch(data: Any) -> RunPatch:
     """The body of PATCH /simulations/{id}, validated as the train library's bodies are:
     every problem a ConsistRejected by path from the body's root, so the 422 has the shape
     of every other one."""
-    from app.trains import _wrapper  # see list_runs
-
-    return _wrapper(RunPatch, data)
+    return validated_body(RunPatch, data)
 
 
 def update_run(session: Session, *, run_id: str, patch: RunPatch) -> Run | None:
     """Change the name, notes or tags that ``patch`` names; None if there is no such run.
     Its consist, status and result are not touched."""
-    from app.trains import _unique_tags, fold  # see list_runs
-
     if not _findable(run_id):
         return None
     given = patch.model_fields_set
@@ -205,7 +201,7 @@ def update_run(session: Session, *, run_id: str, patch: RunPatch) -> Run | None:
     if "notes" in given:
         note.notes = patch.notes
     if "tags" in given:
-        keyed = _unique_tags(patch.tags)
+        keyed = unique_tags(patch.tags)
         note.tags = list(keyed.values())
         session.execute(delete(RunTag).where(RunTag.run_id == run_id))
         session.add_all(RunTag(run_id=run_id, key=key) for key in keyed)

@@ -22,14 +22,14 @@ import logging
 import re
 import uuid
 from dataclasses import dataclass
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal
 
-from pydantic import BaseModel, ValidationError
 from pydantic_core import PydanticCustomError
 from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, defer
 
+from app.bodies import validated_body
 from app.consist_input import ConsistRejected, issue
 from app.models import Train, TrainTag, TrainVersion, utcnow
 from app.schemas.trains import (
@@ -39,6 +39,7 @@ from app.schemas.trains import (
     VersionCreate,
     fold,
     storable,
+    unique_tags,
 )
 from app.service import consist_for_queue
 from app.settings import Settings
@@ -46,7 +47,6 @@ from engine import presets
 
 log = logging.getLogger("ltdsim.service")
 Sort = Literal["updated", "name"]
-M = TypeVar("M", bound=BaseModel)
 
 
 class TrainNotFound(Exception):
@@ -93,7 +93,7 @@ class NewVersion:
 
 def read_new_train(data: Any, *, settings: Settings) -> NewTrain:
     """The body of POST /trains, validated; raises ConsistRejected naming every problem."""
-    body = _wrapper(TrainCreate, data)
+    body = validated_body(TrainCreate, data)
     vehicles = _vehicles(body.consist, settings)
     name = body.name or str(body.consist.get("name") or "unnamed train").strip()[:NAME_MAX]
     try:
@@ -105,62 +105,13 @@ def read_new_train(data: Any, *, settings: Settings) -> NewTrain:
 
 def read_new_version(data: Any, *, settings: Settings) -> NewVersion:
     """The body of POST /trains/{id}/versions, validated (ConsistRejected)."""
-    body = _wrapper(VersionCreate, data)
+    body = validated_body(VersionCreate, data)
     return NewVersion(body, _vehicles(body.consist, settings))
 
 
 def read_patch(data: Any) -> TrainPatch:
     """The body of PATCH /trains/{id}; only the fields it names are changed."""
-    return _wrapper(TrainPatch, data)
-
-
-def _wrapper(model: type[M], data: Any) -> M:
-    """``data`` as ``model``; its problems as a ConsistRejected, so that they answer the
-    422 every body problem answers."""
-    if not isinstance(data, dict):
-        raise ConsistRejected([issue((), "must be a JSON object")])
-    try:
-        return model.model_validate(data)
-    except ValidationError as err:
-        raise ConsistRejected(
-            [issue(tuple(e["loc"]), _message(e, model)) for e in err.errors()]
-        ) from None
-
-
-def _message(error: Any, model: type[BaseModel]) -> str:
-    """A problem of the library's own fields in the words the engine uses for a consist's."""
-    kind, ctx, value = error["type"], error.get("ctx") or {}, error.get("input")
-    if kind == "missing":
-        return "field required"
-    if kind == "extra_forbidden":
-        return f"unknown field (allowed: {', '.join(model.model_fields)})"
-    if kind == "string_type":
-        return f"must be a string, got {_json_type(value)}"
-    if kind == "string_unicode":
-        return "must be Unicode text (it holds a lone surrogate, \\ud800-\\udfff)"
-    if kind == "string_too_short":
-        return "must not be empty"
-    if kind == "string_too_long":
-        return f"must be at most {ctx['max_length']} characters, got {len(value)}"
-    if kind == "list_type":
-        return f"must be an array of strings, got {_json_type(value)}"
-    if kind == "too_long":
-        return f"at most {ctx['max_length']} tags, got {ctx.get('actual_length', len(value))}"
-    if kind in ("int_type", "int_from_float"):
-        return f"must be an integer, got {_json_type(value)}"
-    if kind == "greater_than_equal":
-        return f"must be >= {ctx['ge']}, got {value}"
-    if kind == "literal_error":
-        return f"must be one of {ctx['expected']}; got {value!r}"
-    return error["msg"]
-
-
-def _json_type(value: Any) -> str:
-    if value is None:
-        return "null"
-    return {dict: "object", list: "array", str: "string", bool: "boolean"}.get(
-        type(value), "number" if isinstance(value, int | float) else type(value).__name__
-    )
+    return validated_body(TrainPatch, data)
 
 
 def _vehicles(consist: Any, settings: Settings) -> int:
@@ -178,14 +129,6 @@ def _vehicles(consist: Any, settings: Settings) -> int:
 
 def _search_text(name: str, description: str) -> str:
     return f"{fold(name)}\n{fold(description)}"
-
-
-def _unique_tags(tags: list[str]) -> dict[str, str]:
-    """Tags by their folded key, the first spelling of each kept, in key order."""
-    keyed: dict[str, str] = {}
-    for tag in tags:
-        keyed.setdefault(fold(tag), tag)
-    return dict(sorted(keyed.items()))
 
 
 # ---- rows
@@ -368,7 +311,7 @@ def update_train(session: Session, *, train_id: str, patch: TrainPatch) -> Train
         train.description = patch.description
     train.search_text = _search_text(train.name, train.description)
     if "tags" in given:
-        tags = _unique_tags(patch.tags)
+        tags = unique_tags(patch.tags)
         session.execute(delete(TrainTag).where(TrainTag.train_id == train_id))
         session.add_all(TrainTag(train_id=train_id, key=k, tag=t) for k, t in tags.items())
     session.commit()
@@ -588,7 +531,7 @@ def _store(session: Session, *, train_id: str, new: NewTrain) -> TrainEntry:
         message=body.message or None,
         created_at=now,
     )
-    tags = _unique_tags(body.tags)
+    tags = unique_tags(body.tags)
     session.add(train)
     session.flush()  # the train before the rows that refer to it
     session.add(version)

@@ -48,6 +48,14 @@ def fold(text: str) -> str:
     return unicodedata.normalize("NFKC", text).casefold()
 
 
+def unique_tags(tags: list[str]) -> dict[str, str]:
+    """Tags by their folded key, the first spelling of each kept, in key order."""
+    keyed: dict[str, str] = {}
+    for tag in tags:
+        keyed.setdefault(fold(tag), tag)
+    return dict(sorted(keyed.items()))
+
+
 def _foldable(tag: str) -> str:
     # folding may lengthen text up to 18 times (U+FDFA): the key must fit its column
     if len(fold(tag)) > TAG_KEY_MAX:

@@ -201,6 +201,8 @@ def test_a_run_that_cannot_be_failed_is_released_and_the_rest_still_go(
         manager.stop()
         with sessions() as session:
             released = runs.get_run(session, run_id=stale_id)
+            # read in the session: get_run defers the owner (the API never shows it)
+            owner, status = released.owner, released.status
         sql.dispose()
     assert sorted(recorder.submitted) == sorted(good_ids)
-    assert released.owner is None and released.status == "queued"
+    assert owner is None and status == "queued"

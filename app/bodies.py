@@ -1,0 +1,62 @@
+"""Reading the service's own JSON bodies (the train library's, a run's PATCH): a pydantic
+model's problems as a ConsistRejected by path from the body's root, in the words the engine
+uses for a consist's, so that every 422 has one shape."""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ValidationError
+
+from app.consist_input import ConsistRejected, issue
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def validated_body(model: type[M], data: Any) -> M:
+    """``data`` as ``model``; its problems as a ConsistRejected, so that they answer the
+    422 every body problem answers."""
+    if not isinstance(data, dict):
+        raise ConsistRejected([issue((), "must be a JSON object")])
+    try:
+        return model.model_validate(data)
+    except ValidationError as err:
+        raise ConsistRejected(
+            [issue(tuple(e["loc"]), message(e, model)) for e in err.errors()]
+        ) from None
+
+
+def message(error: Any, model: type[BaseModel]) -> str:
+    """A problem of the library's own fields in the words the engine uses for a consist's."""
+    kind, ctx, value = error["type"], error.get("ctx") or {}, error.get("input")
+    if kind == "missing":
+        return "field required"
+    if kind == "extra_forbidden":
+        return f"unknown field (allowed: {', '.join(model.model_fields)})"
+    if kind == "string_type":
+        return f"must be a string, got {json_type(value)}"
+    if kind == "string_unicode":
+        return "must be Unicode text (it holds a lone surrogate, \\ud800-\\udfff)"
+    if kind == "string_too_short":
+        return "must not be empty"
+    if kind == "string_too_long":
+        return f"must be at most {ctx['max_length']} characters, got {len(value)}"
+    if kind == "list_type":
+        return f"must be an array of strings, got {json_type(value)}"
+    if kind == "too_long":
+        return f"at most {ctx['max_length']} tags, got {ctx.get('actual_length', len(value))}"
+    if kind in ("int_type", "int_from_float"):
+        return f"must be an integer, got {json_type(value)}"
+    if kind == "greater_than_equal":
+        return f"must be >= {ctx['ge']}, got {value}"
+    if kind == "literal_error":
+        return f"must be one of {ctx['expected']}; got {value!r}"
+    return error["msg"]
+
+
+def json_type(value: Any) -> str:
+    if value is None:
+        return "null"
+    return {dict: "object", list: "array", str: "string", bool: "boolean"}.get(
+        type(value), "number" if isinstance(value, int | float) else type(value).__name__
+    )
