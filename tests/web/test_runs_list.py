@@ -180,7 +180,11 @@ def test_runs_are_renamed_tagged_searched_and_paged_at_1280_px(page, server, api
     range_text(page, "1–1 of 1")
     assert page.input_value("#runs-tag") == "freight"
     page.select_option("#runs-status", "failed")
-    page.wait_for_selector("#runs-table tbody td.hint")
+    # waited for by its text: a "hint" cell is in every row too, so waiting for one did
+    # not wait for the filtered answer (a race seen in CI)
+    page.wait_for_function(
+        "() => document.querySelector('#runs-table tbody').innerText.includes('No run matches')"
+    )
     assert "No run matches" in page.locator("#runs-table tbody").inner_text()
     page.select_option("#runs-status", "succeeded")
     range_text(page, "1–1 of 1")
