@@ -29,7 +29,7 @@ from app.report import build_report_html, figure_window
 from app.schemas.runs import run_public, worst_forces
 from app.settings import Settings
 from app.storage import split_output
-from engine.result import locomotive_entries
+from engine.result import locomotive_entries_of_json
 
 # What the 429 of the per-client quota tells a client to wait (Retry-After, whole seconds
 # as HTTP wants them). A slot frees when one of the client's runs finishes, which the
@@ -280,8 +280,8 @@ def stored_result(*, run: Run, series: bool = False) -> dict[str, Any]:
         "schema_version": 1,
         "summary": run.summary,
         "couplings": run.couplings,
-        # not stored with the run: the consist names them (engine.result's own rule)
-        "locomotives": locomotive_entries(engine.parse_consist(run.consist)),
+        # not stored with the run: its consist (validated when stored) names them
+        "locomotives": locomotive_entries_of_json(run.consist),
         "worst": worst.model_dump(mode="json") if worst is not None else None,
         "figure_window": figure_window(run.summary.get("phases") or {}, run.summary["end_time_s"]),
     }

@@ -324,10 +324,15 @@ def _couplings(model: ConsistModel) -> tuple[Coupling, ...]:
     return tuple(out)
 
 
+def vehicle_label(name: str | None, number: int) -> str:
+    """A vehicle's name, or ``vehicle <number>`` (1-based) when the consist gives none."""
+    return name if name is not None else f"vehicle {number}"
+
+
 def _vehicle(number: int, v: schema.Vehicle) -> Vehicle:
     b, r = v.brake, v.resistance
     return Vehicle(
-        name=v.name if v.name is not None else f"vehicle {number}",
+        name=vehicle_label(v.name, number),
         kind=v.kind,
         mass_kg=v.mass_t * 1000.0,
         length_m=v.length_m,

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from engine.brakes import BrakeTables, G, brake_tables, cylinder_fractions
-from engine.consist import Consist
+from engine.consist import Consist, vehicle_label
 from engine.devices import coupling_energy, coupling_forces
 from engine.motion import (
     BRAKE_REGULARISATION_M_S,
@@ -158,6 +158,17 @@ def locomotive_entries(consist: Consist) -> list[dict[str, Any]]:
         {"vehicle": i + 1, "name": v.name, "remote": v.remote}
         for i, v in enumerate(consist.vehicles)
         if v.traction is not None
+    ]
+
+
+def locomotive_entries_of_json(consist: dict[str, Any]) -> list[dict[str, Any]]:
+    """`locomotive_entries` of a consist's JSON that was validated when it was stored,
+    without validating it again (36 ms for a 243-vehicle benchmark train, on every result
+    a service serves)."""
+    return [
+        {"vehicle": i, "name": vehicle_label(v.get("name"), i), "remote": bool(v.get("remote"))}
+        for i, v in enumerate(consist["vehicles"], start=1)
+        if v.get("traction") is not None
     ]
 
 
