@@ -101,8 +101,14 @@ def console() -> ConsoleLog:
 def page(browser: object, server: ServerProcess, console: ConsoleLog) -> Iterator[object]:
     """A fresh browser context (empty localStorage) at 1280×800; fails on console errors."""
     context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)  # type: ignore[attr-defined]
-    pg = context.new_page()
-    pg.on(
+    pg = watched(context.new_page(), console)
+    yield pg
+    context.close()
+
+
+def watched(pg: object, console: ConsoleLog) -> object:
+    """``pg`` with its console errors and uncaught exceptions collected in ``console``."""
+    pg.on(  # type: ignore[attr-defined]
         "console",
         lambda msg: (
             console.errors.append(f"console.{msg.type}: {msg.text}")
@@ -110,10 +116,27 @@ def page(browser: object, server: ServerProcess, console: ConsoleLog) -> Iterato
             else None
         ),
     )
-    pg.on("pageerror", lambda exc: console.errors.append(f"pageerror: {exc}"))
-    pg.set_default_timeout(30_000)
-    yield pg
+    pg.on("pageerror", lambda exc: console.errors.append(f"pageerror: {exc}"))  # type: ignore[attr-defined]
+    pg.set_default_timeout(30_000)  # type: ignore[attr-defined]
+    return pg
+
+
+@pytest.fixture()
+def own_server(tmp_path: Path, browser: object) -> Iterator[ServerProcess]:
+    """A server of the test's own, for a test that restarts it in the middle, which the
+    session's shared server must not be."""
+    with ServerProcess(tmp_path, env={"LTDSIM_WORKERS": "1"}) as srv:
+        yield srv
+
+
+@pytest.fixture()
+def own_page(browser: object, own_server: ServerProcess) -> Iterator[tuple[object, ConsoleLog]]:
+    """A page for ``own_server`` and its console log; fails on console errors."""
+    console = ConsoleLog()
+    context = browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
+    yield watched(context.new_page(), console), console
     context.close()
+    console.assert_clean()
     console.assert_clean()
 
 

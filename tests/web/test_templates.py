@@ -9,7 +9,6 @@ eq. 4), so B/(m*g) in % is 100*mu exactly, and the kN follow from the mass.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import httpx
@@ -19,8 +18,6 @@ from app import trains
 from app.settings import Settings
 from engine import presets
 from engine.constants import G
-from tests.support.server import ServerProcess
-from tests.web.conftest import VIEWPORT, ConsoleLog
 from tests.web.test_browser_dashboard import field, load_preset, open_editor
 from tests.web.test_bulk_edit import draft, selected_rows
 
@@ -80,33 +77,6 @@ def test_built_in_templates_are_made_from_the_presets_once(tmp_path):
 
 
 # ---------------------------------------------------------------- in the browser
-
-
-@pytest.fixture()
-def own_server(tmp_path: Any, browser: object) -> Iterator[ServerProcess]:
-    """A server of this test's own: it is restarted in the middle."""
-    with ServerProcess(tmp_path, env={"LTDSIM_WORKERS": "1"}) as srv:
-        yield srv
-
-
-@pytest.fixture()
-def own_page(browser: Any, own_server: ServerProcess) -> Iterator[tuple[Any, ConsoleLog]]:
-    console = ConsoleLog()
-    context = browser.new_context(viewport=VIEWPORT)
-    pg = context.new_page()
-    pg.on(
-        "console",
-        lambda msg: (
-            console.errors.append(f"console.{msg.type}: {msg.text}")
-            if msg.type == "error"
-            else None
-        ),
-    )
-    pg.on("pageerror", lambda exc: console.errors.append(f"pageerror: {exc}"))
-    pg.set_default_timeout(30_000)
-    yield pg, console
-    context.close()
-    console.assert_clean()
 
 
 def template_options(page: Any) -> dict[str, str]:

@@ -3,45 +3,14 @@ a version, and after a reload and a restart of the service open it again (issue 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import httpx
 import pytest
 
-from tests.support.server import ServerProcess
-from tests.web.conftest import VIEWPORT, ConsoleLog
 from tests.web.test_browser_dashboard import field, load_preset, open_editor
 
 pytestmark = pytest.mark.browser
-
-
-@pytest.fixture()
-def own_server(tmp_path: Any, browser: object) -> Iterator[ServerProcess]:
-    """A server of this test's own: it is restarted in the middle, which the session's
-    shared server must not be."""
-    with ServerProcess(tmp_path, env={"LTDSIM_WORKERS": "1"}) as srv:
-        yield srv
-
-
-@pytest.fixture()
-def own_page(browser: Any, own_server: ServerProcess) -> Iterator[tuple[Any, ConsoleLog]]:
-    console = ConsoleLog()
-    context = browser.new_context(viewport=VIEWPORT)
-    pg = context.new_page()
-    pg.on(
-        "console",
-        lambda msg: (
-            console.errors.append(f"console.{msg.type}: {msg.text}")
-            if msg.type == "error"
-            else None
-        ),
-    )
-    pg.on("pageerror", lambda exc: console.errors.append(f"pageerror: {exc}"))
-    pg.set_default_timeout(30_000)
-    yield pg, console
-    context.close()
-    console.assert_clean()
 
 
 def wait_toast(page: Any, text: str) -> None:
