@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from engine.consist import parse_consist
 
 TRAINS = (1, 2, 3, 4)
 DURATION_S = 5000.0
@@ -273,16 +278,12 @@ def deflections_mm(stroke_mm: Any, slack_mm: float) -> tuple[Any, Any]:
     reading, "both gears plus the slack when engaged") and runs from 0 to 2s through the
     slack, measured from the far end of the free play.
     """
-    import numpy as np
-
     d = np.abs(np.asarray(stroke_mm, dtype=float))
     s = 0.5 * slack_mm
     return np.maximum(d - s, 0.0) / 2.0, d + s
 
 
 def _crossing(times: Any, position: Any, at: float) -> float | None:
-    import numpy as np
-
     beyond = np.nonzero(position >= at)[0]
     if beyond.size == 0:
         return None
@@ -300,8 +301,6 @@ def figures(result: Any, consist: dict[str, Any], train: int) -> dict[str, Any]:
     deflections at the compared position. Forces from every integration step (the
     coupling maxima); speeds from the output samples. Signs as in ltdsim: tension and
     compression both positive, each named."""
-    import numpy as np
-
     series = result.series
     times = np.asarray(series["t_s"])
     position = np.asarray(series["lead_position_m"])
@@ -371,8 +370,6 @@ def figures(result: Any, consist: dict[str, Any], train: int) -> dict[str, Any]:
 
 
 def _slack_by_connection(consist: dict[str, Any]) -> list[float]:
-    from engine.consist import parse_consist
-
     return [c.slack_m * 1e3 for c in parse_consist(consist).couplings]
 
 
@@ -385,8 +382,7 @@ def output_tables(result: Any, consist: dict[str, Any], train: int) -> dict[str,
     per-gear deflection, mm, signed like the force; ``maxima``: per connection its max
     tension (negative) and max compression (positive) in kN, with times, from every step.
     """
-    import numpy as np
-    import pandas as pd
+    import pandas as pd  # only here: importing the engine loads no pandas
 
     series = result.series
     times = np.asarray(series["t_s"])
@@ -427,8 +423,6 @@ def preset_path(train: int) -> Path:
 
 def preset_text(train: int, data: Path | None = None) -> str:
     """The shipped file's text: the built preset as indented JSON."""
-    import json
-
     return json.dumps(build_preset(train, data), indent=1) + "\n"
 
 
