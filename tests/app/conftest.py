@@ -24,6 +24,9 @@ from engine import presets
 from tests.support.parts import require
 
 TERMINAL = ("succeeded", "failed", "cancelled")
+BACKENDS = ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)]
+"""The two database backends, PostgreSQL marked (it skips without LTDSIM_TEST_POSTGRES_URL,
+and fails under CI=true)."""
 
 
 def small_consist(
@@ -170,3 +173,21 @@ def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str
     else:
         with fresh_postgres_database() as url:
             yield url
+
+
+@pytest.fixture(scope="module", params=BACKENDS)
+def backend_url(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[str]:
+    """A database of each backend shared by one test module's server."""
+    if request.param == "sqlite":
+        folder = tmp_path_factory.mktemp(request.module.__name__.rsplit(".", 1)[-1])
+        yield f"sqlite:///{folder / 'ltdsim.sqlite'}"
+    else:
+        with fresh_postgres_database() as url:
+            yield url
+
+
+def unique(word: str = "") -> str:
+    """A word no other test uses: a module's tests share one database."""
+    return f"{word}{uuid.uuid4().hex[:10]}"

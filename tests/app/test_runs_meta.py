@@ -18,21 +18,9 @@ from sqlalchemy import inspect, text
 from app import db, runs
 from app.schemas.runs import RunPatch, run_public
 from app.settings import Settings
-from tests.app.conftest import fresh_postgres_database, serve_app, small_consist
+from tests.app.conftest import BACKENDS, fresh_postgres_database, serve_app, small_consist, unique
 
 API = "/api/v1"
-BACKENDS = ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)]
-
-
-@pytest.fixture(scope="module", params=BACKENDS)
-def backend_url(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[str]:
-    if request.param == "sqlite":
-        yield f"sqlite:///{tmp_path_factory.mktemp('runs-meta') / 'ltdsim.sqlite'}"
-    else:
-        with fresh_postgres_database() as url:
-            yield url
 
 
 @pytest.fixture(scope="module")
@@ -48,11 +36,6 @@ def service_url(backend_url: str) -> Iterator[str]:
 def api(service_url: str) -> Iterator[httpx.Client]:
     with httpx.Client(base_url=f"{service_url}{API}", timeout=60) as http:
         yield http
-
-
-def unique(word: str = "") -> str:
-    """A word no other test uses: the module's tests share one database."""
-    return f"{word}{uuid.uuid4().hex[:10]}"
 
 
 def run_of(api: httpx.Client, name: str, vehicles: int = 2) -> dict[str, Any]:

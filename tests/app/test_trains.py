@@ -7,7 +7,6 @@ from __future__ import annotations
 import copy
 import json
 import threading
-import uuid
 from collections.abc import Iterator
 from datetime import datetime
 from pathlib import Path
@@ -21,24 +20,10 @@ from sqlalchemy import inspect, text
 
 from app import db
 from app.settings import Settings
-from tests.app.conftest import fresh_postgres_database, serve_app, small_consist
+from tests.app.conftest import BACKENDS, fresh_postgres_database, serve_app, small_consist, unique
 from tests.support.server import ServerProcess
 
 API = "/api/v1"
-BACKENDS = ["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)]
-
-
-@pytest.fixture(scope="module", params=BACKENDS)
-def backend_url(
-    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
-) -> Iterator[str]:
-    """A database of each backend for the module's server (PostgreSQL skips without
-    LTDSIM_TEST_POSTGRES_URL, and fails under CI=true)."""
-    if request.param == "sqlite":
-        yield f"sqlite:///{tmp_path_factory.mktemp('trains') / 'ltdsim.sqlite'}"
-    else:
-        with fresh_postgres_database() as url:
-            yield url
 
 
 @pytest.fixture(scope="module")
@@ -54,11 +39,6 @@ def library_url(backend_url: str) -> Iterator[str]:
 def api(library_url: str) -> Iterator[httpx.Client]:
     with httpx.Client(base_url=f"{library_url}{API}", timeout=60) as http:
         yield http
-
-
-def unique(word: str = "") -> str:
-    """A word no other test uses: the module's tests share one library."""
-    return f"{word}{uuid.uuid4().hex[:10]}"
 
 
 def create(api: httpx.Client, consist: dict[str, Any] | None = None, **fields: Any) -> dict:
