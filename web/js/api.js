@@ -168,3 +168,20 @@ export function wireDownload(anchor, filename) {
     setTimeout(() => URL.revokeObjectURL(href), 10000);
   });
 }
+
+// Studies (issue #12): sweeps, Monte Carlo and sensitivity over a base consist.
+const studyPath = (id) => `/studies/${encodeURIComponent(id)}`;
+Object.assign(api, {
+  createStudy: (body) => request("POST", "/studies", { body }),
+  studies: (params) => request("GET", "/studies", { params }),
+  study: (id) => request("GET", studyPath(id)),
+  cancelStudy: (id) => request("POST", `${studyPath(id)}/cancel`),
+  removeStudy: (id) => request("DELETE", studyPath(id)),
+  studyRuns: (id, params) => request("GET", `${studyPath(id)}/runs`, { params }),
+  // a normal run (with series) of run k's consist: the answer of POST /simulations
+  openStudyRun: (id, k) =>
+    request("POST", `${studyPath(id)}/runs/${encodeURIComponent(k)}/simulation`),
+});
+Object.assign(links, {
+  studyRuns: (id, format) => url(`${studyPath(id)}/runs`, { format }),
+});

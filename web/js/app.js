@@ -1,4 +1,5 @@
-// Entry point: hash router (#/editor, #/runs, #/runs/{id}, #/compare?ids=a,b), API key, health.
+// Entry point: hash router (#/editor, #/runs, #/runs/{id}, #/compare?ids=a,b, #/studies,
+// #/studies/{id}), API key, health.
 
 import { api, apiKey, onAuthProblem, setApiKey } from "./api.js";
 import { mountCompare } from "./compare.js";
@@ -6,12 +7,14 @@ import { clear, h, toast } from "./dom.js";
 import { mountEditor, rerender, setConsist } from "./editor.js";
 import { mountRun, mountRunList } from "./runs.js";
 import { ensureSchema } from "./schema.js";
+import { mountStudies, mountStudy } from "./studies.js";
 
 const views = {
   editor: document.getElementById("view-editor"),
   runs: document.getElementById("view-runs"),
   run: document.getElementById("view-run"),
   compare: document.getElementById("view-compare"),
+  studies: document.getElementById("view-studies"),
 };
 let editorMounted = false;
 
@@ -65,6 +68,11 @@ async function route() {
     } else if (parts[0] === "runs") {
       show("runs", "runs");
       await mountRunList(views.runs, actions);
+    } else if (parts[0] === "studies") {
+      show("studies", "studies");
+      if (!(await schemaFor(views.studies))) return;
+      if (parts[1]) await mountStudy(views.studies, decodeURIComponent(parts[1]));
+      else await mountStudies(views.studies);
     } else if (parts[0] === "compare") {
       show("compare", "compare");
       if (!(await schemaFor(views.compare))) return;
