@@ -44,18 +44,18 @@ export const OUTPUTS = [
   ["max_deceleration_m_s2", "max deceleration", "m/s²"],
   ["stopping_distance_m", "stopping distance", "m"],
   ["max_stroke_mm", "max stroke", "mm"],
-  ["max_jerk_m_s3", "max jerk", "m/s³"],
   ["stopping_time_s", "stopping time", "s"],
+  ["energy_balance_residual", "energy balance residual", "-"],
 ];
 const DEFAULT_OUTPUTS = OUTPUTS.slice(0, 4).map(([key]) => key);
 
-/** The study's limits: [key, label, unit, the consist's `limits` field it is prefilled from]. */
+/** The study's limits: [key, label, unit, the consist's `limits` field it is prefilled from].
+ * Jerk is in the contract but not computed without series (engine.studies: must be null). */
 export const LIMITS = [
   ["compression_kn", "admissible compression", "kN", "compression_kn"],
   ["tension_kn", "coupler tension strength", "kN", "tension_kn"],
   ["stroke_mm", "buffer stroke", "mm", null],
   ["deceleration_m_s2", "deceleration", "m/s²", null],
-  ["jerk_m_s3", "jerk", "m/s³", null],
 ];
 
 export function outputLabel(key) {
@@ -157,11 +157,9 @@ function defaultLimits(consist) {
     const info = fieldInfo(["limits", from]);
     const value = given ?? (info ? info.default : undefined);
     limits[key] = value === undefined || value === null ? "" : String(value);
+    // worded as engine.studies words a limit it takes from the base consist
     const why = info && info.description ? info.description : "";
-    sources[key] =
-      given !== undefined && given !== null
-        ? `the train's limits.${from}`
-        : `the consist's default limits.${from}: ${why}`;
+    sources[key] = `base consist limits.${from}: ${why}`;
   }
   return { limits, sources };
 }
@@ -275,14 +273,6 @@ export function studyJson() {
   };
 }
 
-/** How many input dimensions a parameter adds: one, or one per vehicle when per vehicle. */
-function dimensions(p) {
-  const field = fieldById(p.field);
-  if (!field || !field.vehicle || !p.perVehicle) return 1;
-  if (p.vehicles === "all") return vehicleCount();
-  return Math.max(0, Number(p.to) - Number(p.from) + 1);
-}
-
 /**
  * The number of runs the design makes (as engine.studies counts them): grid = the product
  * of the value counts; sobol = N·(2D+2); morris = r·(D+1); random and lhs = N. {runs, note}.
@@ -293,12 +283,15 @@ export function runCount(f = form) {
   if (f.design === "grid") {
     if (params.some((p) => p.spec !== "values"))
       return { runs: null, note: "a grid needs a list of values for every parameter" };
+    if (params.some((p) => p.perVehicle && (fieldById(p.field) || {}).vehicle))
+      return { runs: null, note: "a grid takes one value for all vehicles: untick per vehicle" };
     const runs = params.reduce((n, p) => n * numberList(p.values).length, 1);
     return { runs, note: params.map((p) => numberList(p.values).length).join(" × ") };
   }
   const n = Number(f.samples);
   if (!Number.isInteger(n) || n < 1) return { runs: null, note: "enter the design's size N" };
-  const d = params.reduce((s, p) => s + dimensions(p), 0);
+  // D counts parameters: a per-vehicle parameter's columns are one factor (SALib groups)
+  const d = params.length;
   if (f.design === "sobol") return { runs: n * (2 * d + 2), note: `N·(2D+2), D = ${d}` };
   if (f.design === "morris") return { runs: n * (d + 1), note: `r·(D+1), D = ${d}` };
   return { runs: n, note: "N" };
@@ -817,7 +810,7 @@ function render() {
       h(
         "p",
         { class: "hint" },
-        "Prefilled from the train's limits (its schema's defaults where it sets none); an empty value is no limit. The source is shown with the verdict.",
+        "Prefilled from the train's limits (the consist schema's defaults where it sets none), which the service also takes for an empty compression or tension limit; an empty stroke or deceleration limit is none. The source is shown with the verdict. Jerk is not judged: a study's runs keep no series to compute it from.",
       ),
       limitsTable(),
       h(

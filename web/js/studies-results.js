@@ -407,6 +407,20 @@ function downloads(study) {
   return h("div", { class: "downloads" }, anchors);
 }
 
+/** How the service judged (engine.studies.verdict_of), in words. */
+function verdictRule(study) {
+  const spec = study.spec || {};
+  const design = (spec.design && spec.design.kind) || "";
+  const v = spec.verdict || {};
+  const q = Number.isFinite(v.quantile) ? v.quantile : 0.99;
+  const c = Number.isFinite(v.confidence) ? v.confidence : 0.95;
+  if (design === "random" || design === "lhs") {
+    const share = fmt(100 * (1 - q), 2);
+    return `A sample of the population: pass when the upper ${fmt(100 * c, 0)} % confidence bound of P(exceed) is below ${share} % (the P${fmt(100 * q, 0)} below the limit), fail when its lower bound is above, inconclusive otherwise (more runs can tell).`;
+  }
+  return "Cases, not a sample (grid, Sobol', Morris): fail when any run exceeds the limit, else pass. Brackets: confidence intervals of the sample's percentiles.";
+}
+
 /** Draw a study's results into `el` (summary from GET /studies/{id}, rows its runs table). */
 export function drawResults(el, study, rows) {
   clear(el);
@@ -448,11 +462,7 @@ export function drawResults(el, study, rows) {
           : null,
         downloads(study),
       ),
-      h(
-        "p",
-        { class: "hint" },
-        "pass: the P95 of the output and its confidence interval stay below the limit; fail: above it; inconclusive: the interval straddles it (engine.studies).",
-      ),
+      h("p", { class: "hint" }, verdictRule(study)),
       h(
         "div",
         { class: "table-scroll" },
@@ -551,9 +561,15 @@ export function drawResults(el, study, rows) {
     later(redraw);
   }
 
-  if (summary.sensitivity && summary.sensitivity.by_output) {
+  const sensitive =
+    summary.sensitivity &&
+    summary.sensitivity.by_output &&
+    Object.values(summary.sensitivity.by_output).some(Boolean);
+  if (sensitive) {
     const { el: plot, card } = plotCard("study-sensitivity");
-    const sensOutputs = Object.keys(summary.sensitivity.by_output);
+    const sensOutputs = Object.keys(summary.sensitivity.by_output).filter(
+      (o) => summary.sensitivity.by_output[o],
+    );
     let output = sensOutputs[0];
     const redraw = () => sensitivityPlot(plot, summary.sensitivity, output);
     card.prepend(

@@ -1,0 +1,169 @@
+"""The Studies page in a real browser (issue #12, "Dashboard" and the last "Done when"): a
+3×3 grid over the brake system's wave speed and the vehicles' holding (adhesion)
+coefficient built from the paper train in the editor, its run count shown before it starts,
+a refused value shown at its field, then run end to end against the real service: progress,
+the verdict and every plot drawn from the service's summary, the runs table downloaded, and
+the worst run opened as a normal run of the same consist."""
+
+from __future__ import annotations
+
+import io
+import re
+from typing import Any
+
+import pandas as pd
+import pytest
+
+from tests.web.test_browser_dashboard import load_preset, open_editor
+
+pytestmark = pytest.mark.browser
+
+STUDY_TIMEOUT_MS = 240_000
+WAVE_SPEEDS = [200.0, 250.0, 300.0]  # m/s, inside the schema's 50..350
+ADHESION = [0.09, 0.11, 0.13]  # -, around the paper's 0.11
+
+
+def plot_data(page: Any, plot_id: str) -> list[dict[str, Any]]:
+    return page.evaluate(
+        """id => (document.getElementById(id).data || []).map(t => ({
+               type: t.type || 'scatter', name: t.name,
+               x: t.x ? Array.from(t.x) : null, y: t.y ? Array.from(t.y) : null,
+               z: t.z ? Array.from(t.z, r => Array.from(r)) : null}))""",
+        plot_id,
+    )
+
+
+def build_grid(page: Any, base_url: str) -> None:
+    """The paper train in the editor, then the 3×3 grid on the Studies page."""
+    open_editor(page, base_url)
+    load_preset(page, "paper")
+    page.goto(f"{base_url}/#/studies")
+    page.wait_for_selector("#study-add-parameter")
+    page.click("#study-add-parameter")
+    page.select_option('[data-path="parameters[0].path"]', "brake_system.wave_speed_m_s")
+    page.fill('[data-path="parameters[0].values"]', ", ".join(f"{v:g}" for v in WAVE_SPEEDS))
+    page.click("#study-add-parameter")
+    page.select_option('[data-path="parameters[1].path"]', "vehicles.brake.adhesion_coefficient")
+    page.fill('[data-path="parameters[1].values"]', ", ".join(f"{v:g}" for v in ADHESION))
+
+
+def test_run_count_is_shown_before_starting(page, server, console):
+    build_grid(page, server.base_url)
+    count = page.locator("#study-run-count")
+    assert count.get_attribute("data-runs") == "9"  # grid: 3 × 3
+    assert count.inner_text().startswith("9 runs")
+    # the sampling designs count as engine.studies does, D = 2 parameters
+    page.select_option('[data-path="parameters[0].path"]', "brake_system.wave_speed_m_s")
+    page.select_option("#study-design", "sobol")
+    page.fill("#study-samples", "8")
+    assert count.get_attribute("data-runs") == str(8 * (2 * 2 + 2))  # N·(2D+2)
+    page.select_option("#study-design", "morris")
+    assert count.get_attribute("data-runs") == str(8 * (2 + 1))  # r·(D+1)
+    page.select_option("#study-design", "lhs")
+    assert count.get_attribute("data-runs") == "8"
+    console.assert_clean()
+
+
+def test_refused_value_is_shown_at_its_field(page, server, api, console):
+    build_grid(page, server.base_url)
+    console.allow(r"status of 422")  # the browser logs the refused POST
+    before = api.get("/studies").json()["total"]
+    # 400 m/s is above the wave speed's bound (the schema's maximum): the service says so
+    page.fill('[data-path="parameters[0].values"]', "200, 250, 400")
+    page.click("#study-start")
+    message = page.locator('.field-error[data-for^="parameters[0].values"]')
+    message.wait_for()
+    assert "400" in message.inner_text() or "350" in message.inner_text()
+    assert "invalid" in page.locator('[data-path="parameters[0].values"]').get_attribute("class")
+    assert api.get("/studies").json()["total"] == before  # nothing was started
+    console.assert_clean()
+
+
+def test_grid_study_end_to_end(page, server, api, console, shot):
+    build_grid(page, server.base_url)
+    page.click("#study-start")
+    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
+    study_id = page.url.rsplit("#/studies/", 1)[1]
+    page.wait_for_function(
+        "() => document.getElementById('study-status').dataset.status === 'done'",
+        timeout=STUDY_TIMEOUT_MS,
+    )
+    page.wait_for_selector("#study-verdict-card")
+    study = api.get(f"/studies/{study_id}").json()
+    summary = study["summary"]
+    assert study["size"] == 9 and summary["done"] == 9 and summary["failed"] == 0
+    assert page.locator("#study-progress").evaluate("el => el.value") == 1
+
+    # the verdict and the table are the service's
+    verdict = page.locator("#study-verdict [data-verdict]").get_attribute("data-verdict")
+    assert verdict == summary["verdict"]
+    rows = page.locator("#study-verdicts tbody tr")
+    assert rows.count() == len(summary["outputs"])
+    compression = summary["outputs"]["max_compression_kn"]
+    row = page.locator('#study-verdicts tr[data-output="max_compression_kn"]')
+    assert row.locator("[data-verdict]").get_attribute("data-verdict") == compression["verdict"]
+    assert f"{compression['max']:,.1f}" in row.inner_text()
+    assert f"{compression['limit']:,.1f}" in row.inner_text()
+
+    # histograms: every run's maximum, with the limit and percentile lines
+    runs = api.get(f"/studies/{study_id}/runs", params={"limit": 100}).json()["items"]
+    for name in summary["outputs"]:
+        traces = plot_data(page, f"study-hist-{name}")
+        assert traces[0]["type"] == "histogram"
+        expected = sorted(r["row"][name] for r in runs)
+        assert sorted(traces[0]["x"]) == pytest.approx(expected, rel=1e-12)
+    shapes = page.evaluate(
+        "() => document.getElementById('study-hist-max_compression_kn').layout.shapes"
+        ".map(s => s.x0)"
+    )
+    assert compression["limit"] in shapes and compression["p95"] in shapes
+
+    # the envelope band along the train: the paper's 10 couplings
+    band = plot_data(page, "study-envelope-compression_kn")
+    env = summary["envelope"]["compression_kn"]
+    assert [t["name"] for t in band] == ["P5", "P5–P95", "P50", "max"]
+    assert band[1]["y"] == pytest.approx(env["p95"]) and band[3]["y"] == pytest.approx(env["max"])
+    assert band[0]["x"] == list(range(1, len(env["max"]) + 1))
+
+    # the 2-D grid's response surface and a scatter of an output against a parameter
+    surface = plot_data(page, "study-surface")[0]
+    assert surface["type"] == "heatmap"
+    assert (
+        surface["z"] == summary["surface"]["z"][page.locator("#study-surface-output").input_value()]
+    )
+    assert len(surface["x"]) == 3 and len(surface["y"]) == 3
+    scatter = plot_data(page, "study-scatter")[0]
+    assert len(scatter["x"]) == 9 and sorted(set(scatter["x"])) == pytest.approx(WAVE_SPEEDS)
+    shot(page, "results")
+
+    # the runs table as CSV: one line per run
+    with page.expect_download() as download:
+        page.click("#study-download-csv")
+    table = pd.read_csv(io.BytesIO(download.value.path().read_bytes()))
+    assert len(table) == 9
+
+    # the worst run opens as a normal run of that run's consist
+    worst = summary["worst_run"]
+    varied = next(r for r in runs if r["index"] == worst)["parameters"]
+    page.click("#study-worst-run")
+    page.wait_for_url(re.compile(r"#/runs/[^/]+$"))
+    run_id = page.url.rsplit("#/runs/", 1)[1]
+    consist = api.get(f"/simulations/{run_id}/consist").json()
+    assert consist["brake_system"]["wave_speed_m_s"] == varied["brake_system.wave_speed_m_s"]
+    held = {v["brake"]["adhesion_coefficient"] for v in consist["vehicles"]}
+    assert held == {varied["vehicles[*].brake.adhesion_coefficient"]}
+    page.wait_for_selector("#run-status")
+    console.assert_clean()
+
+
+def test_studies_list_links_the_study(page, server, api, console):
+    listed = api.get("/studies", params={"limit": 20}).json()["items"]
+    page.goto(f"{server.base_url}/#/studies")
+    page.wait_for_selector("#studies-table tbody tr")
+    if listed:
+        first = page.locator("#studies-table tbody tr").first
+        assert first.get_attribute("data-id") == listed[0]["id"]
+        assert listed[0]["status"] in first.inner_text()
+    else:
+        assert "No study yet" in page.locator("#studies-table").inner_text()
+    console.assert_clean()
