@@ -50,16 +50,20 @@ class BrakeTables:
 
 
 def distributor_start_times(consist: Consist) -> np.ndarray:
-    """t_i = brake_start + d_i / c (MODEL.md §3) [s].
+    """t_i = brake_start + d_i / c + delay_i, at least brake_start (MODEL.md §3) [s].
 
     d_i is the distance between the midpoints of the valve vehicle and vehicle i, measured
-    over the lengths over buffers.
+    over the lengths over buffers; delay_i is the vehicle's `brake.delay_s` (response
+    scatter of its distributor). A negative delay cannot start a distributor before the
+    valve opens: the start is held at brake_start.
     """
     lengths = np.array([v.length_m for v in consist.vehicles])
     midpoints = np.cumsum(lengths) - 0.5 * lengths
     valve = consist.brake_system.valve_vehicle - 1
     distance = np.abs(midpoints - midpoints[valve])
-    return consist.scenario.brake_start_s + distance / consist.brake_system.wave_speed_m_s
+    delay = np.array([v.brake.delay_s for v in consist.vehicles])
+    start = consist.scenario.brake_start_s
+    return np.maximum(start, start + distance / consist.brake_system.wave_speed_m_s + delay)
 
 
 def brake_tables(consist: Consist) -> BrakeTables:

@@ -100,6 +100,8 @@ class Brake:
     adhesion_coefficient: float | None
     max_force_n: float | None
     fill_curve: str | None
+    delay_s: float = 0.0
+    """Offset of the distributor's start from the wave's arrival t_i [s]."""
 
 
 @dataclass(frozen=True)
@@ -341,6 +343,7 @@ def _vehicle(number: int, v: schema.Vehicle) -> Vehicle:
             adhesion_coefficient=b.adhesion_coefficient,
             max_force_n=None if b.max_force_kn is None else b.max_force_kn * 1000.0,
             fill_curve=b.fill_curve,
+            delay_s=b.delay_s,
         ),
         resistance=Resistance(r.a_n, r.b_n_per_m_s, r.c_n_per_m2_s2),
         traction=(

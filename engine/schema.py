@@ -203,6 +203,17 @@ class Brake(_Model):
     fill_curve: Name | None = Field(
         None, description="name of a curve in brake_system.fill_curves; absent: the default one"
     )
+    delay_s: float = quantity(
+        0.0,
+        ge=-2,
+        le=10,
+        unit="s",
+        description="offset of this distributor's start from the braking wave's arrival t_i "
+        "(response scatter, studies of it: docs/studies.md); negative: earlier, as the "
+        "nominal wave time stands for the mean response; a start before brake_start_s is "
+        "held at brake_start_s (no distributor responds before the valve opens); "
+        "−2…10 s spans the response scatter of UIC 540 distributors and a sluggish one",
+    )
 
     @model_validator(mode="after")
     def _one_force(self) -> Brake:
