@@ -161,3 +161,34 @@ def test_random_design_is_seeded_and_sampled_within_bounds():
     assert a.matrix.min() >= 40 and a.matrix.max() <= 55
     assert a.consist(3)["vehicles"][0]["mass_t"] == 120  # vehicle 1 is not addressed
     assert a.consist(3)["vehicles"][1]["mass_t"] == a.parameters_of(3)["vehicles[2].mass_t"]
+
+
+def test_distributor_delay_moves_that_vehicles_fill_start():
+    """brake.delay_s shifts vehicle 4's distributor start, and with it its whole cylinder
+    fraction, by exactly the delay (the fill curve is evaluated in closed form at
+    t - t_i, so the sampled fractions agree to rounding); the other vehicles are untouched;
+    a negative delay at the valve vehicle is held at brake_start_s."""
+    from engine.brakes import brake_tables
+
+    base = _paper(duration_s=8.0)
+    delayed = copy.deepcopy(base)
+    delayed["vehicles"][3]["brake"]["delay_s"] = 0.5
+    delayed["vehicles"][0]["brake"]["delay_s"] = -1.0
+    t0 = brake_tables(engine.parse_consist(base)).start_s
+    t1 = brake_tables(engine.parse_consist(delayed)).start_s
+    assert t1[3] - t0[3] == pytest.approx(0.5, abs=1e-12)
+    assert t1[0] == t0[0] == 0.0  # held at brake_start_s = 0
+    assert np.array_equal(np.delete(t1, [0, 3]), np.delete(t0, [0, 3]))
+    a = engine.simulate(base).series["cylinder_fraction"][3]
+    b = engine.simulate(delayed).series["cylinder_fraction"][3]
+    shift = 50  # 0.5 s at output_interval_s = 0.01 s
+    assert np.max(np.abs(b[shift:] - a[: a.size - shift])) < 1e-9
+    assert np.all(b[:shift] <= a[:shift])
+
+
+def test_delay_bounds_are_checked():
+    data = _paper()
+    data["vehicles"][2]["brake"]["delay_s"] = -3
+    with pytest.raises(engine.ConsistError) as caught:
+        engine.parse_consist(data)
+    assert caught.value.issues[0].path == ("vehicles", 2, "brake", "delay_s")
