@@ -30,10 +30,10 @@ from pydantic import BaseModel, Field
 
 from app import __version__
 from app.models import Run
-from app.series import TABLE_QUANTITIES, TRAIN_QUANTITIES, csv_columns
-from app.storage import COUPLING_QUANTITIES, LOCOMOTIVE_QUANTITIES
+from app.series import OUTPUT_QUANTITIES, TABLE_QUANTITIES, TRAIN_QUANTITIES, csv_columns
+from app.storage import COUPLING_QUANTITIES, LOCOMOTIVE_QUANTITIES, POSITION_QUANTITIES
 from engine.plausibility import FINDING_CODES
-from engine.schema import Scenario
+from engine.schema import Outputs, Scenario
 
 CSV_MEDIA = "text/csv"
 PARQUET_MEDIA = "application/vnd.apache.parquet"
@@ -50,6 +50,17 @@ UNITS = {
     "notch": ("-", "notch of locomotive N from the front, traction > 0, dynamic brake < 0"),
     "tractive_force_kn": ("kN", "force at the rail of locomotive N from the front"),
     "lead_position_m": ("m", "track position of the lead vehicle's front"),
+    "force_kn_min": ("kN", "least force in coupling N over the interval ending at the sample"),
+    "force_kn_max": ("kN", "largest force in coupling N over the interval ending at the sample"),
+    "stroke_mm_min": ("mm", "least stroke of coupling N over the interval ending at the sample"),
+    "stroke_mm_max": ("mm", "largest stroke of coupling N over the interval ending at the sample"),
+    "position_stroke_mm": ("mm", "stroke of chosen coupling N, extension > 0"),
+    "position_force_kn": ("kN", "force in chosen coupling N, tension > 0"),
+    "position_gear_deflection_mm": (
+        "mm",
+        "deflection of one gear of chosen coupling N: the stroke beyond the slack over the "
+        "gears in series, draft > 0",
+    ),
 }
 # Decimals of each quantity in a CSV: 0.1 µm of stroke, 1 N of force, 0.1 mm/s of speed,
 # 1e-5 of cylinder pressure; finer than any plot or comparison needs, and far coarser than
@@ -63,6 +74,13 @@ CSV_DECIMALS = {
     "notch": 5,
     "tractive_force_kn": 3,
     "lead_position_m": 4,
+    "force_kn_min": 3,
+    "force_kn_max": 3,
+    "stroke_mm_min": 4,
+    "stroke_mm_max": 4,
+    "position_stroke_mm": 4,
+    "position_force_kn": 3,
+    "position_gear_deflection_mm": 4,
 }
 # A sample that is not on the output grid (the final state of a run that ends between two
 # samples) is written to the microsecond.
@@ -137,6 +155,22 @@ def output_interval_s(run: Run) -> float:
     return float(value if value is not None else Scenario.model_fields["output_interval_s"].default)
 
 
+def position_interval_s(run: Run) -> float:
+    """The consist's scenario.outputs.position_interval_s [s], its default where absent."""
+    outputs = (run.consist.get("scenario") or {}).get("outputs") or {}
+    value = outputs.get("position_interval_s")
+    return float(
+        value if value is not None else Outputs.model_fields["position_interval_s"].default
+    )
+
+
+def _sampling_interval_s(run: Run, selection: dict[str, Any]) -> float:
+    """The interval of a selection's times: the positions' own, or output_interval_s."""
+    if any(q in selection for q in POSITION_QUANTITIES):
+        return position_interval_s(run)
+    return output_interval_s(run)
+
+
 def _iso(moment: Any) -> str | None:
     return moment.isoformat().replace("+00:00", "Z") if moment is not None else None
 
@@ -174,7 +208,7 @@ def run_metadata(run: Run) -> ExportMetadata:
 def _column_suffix(name: str) -> str:
     if name == "t_s" or name in TRAIN_QUANTITIES:
         return ""
-    if name in COUPLING_QUANTITIES:
+    if name in COUPLING_QUANTITIES + OUTPUT_QUANTITIES:
         return "_cN"
     return "_lN" if name in LOCOMOTIVE_QUANTITIES else "_vN"
 
@@ -256,12 +290,12 @@ def iter_series_csv(
     chunks. Reads back with ``pandas.read_csv(path, comment="#")``."""
     meta = run_metadata(run)
     names, table, quantity_of = _table(selection)
-    table[:, 0], time_decimals = rounded_times(table[:, 0], meta.output_interval_s)
+    table[:, 0], time_decimals = rounded_times(table[:, 0], _sampling_interval_s(run, selection))
     for column in range(1, table.shape[1]):
         # + 0.0 turns the -0.0 of a rounded tiny negative into 0.0
         table[:, column] = np.round(table[:, column], CSV_DECIMALS[quantity_of[column]]) + 0.0
     precision = ", ".join(
-        [f"t_s {time_decimals} decimals (the output interval)"]
+        [f"t_s {time_decimals} decimals (the sampling interval)"]
         + [f"{q} {CSV_DECIMALS[q]}" for q in TABLE_QUANTITIES if q in selection]
     )
     lines = {

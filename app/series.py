@@ -12,7 +12,9 @@ import numpy as np
 
 from app.storage import (
     COUPLING_QUANTITIES,
+    ENVELOPE_QUANTITIES,
     LOCOMOTIVE_QUANTITIES,
+    POSITION_QUANTITIES,
     TRAIN_QUANTITIES,
     VEHICLE_QUANTITIES,
 )
@@ -23,6 +25,18 @@ TRIP_QUANTITIES = LOCOMOTIVE_QUANTITIES + TRAIN_QUANTITIES
 """A trip's series, given only when named in ``quantities``: ``notch`` and
 ``tractive_force_kn`` one row per locomotive (all of them, in the order of the result's
 ``locomotives``), ``lead_position_m`` one value per sample like ``t_s``."""
+OUTPUT_QUANTITIES = ENVELOPE_QUANTITIES + POSITION_QUANTITIES
+"""A long trip's (scenario.outputs), given only when named: ``force_kn_min``,
+``force_kn_max``, ``stroke_mm_min``, ``stroke_mm_max`` per coupling like ``force_kn`` (the
+least and largest value over the interval that ends at each sample); the ``position_``
+ones per chosen coupling over the positions' own times. Those are asked for without the
+others: the answer's ``t_s`` is then their times and ``couplings`` the chosen couplings
+(``couplings`` picks among them)."""
+_NOT_STORED = {
+    **dict.fromkeys(TRIP_QUANTITIES, "computed before trips had it"),
+    **dict.fromkeys(ENVELOPE_QUANTITIES, "run with scenario.outputs.envelope true for it"),
+    **dict.fromkeys(POSITION_QUANTITIES, "name couplings in scenario.outputs.positions for it"),
+}
 
 
 class SelectionError(ValueError):
@@ -146,27 +160,15 @@ def select(
     (e.g. past the end of the run) gives an empty selection, not an error: a plot panned
     beyond the run simply has nothing to draw. from_s > to_s is an error naming ``to_s``.
     """
+    wanted = _wanted(series, quantities)
+    if any(q in POSITION_QUANTITIES for q in wanted):
+        return _select_positions(
+            series, wanted, couplings=couplings, max_points=max_points, from_s=from_s, to_s=to_s
+        )
     t_all = series["t_s"]
     window = _window(t_all, from_s=from_s, to_s=to_s)
-    t_s = t_all[window]
     n_couplings = series["stroke_mm"].shape[0] if "stroke_mm" in series else 0
     n_vehicles = series["speed_kmh"].shape[0] if "speed_kmh" in series else 0
-    if quantities is None or quantities.strip() == "":
-        wanted = [q for q in QUANTITIES if q in series]
-    else:
-        wanted = list(dict.fromkeys(q.strip() for q in quantities.split(",") if q.strip()))
-        known = QUANTITIES + TRIP_QUANTITIES
-        unknown = [q for q in wanted if q not in known]
-        if unknown:
-            raise SelectionError(
-                "quantities", f"quantities: unknown {unknown[0]!r} (known: {', '.join(known)})"
-            )
-        missing = [q for q in wanted if q in TRIP_QUANTITIES and q not in series]
-        if missing:
-            raise SelectionError(
-                "quantities",
-                f"quantities: this run has no stored {missing[0]!r} (computed before trips had it)",
-            )
     coupling_numbers = _parse_numbers(
         couplings, param="couplings", count=n_couplings, what="coupling"
     )
@@ -178,9 +180,79 @@ def select(
         if quantity in TRIP_QUANTITIES:
             selected[quantity] = data[:, window]
             continue
-        numbers = coupling_numbers if quantity in COUPLING_QUANTITIES else vehicle_numbers
+        by_coupling = quantity in COUPLING_QUANTITIES + ENVELOPE_QUANTITIES
+        numbers = coupling_numbers if by_coupling else vehicle_numbers
         rows = data[[n - 1 for n in numbers]] if numbers else data[:0]
         selected[quantity] = rows[:, window]
+    out = _downsampled(t_all[window], selected, max_points)
+    out.update(couplings=coupling_numbers, vehicles=vehicle_numbers)
+    return out
+
+
+def _wanted(series: dict[str, np.ndarray], quantities: str | None) -> list[str]:
+    """The quantities named (all of QUANTITIES the run has, when none), checked."""
+    if quantities is None or quantities.strip() == "":
+        return [q for q in QUANTITIES if q in series]
+    wanted = list(dict.fromkeys(q.strip() for q in quantities.split(",") if q.strip()))
+    known = QUANTITIES + TRIP_QUANTITIES + OUTPUT_QUANTITIES
+    unknown = [q for q in wanted if q not in known]
+    if unknown:
+        raise SelectionError(
+            "quantities", f"quantities: unknown {unknown[0]!r} (known: {', '.join(known)})"
+        )
+    missing = [q for q in wanted if q in _NOT_STORED and q not in series]
+    if missing:
+        raise SelectionError(
+            "quantities",
+            f"quantities: this run has no stored {missing[0]!r} ({_NOT_STORED[missing[0]]})",
+        )
+    positions = [q for q in wanted if q in POSITION_QUANTITIES]
+    others = [q for q in wanted if q not in POSITION_QUANTITIES]
+    if positions and others:
+        raise SelectionError(
+            "quantities",
+            f"quantities: {positions[0]!r} is sampled at the positions' own interval and "
+            f"{others[0]!r} every output_interval_s: ask for them in separate requests",
+        )
+    return wanted
+
+
+def _select_positions(
+    series: dict[str, np.ndarray],
+    wanted: list[str],
+    *,
+    couplings: str | None,
+    max_points: int | None,
+    from_s: float | None,
+    to_s: float | None,
+) -> dict[str, object]:
+    """The chosen couplings' series (``position_``) over their own times."""
+    t_all = series["position_t_s"]
+    window = _window(t_all, from_s=from_s, to_s=to_s)
+    chosen = [int(c) for c in series["position_coupling"]]
+    if couplings is None or couplings.strip() == "":
+        numbers = chosen
+    else:
+        n_couplings = series["stroke_mm"].shape[0]
+        numbers = _parse_numbers(couplings, param="couplings", count=n_couplings, what="coupling")
+        absent = [n for n in numbers if n not in chosen]
+        if absent:
+            listed = ", ".join(str(c) for c in chosen)
+            raise SelectionError(
+                "couplings",
+                f"couplings: {absent[0]} is not one of this run's positions ({listed})",
+            )
+    rows = [chosen.index(n) for n in numbers]
+    selected = {q: np.asarray(series[q]).reshape(-1, len(t_all))[rows][:, window] for q in wanted}
+    out = _downsampled(t_all[window], selected, max_points)
+    out.update(couplings=numbers, vehicles=[])
+    return out
+
+
+def _downsampled(
+    t_s: np.ndarray, selected: dict[str, np.ndarray], max_points: int | None
+) -> dict[str, object]:
+    """``t_s`` and the selected rows at the samples that keep every row's peaks."""
     samples = len(t_s)
     if max_points and samples > max_points:
         stacked = (
@@ -195,12 +267,7 @@ def select(
     for quantity, rows in selected.items():
         # a train quantity is one value per sample, as t_s
         out[quantity] = rows[0, indices] if quantity in TRAIN_QUANTITIES else rows[:, indices]
-    out.update(
-        couplings=coupling_numbers,
-        vehicles=vehicle_numbers,
-        samples=samples,
-        downsampled=len(indices) < samples,
-    )
+    out.update(samples=samples, downsampled=len(indices) < samples)
     return out
 
 
@@ -225,14 +292,15 @@ def to_json(selection: dict[str, object]) -> dict[str, object]:
     }
 
 
-TABLE_QUANTITIES = QUANTITIES + TRIP_QUANTITIES
+TABLE_QUANTITIES = QUANTITIES + TRIP_QUANTITIES + OUTPUT_QUANTITIES
 """The quantities of a table (CSV, Parquet) in their column order."""
 
 
 def csv_columns(selection: dict[str, object]) -> list[str]:
     """``t_s, stroke_mm_c1, ..., force_kn_c10, speed_kmh_v1, ..., notch_l1, ...,
-    lead_position_m``: couplings by number (c), vehicles by number (v), locomotives by
-    their place among the locomotives from the front (l: the result's ``locomotives``)."""
+    lead_position_m, force_kn_min_c1, ...``: couplings by number (c, also the envelope's
+    and the positions'), vehicles by number (v), locomotives by their place among the
+    locomotives from the front (l: the result's ``locomotives``)."""
     header = ["t_s"]
     for quantity in TABLE_QUANTITIES:
         if quantity not in selection:
@@ -240,7 +308,7 @@ def csv_columns(selection: dict[str, object]) -> list[str]:
         if quantity in TRAIN_QUANTITIES:
             header.append(quantity)
             continue
-        if quantity in COUPLING_QUANTITIES:
+        if quantity in COUPLING_QUANTITIES + OUTPUT_QUANTITIES:
             suffix, numbers = "c", selection["couplings"]
         elif quantity in VEHICLE_QUANTITIES:
             suffix, numbers = "v", selection["vehicles"]

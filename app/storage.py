@@ -26,7 +26,15 @@ import numpy as np
 
 import engine
 from engine.jit_cache import source_digest
-from engine.result import COUPLING_SERIES, LOCOMOTIVE_SERIES, TRAIN_SERIES, VEHICLE_SERIES
+from engine.result import (
+    COUPLING_SERIES,
+    ENVELOPE_SERIES,
+    LOCOMOTIVE_SERIES,
+    POSITION_AXES,
+    POSITION_SERIES,
+    TRAIN_SERIES,
+    VEHICLE_SERIES,
+)
 
 SERIES_FORMAT = "npz-v1"
 # the series' layout is the engine's (engine.result); storage keeps it under these names
@@ -35,6 +43,11 @@ VEHICLE_QUANTITIES = VEHICLE_SERIES
 # a trip's: one row per locomotive (the result's ``locomotives``), one value per sample
 LOCOMOTIVE_QUANTITIES = LOCOMOTIVE_SERIES
 TRAIN_QUANTITIES = TRAIN_SERIES
+# a long trip's (scenario.outputs): per coupling over the samples of t_s; and per chosen
+# coupling over their own times, stored with ``position_t_s`` and ``position_coupling``
+ENVELOPE_QUANTITIES = ENVELOPE_SERIES
+POSITION_QUANTITIES = POSITION_SERIES
+POSITION_ARRAYS = POSITION_AXES
 
 
 @functools.cache

@@ -201,6 +201,16 @@ class Driver:
 
 
 @dataclass(frozen=True)
+class Outputs:
+    """The envelope and the chosen positions of a long trip (schema.Outputs)."""
+
+    envelope: bool = False
+    positions: tuple[int, ...] = ()
+    """Couplings, 1-based."""
+    position_interval_s: float = 0.01
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Initial state, end, and the route (track positions in m; the lead's front is at
     `track_start_m` at t = 0)."""
@@ -219,6 +229,7 @@ class Scenario:
     air_brake: bool = True
     """False: the brake valve never opens (a trip without air brake)."""
     driver: Driver | None = None
+    outputs: Outputs = Outputs()
 
 
 @dataclass(frozen=True)
@@ -411,6 +422,9 @@ def from_model(model: ConsistModel) -> Consist:
             curve_resistance_n_m_per_kg=sc.track.curve_resistance_n_m_per_t / 1000.0,
             air_brake=sc.air_brake,
             driver=_driver(sc.driver),
+            outputs=Outputs(
+                sc.outputs.envelope, tuple(sc.outputs.positions), sc.outputs.position_interval_s
+            ),
         ),
         solver=SolverOptions(model.solver.method, model.solver.rtol),
         limits=Limits(

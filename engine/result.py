@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from engine.brakes import BrakeTables, G, brake_tables, cylinder_fractions
 from engine.consist import Consist, vehicle_label
-from engine.devices import coupling_energy, coupling_forces
+from engine.devices import HALF_SLACK, N_SERIES, coupling_energy, coupling_forces
 from engine.motion import (
     BRAKE_REGULARISATION_M_S,
     V_CHANNEL,
@@ -25,12 +26,18 @@ from engine.motion import (
 from engine.plausibility import plausibility
 from engine.route import elevation
 from engine.steps import (
+    E_FORCE_MAX,
+    E_FORCE_MIN,
+    E_STROKE_MAX,
+    E_STROKE_MIN,
     P_COMPRESSION,
     P_COMPRESSION_T,
     P_MAX_STROKE,
     P_MIN_STROKE,
     P_TENSION,
     P_TENSION_T,
+    PS_FORCE,
+    PS_STROKE,
     S_LEAD_STOP_T,
     S_LEAD_STOP_X,
     S_MAX_DECEL,
@@ -59,18 +66,59 @@ COUPLING_SERIES = ("stroke_mm", "force_kn")
 VEHICLE_SERIES = ("speed_kmh", "brake_force_kn", "cylinder_fraction")
 LOCOMOTIVE_SERIES = ("notch", "tractive_force_kn")
 TRAIN_SERIES = ("lead_position_m",)
+# With scenario.outputs.envelope: one row per coupling of each, over the samples of t_s:
+# the least and largest value over the interval (t_{k-1}, t_k] that ends at sample k
+ENVELOPE_SERIES = ("force_kn_min", "force_kn_max", "stroke_mm_min", "stroke_mm_max")
+# With scenario.outputs.positions: the chosen couplings (1-based) in ``position_coupling``,
+# their own times ``position_t_s`` (every position_interval_s), and one row per chosen
+# coupling of each of these. The gear deflection is the travel of one gear: the stroke
+# beyond the slack (slack/2 either side of zero) shared by the gears in series, signed as
+# the stroke (draft > 0); for a spring_friction connection that of its buffer or draw gear.
+POSITION_SERIES = ("position_stroke_mm", "position_force_kn", "position_gear_deflection_mm")
+POSITION_AXES = ("position_t_s", "position_coupling")
 
 
-def series_values(n_vehicles: int, samples: int, n_locomotives: int = 0) -> int:
+def series_values(
+    n_vehicles: int,
+    samples: int,
+    n_locomotives: int = 0,
+    *,
+    envelope: bool = False,
+    n_positions: int = 0,
+    position_samples: int = 0,
+) -> int:
     """How many numbers the series of a train of `n_vehicles`, `n_locomotives` of them
-    with traction, holds over `samples` times."""
+    with traction, holds over `samples` times; with the envelope, and `n_positions` chosen
+    couplings over `position_samples` times of their own."""
+    n_couplings = max(n_vehicles - 1, 0)
     per_sample = (
-        len(COUPLING_SERIES) * max(n_vehicles - 1, 0)
+        len(COUPLING_SERIES) * n_couplings
         + len(VEHICLE_SERIES) * n_vehicles
         + len(LOCOMOTIVE_SERIES) * n_locomotives
         + len(TRAIN_SERIES)
+        + (len(ENVELOPE_SERIES) * n_couplings if envelope else 0)
     )
-    return samples * per_sample
+    positions = 0
+    if n_positions:
+        positions = n_positions + position_samples * (1 + len(POSITION_SERIES) * n_positions)
+    return samples * per_sample + positions
+
+
+def consist_series_values(consist: Consist) -> int:
+    """`series_values` of a run of `consist` to its end (t_end_s) with its outputs."""
+    scenario = consist.scenario
+    outputs = scenario.outputs
+    samples = math.floor(consist.t_end_s / scenario.output_interval_s) + 1
+    position_samples = math.floor(consist.t_end_s / outputs.position_interval_s) + 1
+    locomotives = sum(1 for vehicle in consist.vehicles if vehicle.traction is not None)
+    return series_values(
+        consist.n_vehicles,
+        samples,
+        locomotives,
+        envelope=outputs.envelope,
+        n_positions=len(outputs.positions),
+        position_samples=position_samples,
+    )
 
 
 @dataclass
@@ -151,6 +199,45 @@ def _locomotive_series(train: Train, times: np.ndarray, speed: np.ndarray) -> di
     return {"notch": notch, "tractive_force_kn": force * 1e-3}
 
 
+def _position_series(
+    consist: Consist,
+    train: Train,
+    position_samples: np.ndarray,
+    final_state: np.ndarray,
+    t_end: float,
+) -> dict[str, np.ndarray]:
+    """The chosen couplings' series (POSITION_SERIES) from their samples every
+    position_interval_s, plus the final state if it falls between two of them."""
+    nc = train.n - 1
+    dt = consist.scenario.outputs.position_interval_s
+    chosen = np.array([c - 1 for c in consist.scenario.outputs.positions], dtype=np.int64)
+    times = np.arange(position_samples.shape[0]) * dt
+    stroke = position_samples[:, PS_STROKE].T
+    force = position_samples[:, PS_FORCE].T
+    if t_end - times[-1] > 1e-9 * max(dt, 1.0):
+        times = np.append(times, t_end)
+        y = final_state[chosen]
+        w = final_state[nc + chosen]
+        last = coupling_forces(y[:, None], w[:, None], train.couplings[chosen])[:, 0]
+        for p, i in enumerate(chosen):
+            zi = train.gear_index(int(i))
+            if zi >= 0:
+                last[p] = final_state[zi]
+        stroke = np.hstack([stroke, y[:, None]])
+        force = np.hstack([force, last[:, None]])
+    table = train.couplings[chosen]
+    half_slack = table[:, HALF_SLACK][:, None]
+    in_series = np.maximum(table[:, N_SERIES], 1.0)[:, None]
+    travel = np.maximum(np.abs(stroke) - half_slack, 0.0) / in_series
+    return {
+        "position_t_s": times,
+        "position_coupling": chosen + 1.0,
+        "position_stroke_mm": stroke * 1e3,
+        "position_force_kn": force * 1e-3,
+        "position_gear_deflection_mm": np.sign(stroke) * travel * 1e3,
+    }
+
+
 def locomotive_entries(consist: Consist) -> list[dict[str, Any]]:
     """The result's ``locomotives``: the vehicles with traction, front to rear (the rows of
     the locomotive series), with number, name and whether remote."""
@@ -221,8 +308,11 @@ def build_result(
     stats: np.ndarray,
     solver: dict[str, Any],
     ended_by: str,
+    envelope: np.ndarray | None = None,
+    position_samples: np.ndarray | None = None,
 ) -> Result:
-    """Assemble the Result from the solver's bookkeeping (the arrays of `engine.steps.Run`)."""
+    """Assemble the Result from the solver's bookkeeping (the arrays of `engine.steps.Run`;
+    `envelope` and `position_samples` as `Run.outputs` gives them, None: not kept)."""
     n = train.n
     nc = n - 1
     m = train.mass_kg
@@ -273,6 +363,15 @@ def build_result(
         **{key: by_locomotive[key] for key in LOCOMOTIVE_SERIES},
         **{key: by_train[key] for key in TRAIN_SERIES},
     }
+
+    if envelope is not None and envelope.shape[0] > 0:
+        rows = envelope[: times.size]
+        series["force_kn_min"] = rows[:, E_FORCE_MIN].T * 1e-3
+        series["force_kn_max"] = rows[:, E_FORCE_MAX].T * 1e-3
+        series["stroke_mm_min"] = rows[:, E_STROKE_MIN].T * 1e3
+        series["stroke_mm_max"] = rows[:, E_STROKE_MAX].T * 1e3
+    if position_samples is not None and position_samples.shape[0] > 0:
+        series.update(_position_series(consist, train, position_samples, final_state, t_end))
 
     # ----- energy balance (MODEL.md §5)
     Yf = final_state

@@ -19,6 +19,7 @@ from numba import njit
 from engine.motion import JAC_ROWS, evaluate, solve_linear
 from engine.steps import (
     C_EVALS,
+    C_POSITION_SAMPLES,
     C_REJECTED,
     C_SAMPLES,
     C_STEPS,
@@ -105,6 +106,10 @@ def rodas_advance(
     peaks,
     stats,
     end_at_standstill,
+    envelope,
+    positions,
+    position_dt,
+    position_samples,
     alpha_c,
     g_c,
     a_c,
@@ -174,6 +179,10 @@ def rodas_advance(
         if t >= t_stop - tiny:
             status = STATUS_DONE
         elif samples.shape[0] - counters[C_SAMPLES] < h / dt + 3:
+            status = STATUS_BUFFER  # (the envelope has the samples' rows)
+        elif position_samples.shape[0] > 0 and (
+            position_samples.shape[0] - counters[C_POSITION_SAMPLES] < h / position_dt + 3
+        ):
             status = STATUS_BUFFER
         elif attempts >= max_attempts or (attempts > 0 and t >= t_report):
             status = STATUS_BUDGET
@@ -295,6 +304,10 @@ def rodas_advance(
                 peaks,
                 stats,
                 end_at_standstill,
+                envelope,
+                positions,
+                position_dt,
+                position_samples,
             )
             if theta < 1.0:
                 for j in range(N):
@@ -385,6 +398,10 @@ def integrate_compiled(run: Run, progress: Progress | None) -> str:
             run.peaks,
             run.stats,
             run.end_at_standstill,
+            run.envelope,
+            run.positions,
+            run.position_dt,
+            run.position_samples,
             _ALPHA,
             _G,
             _A,

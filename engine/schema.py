@@ -955,6 +955,46 @@ class Driver(_Model):
         return len(self.notches) + int(cycles) * block
 
 
+MAX_POSITIONS = 64
+"""Couplings sampled at their own interval, at most (the benchmark reports 5 to 20)."""
+_COUPLING_NUMBER = Annotated[Integer, Field(ge=1)]
+
+
+class Outputs(_Model):
+    """What a long trip keeps beside the series (docs/engine.md, "Outputs for long trips").
+    The defaults keep only the series sampled every output_interval_s."""
+
+    envelope: bool = Field(
+        False,
+        description="true: the series also carry, per output interval, every coupling's least "
+        "and largest force and stroke over all the points the peaks are taken at "
+        "(force_kn_min, force_kn_max, stroke_mm_min, stroke_mm_max): a coarse interval keeps "
+        "the peaks between its samples",
+    )
+    positions: list[_COUPLING_NUMBER] = Field(
+        default_factory=list,
+        max_length=MAX_POSITIONS,
+        description="couplings (1-based, each once) whose force, stroke and gear deflection "
+        "are also sampled every position_interval_s",
+    )
+    position_interval_s: float = quantity(
+        0.01,
+        ge=1e-4,
+        le=60,
+        unit="s",
+        description="sampling interval of the positions' series (the benchmark's 0.01 s)",
+    )
+
+    @model_validator(mode="after")
+    def _rules(self) -> Outputs:
+        seen: set[int] = set()
+        for k, number in enumerate(self.positions):
+            if number in seen:
+                raise _rule(f"coupling {number} is listed twice", "positions", k)
+            seen.add(number)
+        return self
+
+
 class Scenario(_Model):
     """Initial state and end of the run (MODEL.md §5)."""
 
@@ -995,6 +1035,11 @@ class Scenario(_Model):
     track: Track = Field(default_factory=Track, description="absent: level straight track")
     driver: Driver = Field(None, description="absent: no driver: every locomotive idles at notch 0")
 
+    outputs: Outputs = Field(
+        default_factory=Outputs,
+        description="absent: the series only; an envelope and chosen positions for long trips",
+    )
+
     @model_validator(mode="after")
     def _rules(self) -> Scenario:
         if self.end == "duration" and self.duration_s is None:
@@ -1018,6 +1063,13 @@ class Scenario(_Model):
             raise _rule(
                 f"too fine: {samples:.0f} samples over max_duration_s (at most {MAX_SAMPLES:,})",
                 "output_interval_s",
+            )
+        samples = self.max_duration_s / self.outputs.position_interval_s
+        if self.outputs.positions and samples > MAX_SAMPLES:
+            raise _rule(
+                f"too fine: {samples:.0f} samples over max_duration_s (at most {MAX_SAMPLES:,})",
+                "outputs",
+                "position_interval_s",
             )
         return self
 
@@ -1198,6 +1250,18 @@ def _train_rules(data: dict[str, Any]):
             ("brake_system", "valve_vehicle"),
             f"must be a vehicle number from 1 to {n}, got {valve}",
         )
+    # scenario outputs: positions are couplings of the train
+    scenario = data.get("scenario")
+    outputs = scenario.get("outputs") if isinstance(scenario, dict) else None
+    positions = outputs.get("positions") if isinstance(outputs, dict) else None
+    for k, raw in enumerate(positions if isinstance(positions, list) else []):
+        number = _whole(raw)
+        if number is not None and number > n - 1 and n:
+            yield _error_at(
+                ("scenario", "outputs", "positions", k),
+                f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {number}",
+            )
+
     names = _curve_names(system)
     if names is None:
         return

@@ -18,7 +18,6 @@ from engine.motion import JAC_ROWS, evaluate, jacobian_matrix
 from engine.steps import (
     C_EVALS,
     C_REJECTED,
-    C_SAMPLES,
     H_FIRST_S,
     H_MAX_S,
     Progress,
@@ -91,7 +90,7 @@ def integrate_scipy(run: Run, method: str, progress: Progress | None) -> str:
         t0, t1 = solver.t_old, solver.t
         Y1 = solver.y.copy()
         f1 = fun(t1, Y1)
-        while run.samples.shape[0] - run.counters[C_SAMPLES] < (t1 - t0) / run.dt + 3:
+        while run.buffers_short(t1 - t0):
             run.grow_samples()
         theta = accept_step(
             t0,
@@ -108,6 +107,10 @@ def integrate_scipy(run: Run, method: str, progress: Progress | None) -> str:
             run.peaks,
             run.stats,
             run.end_at_standstill,
+            run.envelope,
+            run.positions,
+            run.position_dt,
+            run.position_samples,
         )
         if theta < 1.0:
             run.Y = hermite(theta, t1 - t0, Y0, f0, Y1, f1)

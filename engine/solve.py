@@ -112,6 +112,7 @@ def simulate(
             "wall_s": wall,
         },
         ended_by=ending,
+        **run.outputs(),
     )
     _report(progress, 1.0)
     return result

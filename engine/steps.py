@@ -9,6 +9,7 @@ them by name.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -44,8 +45,16 @@ class SimulationError(RuntimeError):
 # largest deceleration of any vehicle [m/s^2], its time [s] and the vehicle (0-based)
 S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T, S_MAX_DECEL_VEHICLE = range(5)
 # counters slots: samples written, accepted steps, rejected steps, evaluations of the
-# right-hand side (reported as ``nfev``)
-C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS = range(4)
+# right-hand side (reported as ``nfev``), samples of the chosen positions written
+C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS, C_POSITION_SAMPLES = range(5)
+# envelope slots (axis 1 of Run.envelope, one row per sample, one column per coupling): the
+# least and largest force [N] and stroke [m] over the sample's interval (t_{k-1}, t_k]
+E_FORCE_MIN, E_FORCE_MAX, E_STROKE_MIN, E_STROKE_MAX = range(4)
+ENVELOPE_SLOTS = 4
+# position slots (axis 1 of Run.position_samples, one column per chosen coupling): stroke
+# [m] and force [N] every position_interval_s
+PS_STROKE, PS_FORCE = range(2)
+POSITION_SLOTS = 2
 # peaks columns, one row per coupling: largest tension [N] and its time [s] (-1: none yet),
 # largest compression [N] (a magnitude) and its time [s], smallest and largest stroke [m],
 # the first time the buffers or the draw gear went past their stroke limit [s] (-1: never)
@@ -93,6 +102,31 @@ def _max_speed(theta, h, Y0, f0, Y1, f1, n):
 
 
 @njit(cache=True)
+def _stroke_and_force(theta, h, Y0, f0, Y1, f1, couplings, i, nc):
+    """Coupling i's stroke [m] and force [N] at theta of the step."""
+    y = hermite(theta, h, Y0[i], f0[i], Y1[i], f1[i])
+    slot = couplings[i, GEAR_SLOT]
+    if slot >= 0.0:  # a gear_table connection: its force is a state
+        zi = 3 * nc + 2 + QUADRATURES + int(slot)
+        return y, hermite(theta, h, Y0[zi], f0[zi], Y1[zi], f1[zi])
+    w = hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
+    return y, coupling_force(y, w, couplings[i])[0]
+
+
+@njit(cache=True)
+def _book_envelope(envelope, k, i, y, force):
+    """Widen the interval k of coupling i's envelope to hold (stroke y [m], force [N])."""
+    if force < envelope[k, E_FORCE_MIN, i]:
+        envelope[k, E_FORCE_MIN, i] = force
+    if force > envelope[k, E_FORCE_MAX, i]:
+        envelope[k, E_FORCE_MAX, i] = force
+    if y < envelope[k, E_STROKE_MIN, i]:
+        envelope[k, E_STROKE_MIN, i] = y
+    if y > envelope[k, E_STROKE_MAX, i]:
+        envelope[k, E_STROKE_MAX, i] = y
+
+
+@njit(cache=True)
 def sampled_index(j, nc):
     """The index in Y of column j of the samples: the strokes, stroke rates, lead speed and
     position (the first 2nc+2 of Y), then the gear forces (the last ng of Y)."""
@@ -120,9 +154,19 @@ def accept_step(
     peaks,
     stats,
     end_at_standstill,
+    envelope,
+    positions,
+    position_dt,
+    position_samples,
 ):
     """Book one accepted step; returns the fraction of it that the run keeps (1.0, or
-    less when every vehicle came to a standstill inside it)."""
+    less when every vehicle came to a standstill inside it).
+
+    With an envelope (rows: the samples; none: zero rows), every point at which the peaks
+    are taken and every sample widens the interval (t_{k-1}, t_k] of sample k that holds
+    it. The couplings `positions` (0-based) are sampled every `position_dt` [s] into
+    `position_samples` (zero rows: none).
+    """
     nc = n - 1
     theta_end = 1.0
     if end_at_standstill and _max_speed(1.0, h, Y0, f0, Y1, f1, n) < STANDSTILL_M_S:
@@ -137,19 +181,15 @@ def accept_step(
         theta_end = hi
 
     # peaks at four points of the step (the start was the end of the previous step)
-    gear_base = 3 * nc + 2 + QUADRATURES
+    has_envelope = envelope.shape[0] > 0
     for q in range(1, 5):
         theta = theta_end * q / 4.0
         tq = t0 + theta * h
+        kq = int(math.ceil(tq / dt - 1e-9)) if has_envelope else 0
         for i in range(nc):
-            y = hermite(theta, h, Y0[i], f0[i], Y1[i], f1[i])
-            slot = couplings[i, GEAR_SLOT]
-            if slot >= 0.0:  # a gear_table connection: its force is a state
-                zi = gear_base + int(slot)
-                force = hermite(theta, h, Y0[zi], f0[zi], Y1[zi], f1[zi])
-            else:
-                w = hermite(theta, h, Y0[nc + i], f0[nc + i], Y1[nc + i], f1[nc + i])
-                force = coupling_force(y, w, couplings[i])[0]
+            y, force = _stroke_and_force(theta, h, Y0, f0, Y1, f1, couplings, i, nc)
+            if has_envelope:
+                _book_envelope(envelope, kq, i, y, force)
             if force > peaks[i, P_TENSION]:
                 peaks[i, P_TENSION] = force
                 peaks[i, P_TENSION_T] = tq
@@ -209,8 +249,28 @@ def accept_step(
         for j in range(width):
             src = sampled_index(j, nc)
             samples[k, j] = hermite(theta, h, Y0[src], f0[src], Y1[src], f1[src])
+        if has_envelope:
+            # the sample itself, so that min <= sample <= max holds exactly
+            for i in range(nc):
+                y, force = _stroke_and_force(theta, h, Y0, f0, Y1, f1, couplings, i, nc)
+                _book_envelope(envelope, k, i, y, force)
         k += 1
     counters[C_SAMPLES] = k
+
+    # the chosen positions every position_dt
+    k = counters[C_POSITION_SAMPLES]
+    while k < position_samples.shape[0]:
+        ts = k * position_dt
+        if ts > t_keep + 1e-9 * position_dt:
+            break
+        theta = (ts - t0) / h
+        theta = min(max(theta, 0.0), theta_end)
+        for p in range(positions.shape[0]):
+            y, force = _stroke_and_force(theta, h, Y0, f0, Y1, f1, couplings, positions[p], nc)
+            position_samples[k, PS_STROKE, p] = y
+            position_samples[k, PS_FORCE, p] = force
+        k += 1
+    counters[C_POSITION_SAMPLES] = k
     counters[C_STEPS] += 1
     return theta_end
 
@@ -254,8 +314,16 @@ class Run:
         # without series, sample only the start and the end
         self.dt = consist.scenario.output_interval_s if series else 2.0 * self.t_end
         self.end_at_standstill = consist.scenario.end == "standstill"
-        self.samples = np.zeros((self._initial_capacity(), 2 * nc + 2 + train.n_gears))
-        self.counters = np.zeros(4, dtype=np.int64)
+        capacity = self._initial_capacity()
+        self.samples = np.zeros((capacity, 2 * nc + 2 + train.n_gears))
+        outputs = consist.scenario.outputs
+        self.envelope = self._empty_envelope(capacity if series and outputs.envelope else 0)
+        chosen = outputs.positions if series else ()
+        self.positions = np.array([c - 1 for c in chosen], dtype=np.int64)
+        self.position_dt = outputs.position_interval_s
+        rows = self._initial_capacity(self.position_dt) if chosen else 0
+        self.position_samples = np.zeros((rows, POSITION_SLOTS, len(chosen)))
+        self.counters = np.zeros(5, dtype=np.int64)
         self.peaks = np.zeros((nc, PEAK_COLUMNS))
         self.peaks[:, P_TENSION_T] = -1.0
         self.peaks[:, P_COMPRESSION_T] = -1.0
@@ -264,11 +332,26 @@ class Run:
         self.breaks = train.breakpoints(self.t_end)
         self.t = 0.0
 
-    def _initial_capacity(self) -> int:
+    def _initial_capacity(self, dt: float | None = None) -> int:
         horizon = self.t_end
         if self.end_at_standstill:
             horizon = min(horizon, 1.5 * self.estimated_stop_s() + 5.0)
-        return int(horizon / self.dt) + 3
+        return int(horizon / (dt or self.dt)) + 3
+
+    def _empty_envelope(self, rows: int) -> np.ndarray:
+        """Envelope rows that any value widens: min slots +inf, max slots -inf."""
+        envelope = np.empty((rows, ENVELOPE_SLOTS, self.train.n - 1))
+        envelope[:, [E_FORCE_MIN, E_STROKE_MIN]] = np.inf
+        envelope[:, [E_FORCE_MAX, E_STROKE_MAX]] = -np.inf
+        return envelope
+
+    def buffers_short(self, h: float) -> bool:
+        """Whether the next step of up to h [s] might write past the samples' rows (the
+        margin of 3 also holds the envelope's last interval)."""
+        if self.samples.shape[0] - self.counters[C_SAMPLES] < h / self.dt + 3:
+            return True
+        free = self.position_samples.shape[0] - self.counters[C_POSITION_SAMPLES]
+        return self.position_samples.shape[0] > 0 and free < h / self.position_dt + 3
 
     def estimated_stop_s(self) -> float:
         """Rough stopping time for progress reports [s]: full brakes after the fill time."""
@@ -281,19 +364,59 @@ class Run:
         return min(self.t_end, 0.5 * fill + v0 * float(self.train.mass_kg.sum()) / total)
 
     def grow_samples(self) -> None:
+        """Double the rows of the samples, the envelope and the positions' samples."""
         bigger = np.zeros((2 * self.samples.shape[0], self.samples.shape[1]))
         bigger[: self.samples.shape[0]] = self.samples
         self.samples = bigger
+        if self.envelope.shape[0] > 0:
+            envelope = self._empty_envelope(self.samples.shape[0])
+            envelope[: self.envelope.shape[0]] = self.envelope
+            self.envelope = envelope
+        if self.position_samples.shape[0] > 0:
+            rows, slots, chosen = self.position_samples.shape
+            positions = np.zeros((2 * rows, slots, chosen))
+            positions[:rows] = self.position_samples
+            self.position_samples = positions
 
     def start(self) -> bool:
         """Book t = 0; True if the train already stands."""
-        self.samples[0] = sampled_state(self.Y, self.train.n - 1)
+        nc = self.train.n - 1
+        self.samples[0] = sampled_state(self.Y, nc)
         self.counters[C_SAMPLES] = 1
+        # t = 0 as a step of no length (both ends the initial state) books it as every
+        # later sample is booked: the envelope's first interval and the positions at 0
+        if self.envelope.shape[0] > 0 or self.position_samples.shape[0] > 0:
+            for i in range(nc):
+                y, force = _stroke_and_force(
+                    0.0,
+                    1.0,
+                    self.Y,
+                    self.Y * 0.0,
+                    self.Y,
+                    self.Y * 0.0,
+                    self.train.couplings,
+                    i,
+                    nc,
+                )
+                if self.envelope.shape[0] > 0:
+                    _book_envelope(self.envelope, 0, i, y, force)
+                for p in np.flatnonzero(self.positions == i):
+                    self.position_samples[0, PS_STROKE, p] = y
+                    self.position_samples[0, PS_FORCE, p] = force
+            self.counters[C_POSITION_SAMPLES] = 1 if self.position_samples.shape[0] > 0 else 0
         n = self.train.n
         if self.end_at_standstill and speeds(self.Y, n, np.empty(n)).max() < STANDSTILL_M_S:
             self.stats[S_LEAD_STOP_T] = 0.0
             return True
         return False
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        """The written rows of the envelope and of the positions' samples, for
+        `engine.result.build_result`."""
+        return {
+            "envelope": self.envelope[: self.counters[C_SAMPLES] + 1],
+            "position_samples": self.position_samples[: self.counters[C_POSITION_SAMPLES]],
+        }
 
     def progress_fraction(self) -> float:
         horizon = self.estimated_stop_s() if self.end_at_standstill else self.t_end

@@ -182,3 +182,104 @@ def test_engine_series_of_a_trip_are_selectable() -> None:
     assert picked["notch"].shape[0] == len(result.locomotives) > 0
     # the trip starts at 3 km (SPEC §6): the lead's position starts there, to 1 mm
     assert abs(picked["lead_position_m"][0] - 3000.0) < 1e-3
+
+
+def _output_series(m: int = 1000) -> dict[str, np.ndarray]:
+    """A 4-vehicle run with the envelope and positions 1 and 3 at ten times the rate."""
+    series = _series(4, m)
+    force = series["force_kn"]
+    series["force_kn_min"] = force - 1.0
+    series["force_kn_max"] = force + 1.0
+    series["stroke_mm_min"] = series["stroke_mm"] - 1.0
+    series["stroke_mm_max"] = series["stroke_mm"] + 1.0
+    t = np.arange(10 * (m - 1) + 1) * 0.001
+    series["position_t_s"] = t
+    series["position_coupling"] = np.array([1.0, 3.0])
+    spike = np.zeros_like(t)
+    spike[4321] = 50.0  # a one-sample peak between two samples of t_s
+    series["position_force_kn"] = np.stack([np.sin(t) + spike, np.cos(t)])
+    series["position_stroke_mm"] = np.stack([t, -t])
+    series["position_gear_deflection_mm"] = np.stack([0.5 * t, -0.5 * t])
+    return series
+
+
+def test_envelope_quantities_only_when_named_and_by_coupling() -> None:
+    series = _output_series()
+    default = select(series, quantities=None, couplings=None, vehicles=None, max_points=0)
+    assert not {"force_kn_min", "force_kn_max", "position_force_kn"} & set(default)
+    picked = select(
+        series, quantities="force_kn,force_kn_max", couplings="2", vehicles=None, max_points=0
+    )
+    np.testing.assert_array_equal(picked["force_kn_max"], series["force_kn_max"][[1]])
+    assert csv_columns(picked) == ["t_s", "force_kn_c2", "force_kn_max_c2"]
+
+
+def test_position_quantities_on_their_own_times() -> None:
+    series = _output_series()
+    picked = select(
+        series, quantities="position_force_kn", couplings=None, vehicles=None, max_points=200
+    )
+    assert picked["couplings"] == [1, 3] and picked["vehicles"] == []
+    assert picked["samples"] == len(series["position_t_s"]) and picked["downsampled"] is True
+    # the peak between the samples of t_s survives the down-sampling
+    assert picked["position_force_kn"][0].max() == series["position_force_kn"][0].max()
+    one = select(
+        series,
+        quantities="position_stroke_mm,position_gear_deflection_mm",
+        couplings="3",
+        vehicles=None,
+        max_points=0,
+        from_s=0.5,
+        to_s=0.6,
+    )
+    assert one["couplings"] == [3]
+    np.testing.assert_array_equal(one["position_stroke_mm"][0], -one["t_s"])
+    assert one["t_s"][0] == pytest.approx(0.5) and len(one["t_s"]) == 101
+    assert csv_columns(one) == [
+        "t_s", "position_stroke_mm_c3", "position_gear_deflection_mm_c3",
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "param", "words"),
+    [
+        ({"quantities": "position_force_kn", "couplings": "2"}, "couplings", "not one of"),
+        ({"quantities": "position_force_kn,force_kn"}, "quantities", "separate requests"),
+    ],
+)
+def test_bad_position_selection_names_the_parameter(kwargs: dict, param: str, words: str) -> None:
+    arguments = {"quantities": None, "couplings": None, "vehicles": None, "max_points": 0}
+    with pytest.raises(SelectionError) as error:
+        select(_output_series(), **{**arguments, **kwargs})
+    assert error.value.param == param and words in str(error.value)
+
+
+@pytest.mark.parametrize(
+    ("quantity", "hint"),
+    [("force_kn_min", "outputs.envelope"), ("position_force_kn", "outputs.positions")],
+)
+def test_output_quantity_a_run_lacks_says_how_to_get_it(quantity: str, hint: str) -> None:
+    with pytest.raises(SelectionError) as error:
+        select(_series(4), quantities=quantity, couplings=None, vehicles=None, max_points=0)
+    assert error.value.param == "quantities" and hint in str(error.value)
+
+
+def test_engine_outputs_of_a_trip_are_selectable() -> None:
+    # a short benchmark trip with the envelope and two positions, as storage keeps it
+    import engine
+    from app.storage import decode_series, encode_series
+    from engine import presets
+
+    consist = presets.load("benchmark-t1")
+    consist["scenario"].update(duration_s=3.0, output_interval_s=0.5)
+    consist["scenario"]["outputs"] = {"envelope": True, "positions": [1, 51]}
+    result = engine.simulate(engine.parse_consist(consist))
+    stored = decode_series(encode_series(result.series))
+    picked = select(
+        stored, quantities="position_force_kn", couplings="51", vehicles=None, max_points=0
+    )
+    assert picked["couplings"] == [51] and len(picked["t_s"]) == 301  # 0.01 s over 3 s
+    envelope = select(
+        stored, quantities="force_kn_max", couplings="1-51", vehicles=None, max_points=0
+    )
+    assert envelope["force_kn_max"].shape == (51, 7)  # every 0.5 s over 3 s
