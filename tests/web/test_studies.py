@@ -112,11 +112,17 @@ def test_grid_study_end_to_end(page, server, api, console, shot):
         assert traces[0]["type"] == "histogram"
         expected = sorted(r["row"][name] for r in runs)
         assert sorted(traces[0]["x"]) == pytest.approx(expected, rel=1e-12)
-    shapes = page.evaluate(
-        "() => document.getElementById('study-hist-max_compression_kn').layout.shapes"
-        ".map(s => s.x0)"
+    layout = page.evaluate(
+        "() => { const l = document.getElementById('study-hist-max_compression_kn').layout;"
+        " return {lines: l.shapes.map(s => s.x0), notes: l.annotations.map(a => a.text)}; }"
     )
-    assert compression["limit"] in shapes and compression["p95"] in shapes
+    assert compression["p95"] in layout["lines"] and compression["p99"] in layout["lines"]
+    if compression["limit"] > 2 * compression["max"]:
+        # far beyond every run (the paper train: 2000 kN against tens of kN): named at the
+        # axis' end instead of squeezing the runs into one bar
+        assert f"limit {compression['limit']:,.1f} kN →" in layout["notes"]
+    else:
+        assert compression["limit"] in layout["lines"]
 
     # the envelope band along the train: the paper's 10 couplings
     band = plot_data(page, "study-envelope-compression_kn")
@@ -166,4 +172,77 @@ def test_studies_list_links_the_study(page, server, api, console):
         assert listed[0]["status"] in first.inner_text()
     else:
         assert "No study yet" in page.locator("#studies-table").inner_text()
+    console.assert_clean()
+
+
+def set_ranges(page: Any) -> None:
+    """Both grid parameters as ranges (for a sampling design) over the same intervals."""
+    for k, (low, high) in enumerate(
+        [(WAVE_SPEEDS[0], WAVE_SPEEDS[-1]), (ADHESION[0], ADHESION[-1])]
+    ):
+        page.select_option(f'tr[data-index="{k}"] .study-spec', "range")
+        page.locator(f'tr[data-index="{k}"] [data-path="parameters[{k}].range"]').first.fill(
+            f"{low:g}"
+        )
+        page.locator(f'tr[data-index="{k}"] [data-path="parameters[{k}].range"]').last.fill(
+            f"{high:g}"
+        )
+
+
+def test_sobol_study_draws_its_indices(page, server, api, console):
+    build_grid(page, server.base_url)
+    set_ranges(page)
+    page.select_option("#study-design", "sobol")
+    page.fill("#study-samples", "4")  # a power of two, as Sobol' sequences want
+    count = page.locator("#study-run-count")
+    assert count.get_attribute("data-runs") == str(4 * (2 * 2 + 2))
+    page.click("#study-start")
+    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
+    study_id = page.url.rsplit("#/studies/", 1)[1]
+    page.wait_for_function(
+        "() => document.getElementById('study-status').dataset.status === 'done'",
+        timeout=STUDY_TIMEOUT_MS,
+    )
+    page.wait_for_selector("#study-sensitivity .main-svg")
+    summary = api.get(f"/studies/{study_id}").json()["summary"]
+    assert summary["runs"] == 24
+    output = page.locator("#study-sensitivity-output").input_value()
+    indices = summary["sensitivity"]["by_output"][output]
+    bars = plot_data(page, "study-sensitivity")
+    assert [b["name"] for b in bars] == ["first order S1", "total order ST"]
+    assert set(bars[0]["y"]) == set(indices)
+    for name, s1 in zip(bars[0]["y"], bars[0]["x"], strict=True):
+        assert s1 == pytest.approx(indices[name]["S1"], rel=1e-12)
+    # not a grid: no response surface
+    assert page.locator("#study-surface").count() == 0
+    console.assert_clean()
+
+
+def test_progress_and_cancel(page, server, api, console):
+    build_grid(page, server.base_url)
+    set_ranges(page)
+    page.select_option("#study-design", "random")
+    page.fill("#study-samples", "3000")  # long enough to be running when cancelled
+    page.click("#study-start")
+    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
+    study_id = page.url.rsplit("#/studies/", 1)[1]
+    page.wait_for_function(
+        "() => document.getElementById('study-status').dataset.status === 'running'",
+        timeout=STUDY_TIMEOUT_MS,
+    )
+    # the bar follows GET /studies/{id}: it moves once the first chunk is in
+    page.wait_for_function(
+        "() => document.getElementById('study-progress').value > 0", timeout=STUDY_TIMEOUT_MS
+    )
+    page.click("#study-cancel")
+    page.wait_for_function(
+        "() => document.getElementById('study-status').dataset.status === 'cancelled'",
+        timeout=STUDY_TIMEOUT_MS,
+    )
+    study = api.get(f"/studies/{study_id}").json()
+    assert study["status"] == "cancelled" and study["done"] < 3000
+    assert page.locator("#study-cancel").is_hidden()
+    # the page's last poll: a chunk already computing may still be counted after it
+    shown = re.match(r"(\d+) of 3000 runs done", page.locator("#study-progress-text").inner_text())
+    assert shown and 0 < int(shown.group(1)) <= study["done"]
     console.assert_clean()

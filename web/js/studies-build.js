@@ -517,7 +517,7 @@ function parameterRow(p, k) {
   const field = fieldById(p.field);
   const unit = field ? shownUnitOf(field.parts) : "";
   const range = field ? rangeText(field.parts) : "";
-  const current = field && !field.vehicle ? currentValue(field.parts) : null;
+  const current = field ? currentValues(field, p) : null;
   return h(
     "tr",
     { class: "study-parameter", dataset: { index: k } },
@@ -561,10 +561,26 @@ function parameterRow(p, k) {
   );
 }
 
-function currentValue(parts) {
-  let cur = base;
-  for (const part of parts) cur = cur && typeof cur === "object" ? cur[part] : undefined;
-  return typeof cur === "number" ? clean(toShown(cur, parts)) : null;
+/** The base train's value of the field (its range over the addressed vehicles), shown. */
+function currentValues(field, p) {
+  const read = (parts) => {
+    let cur = base;
+    for (const part of parts) cur = cur && typeof cur === "object" ? cur[part] : undefined;
+    return typeof cur === "number" ? clean(toShown(cur, field.parts)) : null;
+  };
+  if (!field.vehicle) return read(field.parts);
+  const n = vehicleCount();
+  const from = p.vehicles === "all" ? 1 : Math.max(1, Number(p.from) || 1);
+  const to = p.vehicles === "all" ? n : Math.min(n, Number(p.to) || n);
+  const found = [];
+  for (let k = from; k <= to; k += 1) {
+    const v = read(["vehicles", k - 1, ...field.rest]);
+    if (v !== null) found.push(v);
+  }
+  if (!found.length) return null;
+  const lo = Math.min(...found);
+  const hi = Math.max(...found);
+  return lo === hi ? String(lo) : `${lo} to ${hi}`;
 }
 
 function limitsTable() {

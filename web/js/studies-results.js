@@ -169,6 +169,28 @@ function verdictTable(study, openWorst) {
 
 // ------------------------------------------------------------------ the plots
 
+/** Whether a limit is so far beyond the values (over twice the largest) that drawing it
+ * would squeeze them into a sliver: it is then named at the axis' end instead. */
+function offAxis(values, limit) {
+  const top = Math.max(...values.map(Math.abs));
+  return values.length > 0 && top > 0 && Math.abs(limit) > 2 * top;
+}
+
+function offAxisNote(text, axis) {
+  const along = axis === "x" ? { x: 1, y: 0.84 } : { x: 1, y: 1 };
+  return {
+    xref: "paper",
+    yref: "paper",
+    ...along,
+    xanchor: "right",
+    yanchor: "top",
+    text,
+    showarrow: false,
+    font: { size: 10, color: LIMIT_LINE.color },
+    bgcolor: "rgba(255,255,255,0.75)",
+  };
+}
+
 function histogram(el, name, values, o) {
   const unit = outputUnit(name);
   const shapes = [];
@@ -210,8 +232,13 @@ function histogram(el, name, values, o) {
     hovertemplate: `%{x} ${unit}<br>%{y} runs<extra></extra>`,
   };
   const lay = layout(outputLabel(name), outputLabel(name), "runs", { shapes, annotations });
-  if (o && Number.isFinite(o.limit)) {
-    // the limit line stays in view even when every run is far below it
+  const off = o && Number.isFinite(o.limit) ? offAxis(values, o.limit) : false;
+  if (off) {
+    lay.shapes = lay.shapes.filter((sh) => sh.x0 !== o.limit);
+    lay.annotations = lay.annotations.filter((a) => a.x !== o.limit);
+    lay.annotations.push(offAxisNote(`limit ${fmt(o.limit, d)} ${unit} →`, "x"));
+  } else if (o && Number.isFinite(o.limit)) {
+    // the limit line stays in view
     const lo = Math.min(...values, o.limit);
     const hi = Math.max(...values, o.limit);
     const pad = (hi - lo) * 0.05 || 1;
@@ -243,25 +270,21 @@ function envelopePlot(el, quantity, band, limit) {
     ...t,
     hovertemplate: `coupling %{x}: %{y:.1f} kN<extra>${t.name}</extra>`,
   }));
-  const shapes = Number.isFinite(limit)
-    ? [
-        {
-          type: "line",
-          xref: "paper",
-          yref: "y",
-          x0: 0,
-          x1: 1,
-          y0: limit,
-          y1: limit,
-          line: LIMIT_LINE,
-        },
-      ]
-    : [];
+  const highest = (band.max || []).filter(Number.isFinite);
+  const shapes = [];
+  const annotations = [];
+  if (Number.isFinite(limit) && offAxis(highest, limit)) {
+    annotations.push(offAxisNote(`limit ${fmt(limit, 0)} kN, above the axis ↑`, "y"));
+  } else if (Number.isFinite(limit)) {
+    const line = { type: "line", xref: "paper", yref: "y", x0: 0, x1: 1, y0: limit, y1: limit };
+    shapes.push({ ...line, line: LIMIT_LINE });
+  }
   return draw(
     el,
     traces,
     layout(`Largest ${word} along the train`, "coupling (from the front)", `${word} [kN]`, {
       shapes,
+      annotations,
     }),
   );
 }

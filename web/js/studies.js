@@ -107,6 +107,9 @@ export async function mountStudies(root) {
 /** #/studies/{id}: progress while it runs (polled), then the results. */
 export async function mountStudy(root, id) {
   const gen = ++generation;
+  const hash = location.hash;
+  // polling stops when another study is mounted or the page went elsewhere (a run, the editor)
+  const gone = () => gen !== generation || location.hash !== hash;
   clear(root);
   const progress = h("progress", { id: "study-progress", max: 1, value: 0 });
   const progressText = h("span", { id: "study-progress-text", class: "hint" });
@@ -155,7 +158,7 @@ export async function mountStudy(root, id) {
     try {
       study = await api.study(id);
     } catch (err) {
-      if (gen !== generation) return;
+      if (gone()) return;
       if (err.status === 404) {
         clear(results).append(h("p", { class: "error-text" }, `No study ${id}.`));
         root.querySelector("#study-progress-row").hidden = true;
@@ -165,7 +168,7 @@ export async function mountStudy(root, id) {
       await wait(POLL_MS);
       continue;
     }
-    if (gen !== generation) return;
+    if (gone()) return;
     title.textContent = study.name || `Study ${id}`;
     document.title = `${study.name || "Study"} — ltdsim`;
     status.textContent = study.status;
@@ -174,7 +177,7 @@ export async function mountStudy(root, id) {
     progressText.textContent = `${study.done} of ${study.size} runs done${study.failed ? `, ${study.failed} failed` : ""}`;
     if (!RUNNING.has(study.status)) break;
     await wait(POLL_MS);
-    if (gen !== generation) return;
+    if (gone()) return;
   }
   cancel.hidden = true;
   if (study.error) {
@@ -183,7 +186,7 @@ export async function mountStudy(root, id) {
   }
   if (study.summary && study.summary.outputs) {
     const rows = await allRuns(id);
-    if (gen !== generation) return;
+    if (gone()) return;
     drawResults(results, study, rows);
   }
 }
