@@ -52,7 +52,7 @@ from app.jobs.executor import (
     WorkerCrashed,
     failure,
 )
-from app.jobs.task import TaskStopped, load_task, run_task, throttled
+from app.jobs.task import Call, TaskStopped, load_task, run_call, run_task, throttled
 
 if TYPE_CHECKING:
     import engine
@@ -97,6 +97,25 @@ def run_on_worker(task_spec: str, run_id: str, consist: engine.Consist, topic: s
         throttled(send, check=still_wanted),
         where="the Dask worker",
     )
+
+
+def call_on_worker(call: Call, run_id: str, topic: str) -> tuple:
+    """Compute ``call`` (a study's chunk) on a Dask worker: app.jobs.task's outcome. One
+    progress event, 0.0 at the start, as for a run."""
+    worker = distributed.get_worker()
+    key = worker.get_current_task()
+    worker.log_event(topic, {"run_id": run_id, "key": key, "fraction": 0.0})
+    return run_call(call, where="the Dask worker")
+
+
+def bind_worker_call(topic: str) -> Callable[[str, Call], tuple]:
+    """`call_on_worker` as the callable `DaskExecutor.submit_call` submits (a closure, sent
+    by value, as `bind_worker_task` explains)."""
+
+    def run(run_id: str, call: Call) -> tuple:
+        return call_on_worker(call, run_id, topic)
+
+    return run
 
 
 def bind_worker_task(task_spec: str, topic: str) -> Callable[[str, engine.Consist], tuple]:
@@ -152,6 +171,7 @@ class DaskExecutor:
         self.task = task
         self.topic = f"ltdsim-progress-{uuid.uuid4().hex}"
         self._worker_task = bind_worker_task(task, self.topic)
+        self._worker_call = bind_worker_call(self.topic)
         try:
             self.client = distributed.Client(
                 scheduler, timeout=connect_timeout_s, set_as_default=False
@@ -189,6 +209,31 @@ class DaskExecutor:
         *,
         priority: int = PRIORITY_QUEUED,
     ) -> Future[Any]:
+        return self._submit(self._worker_task, run_id, consist, on_progress, priority=priority)
+
+    def submit_call(
+        self,
+        key: str,
+        function: str,
+        args: tuple[Any, ...],
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]:
+        """``function(*args)`` on a worker (app.jobs.executor); a lost worker's task is
+        re-run by the scheduler as a run's is."""
+        call = Call(function, tuple(args))
+        return self._submit(self._worker_call, key, call, on_progress, priority=priority)
+
+    def _submit(
+        self,
+        worker_function: Callable[[str, Any], tuple],
+        run_id: str,
+        argument: Any,
+        on_progress: ProgressCallback,
+        *,
+        priority: int,
+    ) -> Future[Any]:
         if self._stopping.is_set():
             raise RuntimeError("the executor is shut down")
         # A fresh key per submission: a run re-queued after a restart is a new task.
@@ -200,9 +245,9 @@ class DaskExecutor:
             self._by_key[job.key] = job
         job.future.add_done_callback(lambda done: self._on_caller_cancel(job, done))
         job.dask_future = self.client.submit(
-            self._worker_task,
+            worker_function,
             run_id,
-            consist,
+            argument,
             key=job.key,
             pure=False,
             retries=0,  # the run's own errors are values; lost workers are the scheduler's

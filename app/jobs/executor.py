@@ -6,6 +6,8 @@ A backend is any object with these methods (see `Executor`)::
 
     submit(run_id: str, consist: engine.Consist, on_progress: Callable[[float], None],
            *, priority: int = 10) -> concurrent.futures.Future
+    submit_call(key: str, function: str, args: tuple, on_progress: Callable[[float], None],
+                *, priority: int = 10) -> concurrent.futures.Future
     cancel(run_id: str) -> bool
     info() -> dict
     shutdown() -> None
@@ -21,6 +23,12 @@ A backend is any object with these methods (see `Executor`)::
 - ``on_progress(fraction)`` is called with 0.0 when a worker starts the run (the service
   marks it ``running`` then) and with fractions up to 1.0 while it runs, from any thread.
   It must be cheap; the service throttles its database writes itself.
+- ``submit_call`` queues any other task the workers can do: ``function`` is a
+  ``"module:function"`` of the engine, called on a worker as ``function(*args)`` (the
+  studies' ``engine.studies:run_chunk``, ``engine.studies:calibrate``); its future resolves
+  to the return value, or raises the same `RunFailed` subclasses. ``key`` shares the name
+  space of ``run_id`` (``cancel(key)``); ``on_progress(0.0)`` is called when a worker starts
+  it, as for a run. ``args`` must pickle; the workers import only ``engine``.
 - ``priority``: lower runs first (synchronous POST /simulate uses 0, queued runs 10).
 - ``cancel`` drops a queued run or stops a running one (its future raises RunCancelled);
   it returns False when the run is unknown or already done.
@@ -51,6 +59,9 @@ ProgressCallback = Callable[[float], None]
 
 PRIORITY_SYNC = 0
 PRIORITY_QUEUED = 10
+# A study's chunks come after queued single runs: an engineer's run is not held up behind
+# thousands of a study's.
+PRIORITY_STUDY = 20
 
 
 class RunFailed(Exception):
@@ -104,6 +115,16 @@ class Executor(Protocol):
         self,
         run_id: str,
         consist: engine.Consist,
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]: ...
+
+    def submit_call(
+        self,
+        key: str,
+        function: str,
+        args: tuple[Any, ...],
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,

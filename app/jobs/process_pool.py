@@ -38,6 +38,7 @@ from app.jobs.executor import (
     WorkerCrashed,
     failure,
 )
+from app.jobs.task import Call
 from app.jobs.worker import worker_main
 
 if TYPE_CHECKING:
@@ -55,7 +56,7 @@ CRASH_RETRIES = 1
 @dataclass(eq=False)
 class _Job:
     run_id: str
-    consist: engine.Consist
+    consist: engine.Consist | Call  # a Call: a study's chunk (submit_call)
     on_progress: ProgressCallback
     priority: int
     order: int
@@ -168,6 +169,7 @@ class _Worker:
                     self.pool.forget(job)
                     continue
             elif not job.future.set_running_or_notify_cancel():
+                self.pool.forget(job)  # its caller cancelled the future itself
                 continue  # cancelled while queued
             self.job = job
             try:
@@ -332,6 +334,19 @@ class ProcessExecutor:
             self._jobs[run_id] = job
         self.queue.put((priority, job.order, job))
         return job.future
+
+    def submit_call(
+        self,
+        key: str,
+        function: str,
+        args: tuple[Any, ...],
+        on_progress: ProgressCallback,
+        *,
+        priority: int = PRIORITY_QUEUED,
+    ) -> Future[Any]:
+        """``function(*args)`` on a worker (app.jobs.executor); queued, timed, retried
+        after a worker's death and cancelled as a run is."""
+        return self.submit(key, Call(function, tuple(args)), on_progress, priority=priority)
 
     def forget(self, job: _Job) -> None:
         with self._lock:

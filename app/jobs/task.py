@@ -17,6 +17,7 @@ import importlib
 import time
 import traceback
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import engine
@@ -77,8 +78,27 @@ def run_task(
 ) -> tuple[Any, ...]:
     """``task(consist, progress=progress)`` as the value the service receives (module
     docstring); ``where`` names the worker in the text of an internal error."""
+    return _outcome(lambda: payload(task(consist, progress=progress)), where=where)
+
+
+@dataclass(frozen=True)
+class Call:
+    """A task other than a run (app.jobs.executor ``submit_call``): ``function(*args)``,
+    ``function`` a ``"module:function"`` of the engine (``engine.studies:run_chunk``)."""
+
+    function: str
+    args: tuple[Any, ...]
+
+
+def run_call(call: Call, *, where: str) -> tuple[Any, ...]:
+    """``call`` computed, as the value the service receives: ``("done", its return value)``
+    or ``("error", kind, message)`` as for a run."""
+    return _outcome(lambda: load_task(call.function)(*call.args), where=where)
+
+
+def _outcome(compute: Callable[[], Any], *, where: str) -> tuple[Any, ...]:
     try:
-        return ("done", payload(task(consist, progress=progress)))
+        return ("done", compute())
     except TaskStopped:
         return ("error", "cancelled", "cancelled")
     except engine.ConsistError as exc:

@@ -1,8 +1,8 @@
 """The child side of the process pool: one long-lived process computing one run at a time.
 
 Messages on the pipe (parent -> worker): ``(run_id, consist)`` with the validated
-``engine.Consist``, or ``None`` (stop). Worker -> parent: ``("ready", pid)`` once warmed
-up, then per run ``("started", run_id)``, ``("progress", run_id, fraction)``..., and
+``engine.Consist``, or ``(key, app.jobs.task.Call)`` (a study's chunk), or ``None``
+(stop). Worker -> parent: ``("ready", pid)`` once warmed up, then per run ``("started", run_id)``, ``("progress", run_id, fraction)``..., and
 ``("done", run_id, payload)`` or ``("error", run_id, kind, message)`` (app.jobs.task).
 Only ``engine`` is needed here, never the app's database or web stack.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from multiprocessing.connection import Connection
 
-from app.jobs.task import load_task, run_task, throttled
+from app.jobs.task import Call, load_task, run_call, run_task, throttled
 
 
 def worker_main(conn: Connection, task_spec: str, nice: int = 0) -> None:
@@ -48,7 +48,10 @@ def worker_main(conn: Connection, task_spec: str, nice: int = 0) -> None:
         def send(fraction: float, run_id: str = run_id) -> None:
             conn.send(("progress", run_id, fraction))
 
-        outcome = run_task(task, consist, throttled(send, check=orphaned), where="the worker")
+        if isinstance(consist, Call):  # a study's chunk (submit_call), not a run
+            outcome = run_call(consist, where="the worker")
+        else:
+            outcome = run_task(task, consist, throttled(send, check=orphaned), where="the worker")
         try:
             conn.send((outcome[0], run_id, *outcome[1:]))
         except (BrokenPipeError, OSError):
