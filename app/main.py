@@ -32,7 +32,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app import __version__, db
 from app.api.deps import get_client
-from app.api.routes import exports, health, presets, schemas, simulations, trains
+from app.api.routes import exports, health, presets, schemas, simulations, studies, trains
 from app.consist_input import ConsistRejected, as_detail
 from app.jobs.executor import Executor
 from app.jobs.factory import make_executor
@@ -41,6 +41,7 @@ from app.schemas import ConsistModel, ResultModel
 from app.schemas.errors import ErrorMessage
 from app.schemas.runs import ValidationProblem
 from app.settings import Settings
+from app.studies import StudyManager
 from app.trains import seed_builtin_templates
 
 log = logging.getLogger("ltdsim.service")
@@ -362,6 +363,7 @@ def openapi_schema(app: FastAPI, settings: Settings) -> dict[str, Any]:
     # The consist body is read raw (the engine validates it), so FastAPI does not see its
     # model; add it for the requestBody's $ref. The error bodies for the entries added here.
     _add_models(components, ConsistModel, ResultModel, ValidationProblem, ErrorMessage)
+    components.update(studies.study_schemas())
     _json_errors(schema)
     _truthful_422(schema)
     _truthful_limits(schema, settings)
@@ -401,9 +403,22 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         requeued = manager.start()
         if requeued:
             log.info("%d run(s) resumed after the restart", requeued)
+        # after the run manager's start: its first heartbeat has renewed this instance's
+        # lease, under which the studies are owned too (app.studies)
+        study_manager = StudyManager(
+            manager.sessions,
+            manager.executor,
+            instance_id=settings.instance_id,
+            lease_timeout_s=settings.lease_timeout_s,
+            chunk_runs=settings.study_chunk_runs,
+        )
+        app.state.study_manager = study_manager
+        study_manager.start()
         try:
             yield
         finally:
+            # before the executor stops: no chunk is submitted to a stopped executor
+            await asyncio.to_thread(study_manager.stop)
             # Off the event loop: a drain (app.state.drain_s, set by app.server on SIGTERM)
             # takes seconds, and the signal handler must still see a second signal.
             await asyncio.to_thread(manager.stop, drain_s=app.state.drain_s)
@@ -486,6 +501,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     api.include_router(schemas.router, dependencies=protected)
     api.include_router(trains.router, dependencies=protected)
     api.include_router(simulations.router)  # each route takes the client dependency itself
+    api.include_router(studies.router)  # as simulations
     api.include_router(exports.router)
     app.include_router(api)
 

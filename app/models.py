@@ -185,3 +185,56 @@ class TrainTag(Base):
     )
     key: Mapped[str] = mapped_column(String(200), primary_key=True, index=True)
     tag: Mapped[str] = mapped_column(String(50))
+
+
+STUDY_STATUSES = ("queued", "running", "done", "failed", "cancelled")
+STUDY_UNFINISHED = ("queued", "running")
+
+
+class Study(Base):
+    """A study (engine.studies): its spec as normalised by the engine, its state, and its
+    summary (partial while it runs) or calibration once done; its runs are `StudyRun` rows.
+
+    ``owner`` is the instance computing it, leased as runs are (`Instance`): at start-up,
+    and at every heartbeat of an instance, a study whose owner is gone is taken over and
+    only its runs without a row are computed (app.studies). ``done`` and ``failed`` are
+    counted from the rows, never incremented, so a chunk delivered twice counts once.
+    """
+
+    __tablename__ = "studies"
+
+    seq: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    id: Mapped[str] = mapped_column(String(32), unique=True, index=True)
+    client: Mapped[str | None] = mapped_column(String(128), nullable=True, index=True)
+    name: Mapped[str] = mapped_column(String(200))
+    kind: Mapped[str] = mapped_column(String(16))
+    status: Mapped[str] = mapped_column(String(16), index=True)
+    size: Mapped[int] = mapped_column(Integer)
+    done: Mapped[int] = mapped_column(Integer, default=0)
+    failed: Mapped[int] = mapped_column(Integer, default=0)
+    verdict: Mapped[str | None] = mapped_column(String(16), nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    owner: Mapped[str | None] = mapped_column(String(128), nullable=True, index=True)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime, nullable=True)
+    spec: Mapped[dict[str, Any]] = mapped_column(JSON, deferred=True)
+    summary: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True, deferred=True)
+    calibration: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True, deferred=True)
+
+
+class StudyRun(Base):
+    """One run of a study: its varied parameters and its row of maxima
+    (engine.studies.run_row), or why it failed. Keyed by (study, index) and inserted with
+    ON CONFLICT DO NOTHING: a chunk computed again (a worker lost, a restart) adds nothing."""
+
+    __tablename__ = "study_runs"
+
+    study_id: Mapped[str] = mapped_column(
+        String(32), ForeignKey("studies.id", ondelete="CASCADE"), primary_key=True
+    )
+    idx: Mapped[int] = mapped_column(Integer, primary_key=True)
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSON)
+    row: Mapped[dict[str, Any] | None] = mapped_column(JSON, nullable=True)
+    error: Mapped[str | None] = mapped_column(Text, nullable=True)

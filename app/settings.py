@@ -97,6 +97,23 @@ class Settings(BaseSettings):
         description="submissions per client per minute, in bursts of up to as many, in each "
         "instance; beyond: 429 with Retry-After. 0: no limit",
     )
+    max_study_runs: int = Field(
+        20_000,
+        ge=1,
+        description="most runs in one study (POST /studies): a larger design is refused "
+        "with 422 naming `design`",
+    )
+    max_studies_per_client: int = Field(
+        4, ge=1, description="most queued + running studies per client; beyond: 429"
+    )
+    study_chunk_runs: int = Field(
+        25,
+        ge=1,
+        le=10_000,
+        description="runs of a study a worker computes per task: the service's cost per "
+        "task (submit, transfer, one database write) spread over this many runs, while a "
+        "task of a paper run's 20 ms each still ends within a second for progress and cancel",
+    )
     sync_max_vehicles: int = Field(50, ge=1, description="most vehicles for POST /simulate")
     sync_max_simulated_s: float = Field(
         300.0, gt=0, description="longest simulated time for POST /simulate [s]"

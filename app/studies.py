@@ -1,0 +1,675 @@
+"""Studies in the service (issue #12): storing them, and the study manager that computes them.
+
+A study (engine.studies) is validated once, in the route (`read_study`), stored with its
+normalised spec (`create_study`), and computed by the `StudyManager` of the instance that
+owns it: its runs are split into chunks of ``LTDSIM_STUDY_CHUNK_RUNS`` that the executor's
+workers compute with ``engine.studies:run_chunk`` (app.jobs.executor ``submit_call``), a
+few chunks per worker in flight at a time so that a cancel drops the rest at once and
+single runs (ahead of chunks in the queue) are not held up. Each chunk's rows are written
+as it comes back, in one short transaction, by the manager's own thread; the partial
+summary (engine.studies.summarise) is refreshed every few seconds, the final one when the
+last row is in. A calibration is one task running ``engine.studies:calibrate``.
+
+Restart safety: a study's rows are keyed by (study, index) and inserted with ON CONFLICT
+DO NOTHING, and ``done``/``failed`` are counted from the rows, so a chunk that is computed
+twice (its worker died after finishing, the service was killed before it noted the chunk)
+counts once. A study is owned by an instance (``owner``), under the same lease as its runs
+(app.runs.heartbeat, renewed by the run manager): at start-up the manager takes back its
+own unfinished studies, and at every lease round those of instances that are gone, and
+computes only the indices that have no row yet.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy import delete, func, or_, select, update
+from sqlalchemy.dialects import postgresql, sqlite
+from sqlalchemy.orm import Session, sessionmaker, undefer
+
+import engine
+import engine.studies as studies_engine
+from app import runs
+from app.consist_input import ConsistRejected, issue, validate
+from app.jobs.executor import PRIORITY_STUDY, Executor, RunCancelled, RunFailed
+from app.models import STUDY_UNFINISHED, Instance, Study, StudyRun, utcnow
+from app.settings import Settings
+
+log = logging.getLogger("ltdsim.studies")
+
+# How often the manager looks for new studies of its own, cancellations and deletions [s].
+_SCAN_S = 0.5
+# A partial summary at most this often, or ten times what the last one cost if more.
+_SUMMARY_EVERY_S = 2.0
+# Chunks in flight per worker of the executor: enough that no worker waits for the
+# manager's next submission, few enough that a cancel leaves little queued.
+_IN_FLIGHT_PER_WORKER = 3
+_CHUNK_FUNCTION = "engine.studies:run_chunk"
+_CALIBRATE_FUNCTION = "engine.studies:calibrate"
+
+
+class TooManyStudies(Exception):
+    """The client has ``limit`` queued or running studies (LTDSIM_MAX_STUDIES_PER_CLIENT)."""
+
+    def __init__(self, limit: int):
+        super().__init__(
+            f"this client already has {limit} queued or running studies "
+            "(LTDSIM_MAX_STUDIES_PER_CLIENT); wait for one to finish or cancel one"
+        )
+        self.limit = limit
+
+
+# ---- reading a study
+
+
+def read_study(data: Any, *, settings: Settings) -> studies_engine.Study:
+    """``data`` as a study the service will run: the engine's validation
+    (engine.studies.parse_study), then this service's limits: at most
+    ``LTDSIM_MAX_STUDY_RUNS`` runs (path ``design``) and a base consist within the limits
+    of POST /simulations (paths under ``base``). Raises ConsistRejected naming every
+    problem; the route answers it with 422."""
+    try:
+        study = studies_engine.parse_study(data)
+    except engine.ConsistError as err:
+        raise ConsistRejected(err.to_list()) from None
+    if study.size > settings.max_study_runs:
+        raise ConsistRejected(
+            [
+                issue(
+                    ("design",),
+                    f"this design has {study.size} runs; this service runs at most "
+                    f"{settings.max_study_runs} per study (service limit LTDSIM_MAX_STUDY_RUNS)",
+                )
+            ]
+        )
+    spec = study.to_json()
+    varies_scenario = any(
+        str(parameter.get("path", "")).startswith("scenario")
+        for parameter in spec.get("parameters") or []
+    )
+    # A parameter of the scenario can lengthen the simulated time: every run is checked
+    # then; otherwise the base alone (a run's vehicles and series follow from it).
+    checked = range(study.size) if varies_scenario else range(min(study.size, 1))
+    for k in checked:
+        try:
+            validate(
+                study.consist(k),
+                max_vehicles=settings.max_vehicles,
+                max_simulated_s=settings.max_simulated_s,
+                max_series_values=settings.max_series_values,
+            )
+        except ConsistRejected as rejected:
+            raise ConsistRejected(
+                [issue(("base", *item["loc"]), item["msg"]) for item in rejected.issues]
+            ) from None
+    return study
+
+
+_PARSED: dict[str, studies_engine.Study] = {}
+_PARSED_LOCK = threading.Lock()
+_PARSED_KEEP = 32
+
+
+def parsed(row: Study) -> studies_engine.Study:
+    """The stored study ``row`` as the engine's Study, parsed once per process (a few kept):
+    opening one of its runs must not build its whole design again each time."""
+    with _PARSED_LOCK:
+        found = _PARSED.get(row.id)
+    if found is not None:
+        return found
+    study = studies_engine.parse_study(row.spec)
+    with _PARSED_LOCK:
+        if len(_PARSED) >= _PARSED_KEEP:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[row.id] = study
+    return study
+
+
+# ---- the database
+
+
+def create_study(
+    session: Session,
+    *,
+    study: studies_engine.Study,
+    client: str | None,
+    owner: str | None,
+    max_per_client: int,
+) -> Study:
+    """Store ``study`` queued, owned by the instance ``owner``; raises TooManyStudies when
+    the client has ``max_per_client`` unfinished ones already."""
+    runs.lock_submissions(session, client=f"study:{client}")
+    unfinished = session.scalar(
+        select(func.count())
+        .select_from(Study)
+        .where(Study.client == client, Study.status.in_(STUDY_UNFINISHED))
+    )
+    if (unfinished or 0) >= max_per_client:
+        session.rollback()
+        raise TooManyStudies(max_per_client)
+    spec = study.to_json()
+    now = utcnow()
+    row = Study(
+        id=runs.new_run_id(),
+        client=client,
+        name=str(spec.get("name") or "unnamed study")[:200],
+        kind=str(spec.get("kind") or "sample"),
+        status="queued",
+        size=study.size,
+        done=0,
+        failed=0,
+        owner=owner,
+        attempts=0,
+        created_at=now,
+        updated_at=now,
+        spec=spec,
+    )
+    session.add(row)
+    session.commit()
+    return row
+
+
+def get_study(session: Session, *, study_id: str, full: bool = True) -> Study | None:
+    """The study ``study_id`` (with spec, summary and calibration when ``full``), or None."""
+    if "\x00" in study_id:
+        return None
+    query = select(Study).where(Study.id == study_id)
+    if full:
+        query = query.options(
+            undefer(Study.spec), undefer(Study.summary), undefer(Study.calibration)
+        )
+    row = session.scalars(query).first()
+    runs.end_read(session)
+    return row
+
+
+def list_studies(session: Session, *, limit: int, offset: int) -> tuple[list[Study], int]:
+    """Studies newest first, without their spec and summary, and how many there are."""
+    total = session.scalar(select(func.count()).select_from(Study)) or 0
+    rows = session.scalars(select(Study).order_by(Study.seq.desc()).limit(limit).offset(offset))
+    found = list(rows.all())
+    runs.end_read(session)
+    return found, total
+
+
+def study_runs(
+    session: Session, *, study_id: str, offset: int, limit: int | None
+) -> tuple[list[StudyRun], int]:
+    """A study's stored runs by index, and how many are stored."""
+    total = (
+        session.scalar(
+            select(func.count()).select_from(StudyRun).where(StudyRun.study_id == study_id)
+        )
+        or 0
+    )
+    query = (
+        select(StudyRun).where(StudyRun.study_id == study_id).order_by(StudyRun.idx).offset(offset)
+    )
+    if limit is not None:
+        query = query.limit(limit)
+    found = list(session.scalars(query).all())
+    runs.end_read(session)
+    return found, total
+
+
+def cancel_study(session: Session, *, study_id: str) -> bool:
+    """Mark a queued or running study cancelled; False if it had finished already."""
+    now = utcnow()
+    done = session.execute(
+        update(Study)
+        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
+        .values(status="cancelled", error="cancelled by request", finished_at=now, updated_at=now)
+    )
+    session.commit()
+    return bool(done.rowcount)
+
+
+def delete_study(session: Session, *, study_id: str) -> None:
+    """Delete a study with its runs (child rows first: SQLite enforces no foreign keys)."""
+    session.execute(select(Study.id).where(Study.id == study_id).with_for_update())
+    session.execute(delete(StudyRun).where(StudyRun.study_id == study_id))
+    session.execute(delete(Study).where(Study.id == study_id))
+    session.commit()
+
+
+def store_rows(session: Session, *, study_id: str, rows: list[dict[str, Any]]) -> tuple[int, int]:
+    """Insert a chunk's rows, each (study, index) once whatever was stored before, and
+    count the study's done and failed runs from its rows; returns (done, failed)."""
+    values = [
+        {
+            "study_id": study_id,
+            "idx": int(item["index"]),
+            "parameters": item.get("parameters") or {},
+            "row": item.get("row"),
+            "error": item.get("error"),
+        }
+        for item in rows
+    ]
+    if values:
+        dialect = session.get_bind().dialect.name
+        insert = postgresql.insert if dialect == "postgresql" else sqlite.insert
+        session.execute(insert(StudyRun).on_conflict_do_nothing(), values)
+    done, failed = _counts(session, study_id)
+    session.execute(
+        update(Study)
+        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
+        .values(status="running", done=done, failed=failed, updated_at=utcnow())
+    )
+    session.commit()
+    return done, failed
+
+
+def _counts(session: Session, study_id: str) -> tuple[int, int]:
+    counted = session.execute(
+        select(StudyRun.error.is_(None), func.count())
+        .where(StudyRun.study_id == study_id)
+        .group_by(StudyRun.error.is_(None))
+    ).all()
+    by_kind = {bool(ok): count for ok, count in counted}
+    return by_kind.get(True, 0), by_kind.get(False, 0)
+
+
+def stored_items(session: Session, *, study_id: str) -> list[dict[str, Any]]:
+    """A study's rows as engine.studies.run_chunk gave them (for summarise)."""
+    found = session.execute(
+        select(StudyRun.idx, StudyRun.parameters, StudyRun.row, StudyRun.error)
+        .where(StudyRun.study_id == study_id)
+        .order_by(StudyRun.idx)
+    ).all()
+    return [_item(idx, parameters, row, error) for idx, parameters, row, error in found]
+
+
+def _item(idx: int, parameters: Any, row: Any, error: str | None) -> dict[str, Any]:
+    if error is not None:
+        return {"index": idx, "parameters": parameters or {}, "error": error}
+    return {"index": idx, "parameters": parameters or {}, "row": row}
+
+
+def claim_studies(session: Session, *, instance: str, own: bool) -> list[str]:
+    """Take the unfinished studies no live instance computes (as app.runs.claim_unfinished
+    takes runs): without an owner, or whose owner's lease expired; with ``own`` (start-up)
+    also those ``instance`` owned in its previous life. Each by an update that checks the
+    owner again as it writes, so two instances never both take one."""
+    now = runs.database_now(session)
+    live = select(Instance.id).where(Instance.expires_at >= now, Instance.id != instance)
+    orphaned = or_(Study.owner.is_(None), Study.owner.not_in(live))
+    if not own:
+        orphaned = orphaned & or_(Study.owner.is_(None), Study.owner != instance)
+    candidates = session.execute(
+        select(Study.id, Study.owner)
+        .where(Study.status.in_(STUDY_UNFINISHED), orphaned)
+        .order_by(Study.seq)
+    ).all()
+    claimed = []
+    for study_id, previous in candidates:
+        owner_was = Study.owner.is_(None) if previous is None else Study.owner == previous
+        taken = session.execute(
+            update(Study)
+            .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED), owner_was, orphaned)
+            .values(owner=instance, attempts=Study.attempts + 1)
+        )
+        if taken.rowcount:
+            claimed.append(study_id)
+    session.commit()
+    return claimed
+
+
+def _finish(session: Session, *, study_id: str, **values: Any) -> bool:
+    now = utcnow()
+    done = session.execute(
+        update(Study)
+        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
+        .values(finished_at=now, updated_at=now, **values)
+    )
+    session.commit()
+    return bool(done.rowcount)
+
+
+# ---- the manager
+
+
+@dataclass(eq=False)
+class _Active:
+    """A study this instance is computing."""
+
+    id: str
+    spec: dict[str, Any]
+    study: studies_engine.Study
+    kind: str
+    size: int
+    pending: deque[list[int]] = field(default_factory=deque)  # chunks not yet submitted
+    in_flight: dict[str, tuple[list[int], Future[Any]]] = field(default_factory=dict)
+    items: dict[int, dict[str, Any]] = field(default_factory=dict)  # index: row, as summarise reads
+    summary_due: float = 0.0
+    summary_cost_s: float = 0.0
+    chunks: int = 0
+
+
+class StudyManager:
+    """Computes the studies this instance owns on ``executor``; writes through ``sessions``.
+
+    One thread does all of it (`_loop`): takes studies, submits chunks, writes what comes
+    back, summarises. The executor's threads only hand finished chunks to its queue.
+    """
+
+    def __init__(
+        self,
+        sessions: sessionmaker[Session],
+        executor: Executor,
+        *,
+        instance_id: str = "local",
+        lease_timeout_s: float = 60.0,
+        chunk_runs: int = 25,
+    ):
+        self.sessions = sessions
+        self.executor = executor
+        self.instance_id = instance_id
+        self.lease_timeout_s = lease_timeout_s
+        self.chunk_runs = chunk_runs
+        self._active: dict[str, _Active] = {}
+        self._events: queue.SimpleQueue[Callable[[], None] | None] = queue.SimpleQueue()
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="ltdsim-studies", daemon=True)
+        self._claim_due = 0.0
+        self._scan_due = 0.0
+
+    # -- from the service
+    def start(self) -> None:
+        self._thread.start()
+
+    def wake(self) -> None:
+        """A study was stored or cancelled: look now rather than at the next scan."""
+        self._events.put(self._scan)
+
+    def stop(self) -> None:
+        """Stop submitting and writing; what is unfinished is resumed at the next start (or
+        by another instance once this one's lease is released)."""
+        self._stopping.set()
+        self._events.put(None)
+        self._thread.join(timeout=30)
+
+    def active(self) -> list[str]:
+        return list(self._active)
+
+    # -- the thread
+    def _loop(self) -> None:
+        own_claimed = False
+        while not self._stopping.is_set():
+            try:
+                if not own_claimed:
+                    self._claim(own=True)
+                    own_claimed = True
+                now = time.monotonic()
+                if now >= self._scan_due:
+                    self._scan()
+                if now >= self._claim_due:
+                    self._claim(own=False)
+                for active in list(self._active.values()):
+                    self._top_up(active)
+                    self._summarise_if_due(active)
+            except Exception:  # the database is away, or a bug: log, go on at the next round
+                log.exception("the study manager's round failed")
+                time.sleep(_SCAN_S)
+            try:
+                event = self._events.get(timeout=_SCAN_S / 2)
+            except queue.Empty:
+                continue
+            while event is not None:
+                try:
+                    event()
+                except Exception:
+                    log.exception("a study event failed")
+                try:
+                    event = self._events.get_nowait()
+                except queue.Empty:
+                    break
+            else:
+                return
+
+    def _claim(self, *, own: bool) -> None:
+        self._claim_due = time.monotonic() + self.lease_timeout_s / 4.0
+        with self.sessions() as session:
+            claimed = claim_studies(session, instance=self.instance_id, own=own)
+        if claimed:
+            log.info(
+                "%s %d unfinished stud%s",
+                "resumed" if own else "took over",
+                len(claimed),
+                "y" if len(claimed) == 1 else "ies",
+            )
+        self._scan()
+
+    def _scan(self) -> None:
+        """Take up the unfinished studies this instance owns that it is not computing yet;
+        drop those cancelled or deleted meanwhile (through any instance)."""
+        self._scan_due = time.monotonic() + _SCAN_S
+        with self.sessions() as session:
+            mine = set(
+                session.scalars(
+                    select(Study.id).where(
+                        Study.owner == self.instance_id, Study.status.in_(STUDY_UNFINISHED)
+                    )
+                ).all()
+            )
+        for study_id in list(self._active):
+            if study_id not in mine:
+                self._drop(study_id)
+        for study_id in sorted(mine - set(self._active)):
+            self._take_up(study_id)
+
+    def _take_up(self, study_id: str) -> None:
+        with self.sessions() as session:
+            row = get_study(session, study_id=study_id)
+            if row is None:
+                return
+            items = stored_items(session, study_id=study_id)
+        try:
+            study = studies_engine.parse_study(row.spec)
+        except Exception as exc:  # noqa: BLE001 - a stored spec this engine refuses
+            with self.sessions() as session:
+                _finish(
+                    session,
+                    study_id=study_id,
+                    status="failed",
+                    error=f"the stored study is not valid for this version of the engine: {exc}",
+                )
+            return
+        active = _Active(id=study_id, spec=row.spec, study=study, kind=row.kind, size=row.size)
+        active.items = {item["index"]: item for item in items}
+        if active.kind == "calibration":
+            active.pending.append([])
+        else:
+            missing = [k for k in range(active.size) if k not in active.items]
+            for start in range(0, len(missing), self.chunk_runs):
+                active.pending.append(missing[start : start + self.chunk_runs])
+        self._active[study_id] = active
+        if items:
+            log.info(
+                "study %s: %d of %d runs stored before; computing the %d missing",
+                study_id,
+                len(items),
+                active.size,
+                active.size - len(items),
+            )
+        if not active.pending:  # every row is in: only the summary was missing
+            self._complete(active)
+
+    def _capacity(self) -> int:
+        try:
+            workers = int(self.executor.info().get("workers") or 1)
+        except Exception:  # noqa: BLE001 - the executor cannot say: assume one worker
+            workers = 1
+        return max(2, _IN_FLIGHT_PER_WORKER * workers)
+
+    def _top_up(self, active: _Active) -> None:
+        room = self._capacity() - sum(len(a.in_flight) for a in self._active.values())
+        while room > 0 and active.pending:
+            indices = active.pending.popleft()
+            active.chunks += 1
+            key = f"study-{active.id}-{active.chunks}"
+            if active.kind == "calibration":
+                future = self.executor.submit_call(
+                    key, _CALIBRATE_FUNCTION, (active.spec,), _ignore, priority=PRIORITY_STUDY
+                )
+            else:
+                future = self.executor.submit_call(
+                    key,
+                    _CHUNK_FUNCTION,
+                    (active.spec, indices),
+                    _ignore,
+                    priority=PRIORITY_STUDY,
+                )
+            active.in_flight[key] = (indices, future)
+            future.add_done_callback(
+                lambda done, study_id=active.id, key=key: self._events.put(
+                    lambda: self._on_chunk(study_id, key, done)
+                )
+            )
+            room -= 1
+
+    def _on_chunk(self, study_id: str, key: str, future: Future[Any]) -> None:
+        active = self._active.get(study_id)
+        if active is None or key not in active.in_flight:
+            return  # dropped (cancelled, deleted) meanwhile
+        indices, _ = active.in_flight.pop(key)
+        if future.cancelled():
+            return
+        error = future.exception()
+        if isinstance(error, RunCancelled):
+            if not self._stopping.is_set():
+                active.pending.append(indices)  # cancelled by the executor, not by us: again
+            return
+        if active.kind == "calibration":
+            self._calibrated(active, future)
+            return
+        if error is not None:
+            reason = error.reason if isinstance(error, RunFailed) else f"internal error: {error}"
+            items = [
+                {
+                    "index": k,
+                    "parameters": _parameters(active.study, k),
+                    "error": reason,
+                }
+                for k in indices
+            ]
+        else:
+            items = list(future.result())
+        with self.sessions() as session:
+            store_rows(session, study_id=study_id, rows=items)
+        for item in items:
+            active.items.setdefault(int(item["index"]), item)
+        if not active.pending and not active.in_flight:
+            self._complete(active)
+
+    def _calibrated(self, active: _Active, future: Future[Any]) -> None:
+        error = future.exception()
+        with self.sessions() as session:
+            if error is None:
+                result = future.result()
+                _finish(
+                    session,
+                    study_id=active.id,
+                    status="done",
+                    calibration=result,
+                    done=1,
+                    error=None if result.get("success", True) else result.get("message"),
+                )
+            else:
+                reason = error.reason if isinstance(error, RunFailed) else str(error)
+                _finish(session, study_id=active.id, status="failed", failed=1, error=reason)
+        self._active.pop(active.id, None)
+
+    def _summarise_if_due(self, active: _Active) -> None:
+        if active.kind == "calibration" or not active.items:
+            return
+        now = time.monotonic()
+        if now < active.summary_due:
+            return
+        summary = self._summary(active)
+        active.summary_due = time.monotonic() + max(_SUMMARY_EVERY_S, 10 * active.summary_cost_s)
+        if summary is None:
+            return
+        with self.sessions() as session:
+            session.execute(
+                update(Study)
+                .where(Study.id == active.id, Study.status.in_(STUDY_UNFINISHED))
+                .values(summary=summary, verdict=summary.get("verdict"))
+            )
+            session.commit()
+
+    def _summary(self, active: _Active) -> dict[str, Any] | None:
+        started = time.monotonic()
+        try:
+            rows = [active.items[k] for k in sorted(active.items)]
+            return studies_engine.summarise(active.study, rows)
+        except Exception:
+            log.exception("study %s: summarising failed", active.id)
+            return None
+        finally:
+            active.summary_cost_s = time.monotonic() - started
+
+    def _complete(self, active: _Active) -> None:
+        summary = self._summary(active)
+        with self.sessions() as session:
+            done, failed = _counts(session, active.id)
+            if summary is None:
+                _finish(
+                    session,
+                    study_id=active.id,
+                    status="failed",
+                    done=done,
+                    failed=failed,
+                    error="the summary of the runs could not be made (see the service log)",
+                )
+            elif done == 0:
+                first = next((item.get("error") for item in active.items.values()), None)
+                _finish(
+                    session,
+                    study_id=active.id,
+                    status="failed",
+                    done=done,
+                    failed=failed,
+                    summary=summary,
+                    error=f"every run failed; the first: {first}",
+                )
+            else:
+                _finish(
+                    session,
+                    study_id=active.id,
+                    status="done",
+                    done=done,
+                    failed=failed,
+                    summary=summary,
+                    verdict=summary.get("verdict"),
+                )
+        self._active.pop(active.id, None)
+        log.info("study %s finished: %d runs, %d failed", active.id, done + failed, failed)
+
+    def _drop(self, study_id: str) -> None:
+        """Stop computing a study: its queued chunks are taken back from the executor; the
+        chunks being computed end by themselves (a second or so) and are not stored."""
+        active = self._active.pop(study_id, None)
+        if active is None:
+            return
+        for _indices, future in active.in_flight.values():
+            future.cancel()
+        active.pending.clear()
+
+
+def _ignore(_fraction: float) -> None:
+    """A chunk's progress is its rows, written as it comes back."""
+
+
+def _parameters(study: studies_engine.Study, k: int) -> dict[str, Any]:
+    with contextlib.suppress(Exception):
+        return dict(study.parameters_of(k))
+    return {}
