@@ -1,4 +1,4 @@
-"""The `ltdsim` command: simulate, presets, benchmark, bench, serve, hash-key."""
+"""The `ltdsim` command: simulate, study, presets, benchmark, bench, serve, hash-key."""
 
 from __future__ import annotations
 
@@ -48,6 +48,48 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             return EXIT_INVALID
     else:
         print(out)
+    return 0
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    """Run a study JSON file (docs/studies.md) and print its summary JSON (a calibration:
+    its fit); ``--out`` writes the per-run table as CSV or Parquet."""
+    from engine import ConsistError, studies
+
+    out = Path(args.out) if args.out else None
+    if out is not None and out.suffix not in (".csv", ".parquet"):
+        print(f"ltdsim: --out {out}: the table is written as .csv or .parquet", file=sys.stderr)
+        return EXIT_INVALID
+    if out is not None and not out.resolve().parent.is_dir():
+        print(f"ltdsim: cannot write {out}: no folder {out.parent}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        data = json.loads(Path(args.file).read_text(encoding="utf-8"))
+    except OSError as exc:
+        print(f"ltdsim: cannot read {args.file}: {exc.strerror}", file=sys.stderr)
+        return EXIT_INVALID
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        print(f"ltdsim: {args.file} is not JSON text: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        built = studies.parse_study(data)
+    except ConsistError as exc:
+        print(f"ltdsim: {args.file}: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    if built.spec.kind == "calibration":
+        print(json.dumps(studies.calibrate(built, workers=args.workers or 1), indent=2))
+        return 0
+    result = studies.study(built, workers=args.workers)
+    if out is not None:
+        try:
+            if out.suffix == ".csv":
+                result.table.to_csv(out, index=False)
+            else:
+                result.table.to_parquet(out, index=False)
+        except OSError as exc:
+            print(f"ltdsim: cannot write {out}: {exc.strerror}", file=sys.stderr)
+            return EXIT_INVALID
+    print(json.dumps(result.summary, indent=2))
     return 0
 
 
@@ -156,6 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--series", action="store_true", help="include the sampled time series")
     p.add_argument("-o", "--output", help="write the result here instead of standard output")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser(
+        "study", help="run a study JSON file and print its summary JSON (docs/studies.md)"
+    )
+    p.add_argument("file", help="study JSON file")
+    p.add_argument("--workers", type=int, help="processes (default: one per CPU)")
+    p.add_argument("--out", help="write the per-run table here (.csv or .parquet)")
+    p.set_defaults(func=_cmd_study)
 
     p = sub.add_parser("preset", help="print a shipped consist as JSON")
     p.add_argument("name")

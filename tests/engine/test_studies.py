@@ -192,3 +192,328 @@ def test_delay_bounds_are_checked():
     with pytest.raises(engine.ConsistError) as caught:
         engine.parse_consist(data)
     assert caught.value.issues[0].path == ("vehicles", 2, "brake", "delay_s")
+
+
+def _delay_spec(samples: int, duration_s: float = 4.0) -> dict:
+    return {
+        "name": "distributor delay scatter",
+        "base": _paper(duration_s),
+        "parameters": [
+            {
+                "path": "vehicles[2..11].brake.delay_s",
+                "distribution": {"kind": "normal", "mean": 0.0, "sd": 0.2},
+                "per_vehicle": True,
+            }
+        ],
+        "design": {"kind": "random", "samples": samples, "seed": 12},
+        "outputs": ["max_compression_kn"],
+    }
+
+
+def test_monte_carlo_of_delay_scatter_reports_percentiles_whose_cis_shrink():
+    """Normal(0, 0.2 s) delays of the ten coaches' distributors: P95 and P99 of the peak
+    compression with order-statistic CIs. 4 s hold every peak (the undelayed ones are at
+    1.3-1.7 s, and 4 sd of delay add 0.8 s). From 400 runs (the fewest whose P99 has an
+    upper 95 % bound: 0.99^n < 0.025 from n = 368) to 1600 the CIs' widths shrink (as
+    1/sqrt(n): to about half; asserted below 0.8 of the 400-run width, the margin for the
+    randomness of order statistics), and each estimate lies in the other's CI."""
+    spec = _delay_spec(1600)
+    built = parse_study(spec)
+    assert built.validation["fully_validated"] == 0  # bounds prove a delay (docs/studies.md)
+    rows = engine.studies.run_study(built, workers=2)
+    small = summarise(built, [r for r in rows if r["index"] < 400])["outputs"]
+    large = summarise(built, rows)["outputs"]
+    s, b = small["max_compression_kn"], large["max_compression_kn"]
+    assert s is not None and b is not None
+    for q in ("p95", "p99"):
+        (s_lo, s_hi), (b_lo, b_hi) = s["ci"][q], b["ci"][q]
+        assert None not in (s_lo, s_hi, b_lo, b_hi), q
+        assert b_hi - b_lo < 0.8 * (s_hi - s_lo), q
+        assert s_lo <= b[q] <= s_hi and b_lo <= s[q] <= b_hi, q
+    # the scatter spreads the peak around the undelayed 55.6 kN (4 s run of the paper)
+    assert b["p50"] == pytest.approx(55.6, rel=0.1)
+    assert b["p99"] > b["p50"]
+    assert summarise(built, rows)["done"] == 1600
+
+
+def test_quantile_ci_covers_the_true_quantile_at_its_level():
+    """Order-statistic CIs (distribution-free): 95 % intervals of P95 from 300 normal
+    samples contain z_0.95 = 1.6449 in 95 % of 600 repetitions or a little more (they are
+    conservative: the binomial is discrete); 600 repetitions give an sd of 0.9 % on the
+    coverage, so [0.92, 0.985] fails only for a wrong interval. The widths shrink with n
+    as 1/sqrt(n)."""
+    rng = np.random.default_rng(5)
+    truth = 1.6448536269514722
+    hits = 0
+    for _ in range(600):
+        lo, hi = studies.quantile_ci(rng.normal(size=300), 0.95, 0.95)
+        hits += lo <= truth <= hi
+    assert 0.92 <= hits / 600 <= 0.985
+    widths = []
+    for n in (300, 1200, 4800):
+        lo, hi = studies.quantile_ci(rng.normal(size=n), 0.95, 0.95)
+        widths.append(hi - lo)
+    assert widths[0] > widths[1] > widths[2]
+    assert widths[2] / widths[0] == pytest.approx(0.25, rel=0.35)
+
+
+def test_exceedance_interval_covers_the_true_probability():
+    """Clopper–Pearson intervals are exact: coverage of p = 0.02 from 500 runs is at least
+    0.95 up to the sampling error of 400 repetitions (sd 1.1 %)."""
+    rng = np.random.default_rng(6)
+    hits = 0
+    for _ in range(400):
+        _, (lo, hi) = studies.exceedance(rng.random(500), 0.98, 0.95)
+        hits += lo <= 0.02 <= hi
+    assert hits / 400 >= 0.93
+
+
+@pytest.mark.parametrize(
+    ("exceed", "n", "verdict"),
+    [(0, 1000, "pass"), (0, 100, "inconclusive"), (60, 1000, "fail"), (10, 1000, "inconclusive")],
+)
+def test_verdict_rule(exceed, n, verdict):
+    """P99 below the limit with 95 % confidence: 0 of 1000 above (Clopper–Pearson upper
+    0.37 % < 1 %) passes; 0 of 100 (upper 3.6 %) cannot tell; 60 of 1000 (lower 4.6 %)
+    fails; 10 of 1000 (1 %, interval around it) cannot tell."""
+    values = np.zeros(n)
+    values[:exceed] = 2.0
+    got = studies.verdict_of(values, 1.0, quantile=0.99, confidence=0.95, sampled=True)
+    assert got == verdict
+    worst_case = studies.verdict_of(values, 1.0, quantile=0.99, confidence=0.95, sampled=False)
+    assert worst_case == ("fail" if exceed else "pass")
+
+
+def _ishigami(x: np.ndarray, a: float = 7.0, b: float = 0.1) -> np.ndarray:
+    return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
+
+
+def test_sobol_indices_of_the_ishigami_function():
+    """The Ishigami function (a = 7, b = 0.1; Saltelli et al., Global Sensitivity
+    Analysis, 2008, §4.8) through the same design and analysis as a study's: its analytic
+    S1 = (0.3139, 0.4424, 0), ST = (0.5576, 0.4424, 0.2437). Three consist fields that
+    allow [-pi, pi] carry the design; the outputs are the function's, not runs'. Every
+    estimate is within 2x its 95 % confidence half-width (the half-width is itself a
+    bootstrap estimate) plus 0.01."""
+    spec = _grid_spec()
+    spec["parameters"] = [
+        {"path": p, "range": [-np.pi, np.pi]}
+        for p in (
+            "scenario.track.gradient[0].permille",
+            "scenario.track.gradient[0].from_m",
+            "scenario.track.start_m",
+        )
+    ]
+    spec["design"] = {"kind": "sobol", "samples": 1024, "seed": 3}
+    spec["outputs"] = ["max_compression_kn"]
+    built = parse_study(spec)
+    assert built.size == 1024 * 8
+    y = _ishigami(built.matrix)
+    rows = [
+        {"index": k, "parameters": {}, "row": {"max_compression_kn": float(v)}}
+        for k, v in enumerate(y)
+    ]
+    sens = summarise(built, rows)["sensitivity"]
+    assert sens["method"] == "sobol"
+    got = sens["by_output"]["max_compression_kn"]
+    expected = {
+        "scenario.track.gradient[0].permille": (0.3139, 0.5576),
+        "scenario.track.gradient[0].from_m": (0.4424, 0.4424),
+        "scenario.track.start_m": (0.0, 0.2437),
+    }
+    for name, (s1, st) in expected.items():
+        assert abs(got[name]["S1"] - s1) <= 2 * got[name]["S1_conf"] + 0.01, (name, got[name])
+        assert abs(got[name]["ST"] - st) <= 2 * got[name]["ST_conf"] + 0.01, (name, got[name])
+
+
+def _two_factor_spec(kind: str, samples: int) -> dict:
+    """The wave speed, which sets the peak, and limits.adhesion_coefficient, which only
+    the plausibility warnings read: its effect on the peak is exactly zero."""
+    return {
+        "base": _paper(4.0),
+        "parameters": [
+            {"path": "brake_system.wave_speed_m_s", "range": [200, 300]},
+            {"path": "limits.adhesion_coefficient", "range": [0.2, 0.4]},
+        ],
+        "design": {"kind": kind, "samples": samples, "seed": 4},
+        "outputs": ["max_compression_kn"],
+    }
+
+
+def test_sobol_of_a_parameter_that_does_nothing():
+    """Sobol' on the engine: the peak depends on the wave speed only, so its S1 and ST
+    are 1 and the unused field's 0, each within its confidence (+0.02 for the bootstrap's
+    own error); ST of the unused field is exactly 0: its runs' outputs are identical."""
+    built = parse_study(_two_factor_spec("sobol", 32))
+    assert built.size == 32 * 6
+    result = engine.study(built, workers=2)
+    got = result.summary["sensitivity"]["by_output"]["max_compression_kn"]
+    speed, unused = got["brake_system.wave_speed_m_s"], got["limits.adhesion_coefficient"]
+    assert abs(speed["S1"] - 1.0) <= speed["S1_conf"] + 0.02
+    assert abs(speed["ST"] - 1.0) <= speed["ST_conf"] + 0.02
+    assert abs(unused["S1"]) <= unused["S1_conf"] + 0.02
+    assert unused["ST"] == 0.0
+    assert len(result.table) == built.size
+
+
+def test_morris_of_a_parameter_that_does_nothing():
+    """Morris elementary effects: mu* of the unused field is exactly 0, the wave speed's
+    is the peak's change over a level step (10-20 kN across 200-300 m/s, 4 levels)."""
+    built = parse_study(_two_factor_spec("morris", 6))
+    assert built.size == 6 * 3
+    result = engine.study(built, workers=1)
+    got = result.summary["sensitivity"]["by_output"]["max_compression_kn"]
+    assert got["limits.adhesion_coefficient"]["mu_star"] == 0.0
+    assert got["brake_system.wave_speed_m_s"]["mu_star"] > 1.0
+
+
+def test_calibration_recovers_known_parameters():
+    """A run with mu_a = 0.125 and the P curve's second point at 0.30 (the paper: 0.11,
+    0.22) gives the peak forces of the ten couplings; a calibration from the paper's values
+    recovers both to 0.5 % (the residuals' noise is the solver's, rtol 1e-6, far below
+    what 0.5 % of the parameters changes in the peaks: several kN), with standard errors
+    below 1 % of the values."""
+    truth = _paper()
+    for v in truth["vehicles"]:
+        v["brake"]["adhesion_coefficient"] = 0.125
+    truth["brake_system"]["fill_curves"]["P"]["points"][1][1] = 0.30
+    result = engine.simulate(truth, series=False)
+    spec = {
+        "kind": "calibration",
+        "base": _paper(),
+        "parameters": [
+            {"path": "vehicles[*].brake.adhesion_coefficient", "range": [0.05, 0.2]},
+            {"path": "brake_system.fill_curves.P.points[1][1]", "range": [0.05, 0.6]},
+        ],
+        "targets": {
+            "couplings": [
+                {"index": c["index"], "max_compression_kn": c["max_compression_kn"]}
+                for c in result.couplings
+            ]
+        },
+    }
+    fit = studies.calibrate(spec, workers=2)
+    assert fit["success"], fit["message"]
+    mu = fit["parameters"]["vehicles[*].brake.adhesion_coefficient"]
+    point = fit["parameters"]["brake_system.fill_curves.P.points[1][1]"]
+    assert mu["initial"] == 0.11 and point["initial"] == 0.22
+    assert mu["value"] == pytest.approx(0.125, rel=5e-3)
+    assert point["value"] == pytest.approx(0.30, rel=5e-3)
+    assert mu["std_error"] < 0.01 * mu["value"] and point["std_error"] < 0.01 * point["value"]
+    assert fit["rms"] < 0.01  # kN, against peaks of 40-70 kN
+    assert len(fit["residuals"]) == 10
+
+
+def test_calibration_to_a_series():
+    """The same recovery from a force series at coupling 3 (sampled 0-4 s every 0.1 s)."""
+    truth = _paper(4.0)
+    for v in truth["vehicles"]:
+        v["brake"]["adhesion_coefficient"] = 0.125
+    result = engine.simulate(truth)
+    t = np.arange(0.0, 4.0, 0.1)
+    values = np.interp(t, result.series["t_s"], result.series["force_kn"][2])
+    spec = {
+        "kind": "calibration",
+        "base": _paper(4.0),
+        "parameters": [{"path": "vehicles[*].brake.adhesion_coefficient", "range": [0.05, 0.2]}],
+        "targets": {
+            "series": [
+                {
+                    "quantity": "force_kn",
+                    "position": 3,
+                    "t_s": t.tolist(),
+                    "values": values.tolist(),
+                }
+            ]
+        },
+    }
+    fit = studies.calibrate(spec, workers=1)
+    mu = fit["parameters"]["vehicles[*].brake.adhesion_coefficient"]
+    assert mu["value"] == pytest.approx(0.125, rel=5e-3)
+
+
+def test_calibration_errors_name_the_field():
+    spec = {
+        "kind": "calibration",
+        "base": _paper(),
+        "parameters": [{"path": "brake_system.wave_speed_m_s", "range": [200, 300]}],
+        "targets": {"couplings": [{"index": 11, "max_compression_kn": 50}]},
+    }
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    assert _issue(caught.value)[0] == ("targets", "couplings", 0, "index")
+    spec["targets"] = None
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    assert _issue(caught.value)[0] == ("targets",)
+
+
+def test_rules_bounds_cannot_prove_are_checked_on_whole_consists():
+    """A fill-curve time is bounded 0-600 s, but must also not come before the previous
+    point's (0.5 s): each distinct run is validated as a consist, and the first bad run
+    names its values and the field."""
+    spec = _grid_spec()
+    spec["parameters"] = [{"path": "brake_system.fill_curves.P.points[2][0]", "values": [3.2, 0.3]}]
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    message = str(caught.value)
+    assert "run 1" in message and "fill_curves.P.points[2][0]" in message
+    spec["parameters"][0]["values"] = [3.2, 2.0]
+    assert parse_study(spec).validation["fully_validated"] == 2
+
+
+def test_makeup_shuffle_mix_and_locomotive_position():
+    base = _paper()
+    spec = {"base": base, "design": {"kind": "random", "samples": 5, "seed": 2}}
+    built = parse_study({**spec, "makeup": {"shuffle": {"vehicles": "2..11"}}})
+    names = [v["name"] for v in built.consist(0)["vehicles"]]
+    assert names[0] == "engine" and sorted(names[1:]) == sorted(
+        v["name"] for v in base["vehicles"][1:]
+    )
+    assert names != [v["name"] for v in base["vehicles"]]
+    assert built.parameters_of(0)["makeup.order"].count(",") == 9
+
+    loaded = {"name": "loaded", "kind": "wagon", "mass_t": 90, "length_m": 15,
+              "brake": {"adhesion_coefficient": 0.1}}  # fmt: skip
+    empty = {**loaded, "name": "empty", "mass_t": 25}
+    mix = {"vehicles": "2..11", "templates": [loaded, empty], "fraction_first": 0.3}
+    built = parse_study({**spec, "makeup": {"mix": mix}})
+    for k in range(5):
+        names = [v["name"] for v in built.consist(k)["vehicles"]]
+        assert names.count("loaded") == 3 and names.count("empty") == 7
+    bad = {**mix, "templates": [loaded, {**empty, "mass_t": 0.5}]}
+    with pytest.raises(StudyError) as caught:
+        parse_study({**spec, "makeup": {"mix": bad}})
+    assert _issue(caught.value)[0] == ("makeup", "mix", "templates", 1, "mass_t")
+
+    built = parse_study({"base": base, "makeup": {"locomotive_position": [1, 6, 11]}})
+    assert built.size == 3
+    moved = built.consist(1)
+    assert moved["vehicles"][5]["name"] == "engine"
+    assert moved["brake_system"]["valve_vehicle"] == 6
+    engine.parse_consist(moved)
+
+
+def test_cli_study_prints_the_summary_and_writes_the_table(tmp_path, capsys):
+    import json
+
+    import pandas as pd
+
+    from app.cli import main
+
+    spec = _grid_spec()
+    spec["base"] = _paper(3.0, vehicles=4)
+    spec["parameters"][0]["values"] = [200, 300]
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps(spec))
+    out = tmp_path / "table.parquet"
+    assert main(["study", str(path), "--workers", "1", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["runs"] == 6 and summary["done"] == 6
+    table = pd.read_parquet(out)
+    assert len(table) == 6
+    assert table["max_compression_kn"].max() == summary["outputs"]["max_compression_kn"]["max"]
+    spec["parameters"][0]["values"] = [200, 500]
+    path.write_text(json.dumps(spec))
+    assert main(["study", str(path)]) == 2
+    assert "parameters[0].values[1]" in capsys.readouterr().err
