@@ -75,6 +75,17 @@ def test_refused_value_is_shown_at_its_field(page, server, api, console):
     message.wait_for()
     assert "400" in message.inner_text() or "350" in message.inner_text()
     assert "invalid" in page.locator('[data-path="parameters[0].values"]').get_attribute("class")
+    # a design beyond the service's bound (LTDSIM_MAX_STUDY_RUNS, 20 000 by default) is
+    # refused before anything runs, the message at the design
+    page.fill('[data-path="parameters[0].values"]', "200, 250, 300")
+    set_ranges(page)
+    page.select_option("#study-design", "random")
+    page.fill("#study-samples", "20001")
+    page.click("#study-start")
+    message = page.locator('.field-error[data-for^="design"]')
+    message.wait_for()
+    assert "20001" in message.inner_text().replace(",", "")
+    assert page.locator('.field-error[data-for^="parameters"]').count() == 0
     assert api.get("/studies").json()["total"] == before  # nothing was started
     console.assert_clean()
 

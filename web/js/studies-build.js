@@ -432,6 +432,7 @@ function specControls(p, k, field) {
     {
       "aria-label": `parameter ${k + 1}: how it varies`,
       class: "study-spec",
+      dataset: { path: `parameters[${k}]` },
       onchange: (e) => {
         p.spec = e.target.value;
         changed({ redraw: true });
@@ -586,7 +587,7 @@ function currentValues(field, p) {
 function limitsTable() {
   return h(
     "table",
-    { class: "grid compact", id: "study-limits" },
+    { class: "grid compact", id: "study-limits", dataset: { path: "limits" } },
     h("thead", {}, h("tr", {}, h("th", {}, "limit"), h("th", {}, "value"), h("th", {}, "source"))),
     h(
       "tbody",
@@ -729,6 +730,7 @@ function render() {
           {
             type: "button",
             id: "study-add-parameter",
+            dataset: { path: "parameters" },
             disabled: !fields.length,
             onclick: () => {
               const p = newParameter();
@@ -743,7 +745,7 @@ function render() {
       h("h3", {}, "Design"),
       h(
         "div",
-        { class: "form-row" },
+        { class: "form-row", dataset: { path: "design" } },
         h(
           "label",
           { class: "field" },
