@@ -1,4 +1,5 @@
-"""Braking wave, fill curves and brake forces (MODEL.md §3, paper eq. 4-5)."""
+"""Braking wave, fill curves and brake forces (MODEL.md §3, paper eq. 4-5); the pneumatic
+model's cylinder pressures as fill curves (engine.pneumatic, docs/air-brake.md)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from engine import pneumatic
 from engine.consist import Consist
 from engine.constants import G
 
@@ -100,11 +102,15 @@ def brake_tables(consist: Consist) -> BrakeTables:
                 )
         else:
             max_force[i] = brake.adhesion_coefficient * vehicle.mass_kg * G  # paper eq. 4
+        if system.model == "pneumatic":
+            continue
         k = names.index(brake.fill_curve or system.default_fill_curve)
         curve_index[i] = k
         lo, hi = offsets[k], offsets[k + 1]
         top = max(fractions[lo:hi])
         full[i] = next(t for t, f in zip(times[lo:hi], fractions[lo:hi], strict=True) if f == top)
+    if system.model == "pneumatic":
+        return _pneumatic_tables(consist, max_force, tuple(warnings))
     return BrakeTables(
         max_force_n=max_force,
         start_s=distributor_start_times(consist),
@@ -114,6 +120,60 @@ def brake_tables(consist: Consist) -> BrakeTables:
         curve_offsets=offsets,
         full_s=full,
         warnings=tuple(warnings),
+    )
+
+
+def braked_vehicles(consist: Consist) -> np.ndarray:
+    """(n,) bool: the vehicles whose distributor fills a cylinder in this run."""
+    applied = consist.scenario.air_brake
+    return np.array([applied and v.brake.enabled for v in consist.vehicles], dtype=bool)
+
+
+def pneumatic_solution(consist: Consist) -> pneumatic.PneumaticSolution:
+    """The pneumatic model of `consist` (brake_system.model "pneumatic"), its times counted
+    from the brake action at scenario.brake_start_s."""
+    lengths = np.array([v.length_m for v in consist.vehicles])
+    return pneumatic.solve(lengths, braked_vehicles(consist), consist.brake_system.pneumatic)
+
+
+def _pneumatic_tables(
+    consist: Consist, max_force: np.ndarray, warnings: tuple[str, ...]
+) -> BrakeTables:
+    """The cylinder pressures of the pneumatic model as one fill curve per vehicle, started
+    at its distributor's onset (docs/air-brake.md §3): the kernel is the wave model's."""
+    n = consist.n_vehicles
+    braked = braked_vehicles(consist)
+    curve_index = np.full(n, -1, dtype=np.int64)
+    full = np.zeros(n)
+    offsets = [0]
+    times: list[np.ndarray] = []
+    fractions: list[np.ndarray] = []
+    start = np.full(n, consist.scenario.brake_start_s)
+    if braked.any():
+        solution = pneumatic_solution(consist)
+        for i, curve in enumerate(pneumatic.fill_curves(solution, braked)):
+            if curve is None:
+                continue
+            t, f = curve
+            onset = solution.onset_s[i]
+            if np.isfinite(onset):  # t_i: the application front reaches vehicle i
+                start[i] += onset
+                t = t - onset
+            curve_index[i] = len(times)
+            times.append(t)
+            fractions.append(f)
+            offsets.append(offsets[-1] + t.size)
+            # full pressure: within 1 % of the top (the fill approaches it exponentially)
+            full[i] = t[int(np.argmax(f >= 0.99 * f.max()))]
+    return BrakeTables(
+        max_force_n=np.where(braked, max_force, 0.0),
+        start_s=start,
+        curve_index=curve_index,
+        curve_times_s=np.concatenate(times) if times else np.zeros(0),
+        curve_fractions=np.concatenate(fractions) if fractions else np.zeros(0),
+        curve_offsets=np.asarray(offsets, dtype=np.int64),
+        full_s=full,
+        warnings=warnings,
     )
 
 

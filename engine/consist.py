@@ -163,6 +163,10 @@ class BrakeSystem:
     valve_vehicle: int
     default_fill_curve: str | None
     fill_curves: dict[str, FillCurve]
+    model: str = "wave"
+    """wave (MODEL.md §3) or pneumatic (engine.pneumatic, docs/air-brake.md)."""
+    pneumatic: schema.PneumaticBrake | None = None
+    """The validated pneumatic block (pressures gauge kPa as in the JSON)."""
 
 
 @dataclass(frozen=True)
@@ -406,6 +410,8 @@ def from_model(model: ConsistModel) -> Consist:
                 )
                 for name, curve in bs.fill_curves.items()
             },
+            model=bs.model,
+            pneumatic=None if bs.model == "wave" else bs.pneumatic or schema.PneumaticBrake(),
         ),
         scenario=Scenario(
             initial_speed_m_s=sc.initial_speed_kmh / 3.6,

@@ -697,6 +697,282 @@ class FillCurve(_Model):
         return self
 
 
+class RemoteValve(_Model):
+    """A driver's brake valve at a remote locomotive (distributed power, a tail-end
+    device): it repeats the lead valve's action after a radio delay."""
+
+    vehicle: Integer = Field(
+        ge=1, le=10_000, description="vehicle (1-based) with the remote valve, in the train"
+    )
+    delay_s: float = quantity(
+        0.0, ge=0, le=10, unit="s", description="radio delay after the lead valve (0–10)"
+    )
+
+
+class PipeVent(_Model):
+    """A vent of the brake pipe to the atmosphere: a burst hose, a tail-end emergency valve."""
+
+    vehicle: Integer = Field(
+        ge=1, le=10_000, description="vehicle (1-based) whose pipe is vented, in the train"
+    )
+    at_s: float = quantity(
+        0.0, ge=0, le=1e4, unit="s", description="seconds after brake_start_s it opens"
+    )
+    area_mm2: float = quantity(
+        500.0,
+        gt=0,
+        le=2000,
+        unit="mm²",
+        description="effective area; a burst 1¼-inch hose opens its whole bore (about 800)",
+    )
+
+
+class Distributor(_Model):
+    """The UIC-type distributor of every braked vehicle (docs/air-brake.md §2)."""
+
+    mode: Literal["P", "G"] = Field(
+        "G",
+        description="P (passenger: fill 3–5 s, release 15–20 s) or G (goods: fill 18–30 s, "
+        "release 45–60 s), UIC 540; sets the default fill and release time constants",
+    )
+    sensitivity_kpa: float = quantity(
+        15.0,
+        ge=2,
+        le=60,
+        unit="kPa",
+        description="pipe pressure below the control reservoir at which the distributor applies",
+    )
+    control_time_constant_s: float = quantity(
+        20.0,
+        ge=1,
+        le=600,
+        unit="s",
+        description="choke between pipe and control reservoir while released: a slow leak "
+        "(below sensitivity / this, UIC 540: 30 kPa/min) is followed and applies nothing",
+    )
+    gain: float = quantity(
+        2.5,
+        ge=0.5,
+        le=5,
+        unit="-",
+        description="cylinder pressure per pipe reduction (UIC: 150 kPa give about 380 kPa)",
+    )
+    inshot_kpa: float = quantity(
+        50.0,
+        ge=0,
+        le=200,
+        unit="kPa",
+        description="first stage: the least cylinder pressure of an application, filled fast",
+    )
+    inshot_time_constant_s: float = quantity(
+        0.4, gt=0, le=10, unit="s", description="time constant of the first stage"
+    )
+    full_kpa: float = quantity(
+        380.0,
+        ge=50,
+        le=700,
+        unit="kPa",
+        description="full-service (and emergency) cylinder pressure; the brake's "
+        "max_force_kn or adhesion_coefficient is the force at this pressure",
+    )
+    fill_time_constant_s: float | None = quantity(
+        None,
+        gt=0,
+        le=100,
+        unit="s",
+        description="first-order fill time constant above the inshot; absent: P 1.2, G 7",
+    )
+    release_time_constant_s: float | None = quantity(
+        None,
+        gt=0,
+        le=200,
+        unit="s",
+        description="first-order release time constant; absent: P 7.5, G 22",
+    )
+    max_fill_rate_kpa_s: float | None = quantity(
+        None,
+        gt=0,
+        le=1000,
+        unit="kPa/s",
+        description="largest fill rate above the inshot (a choked fill); absent: none",
+    )
+    cylinder_volume_l: float = quantity(
+        10.0, gt=0, le=200, unit="l", description="brake cylinder volume (all cylinders)"
+    )
+    auxiliary_reservoir_l: float = quantity(
+        100.0, gt=0, le=1000, unit="l", description="auxiliary reservoir volume"
+    )
+    control_reservoir_l: float = quantity(
+        9.0, gt=0, le=100, unit="l", description="control reservoir volume"
+    )
+    recharge_time_constant_s: float = quantity(
+        5.0,
+        gt=0,
+        le=600,
+        unit="s",
+        description="check-valve choke recharging the auxiliary reservoir from the pipe",
+    )
+    quick_service_volume_l: float = quantity(
+        0.6,
+        ge=0,
+        le=20,
+        unit="l",
+        description="quick-service bulb filled from the pipe when the distributor applies "
+        "(its local pipe drop carries the application front); 0: none",
+    )
+    quick_service_area_mm2: float = quantity(
+        12.0, gt=0, le=500, unit="mm²", description="orifice into the quick-service bulb"
+    )
+    emergency_rate_kpa_s: float = quantity(
+        300.0,
+        ge=0,
+        le=1000,
+        unit="kPa/s",
+        description="pipe pressure fall rate that trips the emergency accelerator of an "
+        "applied distributor (above any service rate); 0: none",
+    )
+    emergency_vent_area_mm2: float = quantity(
+        150.0,
+        gt=0,
+        le=2000,
+        unit="mm²",
+        description="the accelerator's local vent of the pipe to the atmosphere",
+    )
+
+    def time_constants_s(self) -> tuple[float, float]:
+        """(fill, release) time constants [s], the mode's defaults where absent."""
+        fill = {"P": 1.2, "G": 7.0}[self.mode]
+        release = {"P": 7.5, "G": 22.0}[self.mode]
+        return (
+            fill if self.fill_time_constant_s is None else self.fill_time_constant_s,
+            release if self.release_time_constant_s is None else self.release_time_constant_s,
+        )
+
+
+class PneumaticBrake(_Model):
+    """The brake pipe, driver's valves and distributors of the pneumatic model
+    (docs/air-brake.md): pressures are gauge."""
+
+    pipe_inner_diameter_mm: float = quantity(
+        32.0,
+        ge=10,
+        le=60,
+        unit="mm",
+        description="inner diameter of the pipe (UIC 1¼ inch: 32; AAR heavy haul: 32–38)",
+    )
+    pipe_length_factor: float = quantity(
+        1.0,
+        ge=1,
+        le=1.5,
+        unit="-",
+        description="pipe length per length over buffers (hoses, bends: the pipe is longer)",
+    )
+    friction_factor: float = quantity(
+        0.03,
+        ge=0.005,
+        le=0.5,
+        unit="-",
+        description="Darcy friction factor of pipe, hoses and fittings together",
+    )
+    temperature_c: float = quantity(
+        15.0,
+        ge=-40,
+        le=50,
+        unit="°C",
+        description="air temperature; sets the pipe's wave speed sqrt(R·T) (288 m/s at 15)",
+    )
+    regime_kpa: float = quantity(
+        500.0, ge=300, le=700, unit="kPa", description="charged pipe pressure (UIC: 500)"
+    )
+    main_reservoir_kpa: float = quantity(
+        850.0,
+        ge=300,
+        le=1200,
+        unit="kPa",
+        description="main reservoir feeding the driver's valve; above regime_kpa",
+    )
+    valve_area_mm2: float = quantity(
+        150.0,
+        gt=0,
+        le=2000,
+        unit="mm²",
+        description="effective area of the driver's relay valve (charging and service exhaust)",
+    )
+    valve_band_kpa: float = quantity(
+        10.0,
+        gt=0,
+        le=100,
+        unit="kPa",
+        description="pipe error at which the relay valve is fully open",
+    )
+    emergency_valve_area_mm2: float = quantity(
+        600.0,
+        gt=0,
+        le=3000,
+        unit="mm²",
+        description="effective area of the driver's valve in emergency",
+    )
+    application: Literal["service", "emergency"] = Field(
+        "service", description="the driver's action at brake_start_s"
+    )
+    reduction_kpa: float = quantity(
+        150.0,
+        ge=5,
+        le=500,
+        unit="kPa",
+        description="service: depth of the pipe reduction (UIC full service: 150; minimum: 40–50)",
+    )
+    reduction_rate_kpa_s: float = quantity(
+        50.0,
+        gt=0,
+        le=1000,
+        unit="kPa/s",
+        description="service: rate at which the equalising reservoir is reduced",
+    )
+    release_after_s: float | None = quantity(
+        None,
+        gt=0,
+        le=1e4,
+        unit="s",
+        description="seconds after brake_start_s the driver releases; absent: never",
+    )
+    remote_valves: list[RemoteValve] = Field(
+        default_factory=list, max_length=16, description="remote driver's valves"
+    )
+    vents: list[PipeVent] = Field(default_factory=list, max_length=64, description="pipe vents")
+    leak_kpa_per_min: float = quantity(
+        0.0,
+        ge=0,
+        le=200,
+        unit="kPa/min",
+        description="pressure loss per minute of the closed pipe at regime pressure (leakage)",
+    )
+    duration_s: float = quantity(
+        120.0,
+        gt=0,
+        le=3600,
+        unit="s",
+        description="seconds after brake_start_s that the pipe is simulated; the cylinders "
+        "are held at their last pressure after",
+    )
+    knot_interval_s: float = quantity(
+        0.25,
+        ge=0.01,
+        le=10,
+        unit="s",
+        description="time grid of the fill curves handed to the train's solver",
+    )
+    distributor: Distributor = Field(default_factory=Distributor)
+
+    @model_validator(mode="after")
+    def _pressures(self) -> PneumaticBrake:
+        if self.main_reservoir_kpa <= self.regime_kpa:
+            raise _rule("must be above regime_kpa", "main_reservoir_kpa")
+        if self.reduction_kpa >= self.regime_kpa:
+            raise _rule("must be below regime_kpa", "reduction_kpa")
+        return self
+
+
 class BrakeSystem(_Model):
     """The brake pipe and the distributors' fill curves (MODEL.md §3)."""
 
@@ -711,6 +987,20 @@ class BrakeSystem(_Model):
     valve_vehicle: Integer = Field(1, ge=1, description="vehicle (1-based) with the brake valve")
     default_fill_curve: Name | None = Field(None, description="curve for brakes that name none")
     fill_curves: dict[str, FillCurve] = Field(default_factory=dict, description="named fill curves")
+    model: Literal["wave", "pneumatic"] = Field(
+        "wave",
+        description="wave: the braking wave and fill curves above (MODEL.md §3); pneumatic: "
+        "the pipe, valves and distributors of `pneumatic` (docs/air-brake.md)",
+    )
+    pneumatic: PneumaticBrake | None = Field(
+        None, description='the pneumatic model\'s parameters (model "pneumatic"); absent: defaults'
+    )
+
+    @model_validator(mode="after")
+    def _one_model(self) -> BrakeSystem:
+        if self.pneumatic is not None and self.model != "pneumatic":
+            raise _rule('given, but model is "wave": set model to "pneumatic"', "pneumatic")
+        return self
 
 
 # --------------------------------------------------------------------------- scenario
@@ -1224,6 +1514,21 @@ def _curve_names(brake_system: Any) -> tuple[set[str], str | None] | None:
     return names, _named(default)
 
 
+def _pneumatic_rules(block: Any, n: int):
+    """Remote valves and vents on vehicles of the train (1..n)."""
+    if not isinstance(block, dict) or not n:
+        return
+    for field in ("remote_valves", "vents"):
+        items = block.get(field)
+        for k, item in enumerate(items if isinstance(items, list) else []):
+            number = _whole(item.get("vehicle")) if isinstance(item, dict) else None
+            if number is not None and number > n:
+                yield _error_at(
+                    ("brake_system", "pneumatic", field, k, "vehicle"),
+                    f"must be a vehicle number from 1 to {n}, got {number}",
+                )
+
+
 def _train_rules(data: dict[str, Any]):
     """Yield the broken rules across the train as line errors (paths from the root)."""
     vehicles = data.get("vehicles")
@@ -1262,6 +1567,10 @@ def _train_rules(data: dict[str, Any]):
                 f"must be a coupling number from 1 to {n - 1} (n-1 for {n} vehicles), got {number}",
             )
 
+    if isinstance(system, dict) and system.get("model") == "pneumatic":
+        # the pneumatic model fills every braked vehicle's cylinder: no fill curves needed
+        yield from _pneumatic_rules(system.get("pneumatic"), n)
+        return
     names = _curve_names(system)
     if names is None:
         return

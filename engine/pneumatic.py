@@ -1,0 +1,569 @@
+"""The air brake as a pneumatic system: brake pipe, driver's valves, distributors and
+cylinders (issue #13, docs/air-brake.md).
+
+The pipe and the distributors do not depend on the train's motion, so the pneumatic model is
+solved ahead of the mechanical run, on its own, by a compiled explicit scheme; its cylinder
+pressures are handed to the unchanged kernel as per-vehicle fill fractions
+(`engine.brakes.brake_tables`).
+
+Model (docs/air-brake.md §2):
+
+- pipe: one control volume per vehicle (length x inner area), isothermal air, the mass
+  flow w_k between neighbours k and k+1 obeying the lumped 1-D momentum equation
+  dw/dt = A (p_k - p_k+1)/dx - R(w) w, R the Darcy (turbulent) plus Hagen-Poiseuille
+  (laminar) friction. Without friction this is the acoustic wave equation with speed
+  c = sqrt(R_air T);
+- driver's brake valves (the lead and remote ones, each with a delay): a relay valve that
+  drives the pipe towards an equalising-reservoir pressure, charging from the main
+  reservoir or exhausting to the atmosphere through an orifice (ISO 6358 flow, choked
+  below the critical ratio); emergency opens a vent orifice;
+- per vehicle a UIC-type distributor: control reservoir (CR) following the pipe through a
+  choke while released (so a slow leak does not apply: insensitivity), application when
+  the pipe is `sensitivity` below the CR, a quick-service bulb filled from the pipe, an
+  emergency accelerator venting the pipe locally when it falls faster than a threshold,
+  a cylinder target proportional to the reduction (a minimum inshot, a full-service cap),
+  filled from the auxiliary reservoir (AR) with a first-order time constant (P or G mode)
+  and released in the same way (graduated release), AR recharged from the pipe through a
+  check valve;
+- leakage: each pipe volume leaks to the atmosphere in proportion to its gauge pressure.
+
+Scheme: symplectic Euler on the staggered grid (flows first, friction point-implicit, then
+the masses), dt = cfl * dx_min / c. Explicit because the front is a wave: an implicit step
+at the CFL step would smear it, and at the step that resolves it the explicit one is stable;
+each step is O(n).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+R_AIR = 287.05
+"""Gas constant of dry air [J/(kg K)]."""
+P_ATM = 101_325.0
+"""Atmospheric pressure [Pa]; every pressure outside this module is gauge."""
+GAMMA = 1.4
+EMERGENCY_VENT_CLOSE_PA = 20e3
+"""Gauge pipe pressure below which an emergency accelerator's vent closes [Pa]."""
+MU_AIR = 1.8e-5
+"""Dynamic viscosity of air near 15 °C [Pa s] (laminar friction)."""
+
+# indices of the per-vehicle distributor table
+D_SENS, D_TAU_CR, D_GAIN, D_P_MIN, D_P_FULL, D_TAU_FILL, D_TAU_REL, D_RATE_MAX = range(8)
+D_V_CYL, D_V_AR, D_V_CR, D_TAU_AR, D_V_QS, D_A_QS, D_EM_RATE, D_A_EM, D_ENABLED = range(8, 17)
+D_INSHOT, D_TAU_INSHOT = 17, 18
+DISTRIBUTOR_FIELDS = 19
+
+# indices of the valve table (one row per driver's valve)
+W_CELL, W_DELAY, W_AREA, W_BAND, W_MR = range(5)
+VALVE_FIELDS = 5
+
+
+@dataclass(frozen=True)
+class PneumaticSolution:
+    """Pressures of the pneumatic model at the sample times.
+
+    t_s : (k,) [s]                time since the brake action (brake_start_s)
+    pipe_kpa : (k, n) [kPa]       gauge brake-pipe pressure per vehicle
+    cylinder_kpa : (k, n) [kPa]   gauge cylinder pressure per vehicle
+    onset_s : (n,) [s]            when each distributor applied (nan: never)
+    air_mass_kg : (k,) [kg]       air in pipe, reservoirs, bulbs and cylinders
+    air_exchanged_kg : (k,) [kg]  air fed from the main reservoir minus air exhausted
+                                  (leaks, vents, cylinder exhausts) since t = 0
+    full_cylinder_kpa : (n,)      the cylinder pressure the brake's B_max refers to
+    wave_speed_m_s : float        the pipe's acoustic speed sqrt(R T)
+    dt_s : float                  the scheme's step
+    """
+
+    t_s: np.ndarray
+    pipe_kpa: np.ndarray
+    cylinder_kpa: np.ndarray
+    onset_s: np.ndarray
+    air_mass_kg: np.ndarray
+    air_exchanged_kg: np.ndarray
+    full_cylinder_kpa: np.ndarray
+    wave_speed_m_s: float
+    dt_s: float
+
+    def front_speed_m_s(self, position_m: np.ndarray, first: int, last: int) -> float:
+        """Speed of the application front between vehicles `first` and `last` (0-based)
+        from their distributors' onset times [m/s]."""
+        return float(
+            abs(position_m[last] - position_m[first]) / (self.onset_s[last] - self.onset_s[first])
+        )
+
+
+@njit(cache=True)
+def orifice_flow(area, p_up, p_down, temperature):
+    """Mass flow [kg/s] through an orifice of effective area `area` [m²] from absolute
+    pressure p_up to p_down [Pa] (isentropic nozzle, choked below the critical ratio;
+    linear in the pressure difference above r = 0.97 (a laminar band, as ISO 6358) so that the flow has no infinite
+    slope at equal pressures). Negative when p_down > p_up."""
+    sign = 1.0
+    if p_down > p_up:
+        p_up, p_down = p_down, p_up
+        sign = -1.0
+    if area <= 0.0 or p_up <= 0.0:
+        return 0.0
+    r = p_down / p_up
+    crit = (2.0 / (GAMMA + 1.0)) ** (GAMMA / (GAMMA - 1.0))
+    scale = area * p_up * np.sqrt(2.0 * GAMMA / ((GAMMA - 1.0) * R_AIR * temperature))
+    if r < crit:
+        r = crit
+    r_lin = 0.97
+    if r > r_lin:
+        psi_lin = np.sqrt(r_lin ** (2.0 / GAMMA) - r_lin ** ((GAMMA + 1.0) / GAMMA))
+        return sign * scale * psi_lin * (1.0 - r) / (1.0 - r_lin)
+    return sign * scale * np.sqrt(r ** (2.0 / GAMMA) - r ** ((GAMMA + 1.0) / GAMMA))
+
+
+@njit(cache=True)
+def _no_overshoot(w, p_a, p_b, v_a, v_b, rt, dt):
+    """The flow w [kg/s] from volume a to b (v [m³]; 0: the atmosphere or the main
+    reservoir, which do not change) taken point-implicitly: as a conductance
+    G = w / (p_a - p_b) whose pressure difference is the one at the end of the step,
+    w / (1 + dt G R T / V_eff). An explicit step of a large orifice on a small volume would
+    overshoot (and drive the pipe's shortest mode); this one cannot, for any dt."""
+    if v_a <= 0.0:
+        v_eff = v_b
+    elif v_b <= 0.0:
+        v_eff = v_a
+    else:
+        v_eff = v_a * v_b / (v_a + v_b)
+    dp = p_a - p_b
+    if dp == 0.0:
+        return 0.0
+    conductance = w / dp
+    return w / (1.0 + dt * conductance * rt / v_eff)
+
+
+@njit(cache=True)
+def _valve_target(t, delay, start, depth, rate, emergency, release, regime):
+    """Equalising-reservoir pressure [Pa abs] of a driver's valve; -1 for emergency."""
+    tau = t - delay - start
+    if tau < 0.0 or (release >= 0.0 and tau >= release):
+        return regime
+    if emergency:
+        return -1.0
+    drop = rate * tau
+    if drop > depth:
+        drop = depth
+    return regime - drop
+
+
+@njit(cache=True)
+def simulate(
+    volume,
+    link_dx,
+    area,
+    diameter,
+    friction,
+    leak_rate,
+    temperature,
+    dist,
+    valves,
+    vents,
+    p_start,
+    cr_start,
+    ar_start,
+    start,
+    depth,
+    rate,
+    emergency,
+    release,
+    regime,
+    t_end,
+    dt,
+    sample_every,
+    viscosity,
+):
+    """Integrate the pneumatic model (module docstring) from t = 0 to t_end [s].
+
+    volume : (n,) [m³] pipe volumes; link_dx : (n-1,) [m] centre distances; area [m²] and
+    diameter [m] of the pipe; friction: Darcy factor; leak_rate [1/s]: leak flow per pipe
+    mass and per unit of gauge/absolute pressure; dist : (n, DISTRIBUTOR_FIELDS);
+    valves : (m, VALVE_FIELDS); vents : (k, 3) [cell, open at s, area m²];
+    p_start, cr_start, ar_start : (n,) [Pa abs]; the driver's action: start [s], depth [Pa],
+    rate [Pa/s], emergency (bool), release [s after start, -1 none], regime [Pa abs];
+    viscosity [m²/s]: the artificial viscosity of the flows.
+
+    Returns sample times, pipe and cylinder pressures [Pa abs], onset times, air masses
+    inside and exchanged with the outside [kg].
+    """
+    n = volume.shape[0]
+    rt = R_AIR * temperature
+    mass = p_start * volume / rt
+    flow = np.zeros(max(n - 1, 0))
+    flow_old = np.zeros(max(n - 1, 0))
+    p = p_start.copy()
+    p_cr = cr_start.copy()
+    p_ar = ar_start.copy()
+    p_c = np.full(n, P_ATM)
+    p_qs = np.full(n, P_ATM)
+    applied = np.zeros(n)
+    qs_open = np.zeros(n)
+    em = np.zeros(n)
+    rate_f = np.zeros(n)
+    onset = np.full(n, np.nan)
+    source = np.zeros(n)
+    steps = int(np.ceil(t_end / dt))
+    k_samples = steps // sample_every + 1
+    out_t = np.zeros(k_samples)
+    out_p = np.zeros((k_samples, n))
+    out_c = np.zeros((k_samples, n))
+    out_m = np.zeros(k_samples)
+    out_x = np.zeros(k_samples)
+    exchanged = 0.0  # air fed from the main reservoir minus air exhausted [kg]
+    laminar = 32.0 * MU_AIR / (diameter * diameter)
+    s = 0
+    for step in range(steps + 1):
+        t = step * dt
+        if step % sample_every == 0 and s < k_samples:
+            out_t[s] = t
+            total = 0.0
+            for i in range(n):
+                out_p[s, i] = p[i]
+                out_c[s, i] = p_c[i]
+                total += mass[i]
+                total += (
+                    p_cr[i] * dist[i, D_V_CR]
+                    + p_ar[i] * dist[i, D_V_AR]
+                    + p_c[i] * dist[i, D_V_CYL]
+                    + p_qs[i] * dist[i, D_V_QS]
+                ) / rt
+            out_m[s] = total
+            out_x[s] = exchanged
+            s += 1
+        if step == steps:
+            break
+        # flows between neighbours, friction point-implicit; a small artificial viscosity
+        # (kappa d2w/dx2) damps the grid's shortest mode, which nothing resolved damps
+        for k in range(n - 1):
+            curvature = 0.0
+            if k > 0:
+                curvature += flow_old[k - 1] - flow_old[k]
+            if k < n - 2:
+                curvature += flow_old[k + 1] - flow_old[k]
+            rho = 0.5 * (mass[k] / volume[k] + mass[k + 1] / volume[k + 1])
+            resistance = friction * abs(flow[k]) / (2.0 * diameter * rho * area) + laminar / rho
+            push = area * (p[k] - p[k + 1]) / link_dx[k]
+            push += viscosity * curvature / (link_dx[k] * link_dx[k])
+            flow[k] = (flow[k] + dt * push) / (1.0 + dt * resistance)
+        flow_old[:] = flow
+        for i in range(n):
+            source[i] = -leak_rate * mass[i] * (p[i] - P_ATM) / p[i]
+        # driver's brake valves
+        for v in range(valves.shape[0]):
+            i = int(valves[v, W_CELL])
+            target = _valve_target(
+                t, valves[v, W_DELAY], start, depth, rate, emergency, release, regime
+            )
+            vi = volume[i]
+            if target < 0.0:
+                w = orifice_flow(valves[v, W_AREA], p[i], P_ATM, temperature)
+                source[i] -= _no_overshoot(w, p[i], P_ATM, vi, 0.0, rt, dt)
+            else:
+                opening = (target - p[i]) / valves[v, W_BAND]
+                opening = min(1.0, max(-1.0, opening))
+                if opening > 0.0:
+                    up = valves[v, W_MR]
+                    w = opening * orifice_flow(valves[v, W_AREA], up, p[i], temperature)
+                    source[i] += _no_overshoot(w, target, p[i], 0.0, vi, rt, dt)
+                else:
+                    w = -opening * orifice_flow(valves[v, W_AREA], p[i], P_ATM, temperature)
+                    source[i] -= _no_overshoot(w, p[i], target, vi, 0.0, rt, dt)
+        for j in range(vents.shape[0]):
+            if t >= vents[j, 1]:
+                i = int(vents[j, 0])
+                w = orifice_flow(vents[j, 2], p[i], P_ATM, temperature)
+                source[i] -= _no_overshoot(w, p[i], P_ATM, volume[i], 0.0, rt, dt)
+        for i in range(n):
+            exchanged += dt * source[i]
+        # distributors
+        for i in range(n):
+            d = dist[i]
+            if d[D_ENABLED] == 0.0:
+                continue
+            drop = p_cr[i] - p[i]
+            if applied[i] == 0.0:
+                # the control reservoir follows the pipe through a choke (insensitivity)
+                w_cr = d[D_V_CR] / rt * (p[i] - p_cr[i]) / d[D_TAU_CR]
+                source[i] -= w_cr
+                p_cr[i] += dt * w_cr * rt / d[D_V_CR]
+                if drop > d[D_SENS]:
+                    applied[i] = 1.0
+                    qs_open[i] = 1.0
+                    if np.isnan(onset[i]):
+                        onset[i] = t
+            elif drop < 0.5 * d[D_SENS]:
+                applied[i] = 0.0  # full release: the pipe is back at the control pressure
+                em[i] = 0.0
+            # emergency accelerator: the pipe falls faster than the threshold
+            # (only once applied: a pipe that has not fallen by the sensitivity is no trip)
+            if (
+                applied[i] > 0.0
+                and d[D_EM_RATE] > 0.0
+                and rate_f[i] < -d[D_EM_RATE]
+                and p[i] > P_ATM + 1000.0
+            ):
+                em[i] = 1.0
+            # the accelerator's vent closes on a nearly empty pipe (its spring), leaving the
+            # rest to the driver's valve: open vents at every vehicle near the atmosphere
+            # would ring with the pipe's shortest mode
+            if em[i] > 0.0 and p[i] > P_ATM + EMERGENCY_VENT_CLOSE_PA:
+                w = orifice_flow(d[D_A_EM], p[i], P_ATM, temperature)
+                w = _no_overshoot(w, p[i], P_ATM, volume[i], 0.0, rt, dt)
+                source[i] -= w
+                exchanged -= dt * w
+            # quick-service bulb, open from the application until it has equalised
+            if qs_open[i] > 0.0 and d[D_V_QS] > 0.0:
+                w_qs = orifice_flow(d[D_A_QS], p[i], p_qs[i], temperature)
+                w_qs = _no_overshoot(w_qs, p[i], p_qs[i], volume[i], d[D_V_QS], rt, dt)
+                if w_qs <= 0.0 or p_c[i] - P_ATM > d[D_INSHOT]:
+                    qs_open[i] = 0.0
+                else:
+                    source[i] -= w_qs
+                    p_qs[i] += dt * w_qs * rt / d[D_V_QS]
+            elif applied[i] == 0.0 and p_qs[i] > P_ATM:
+                vented = (p_qs[i] - P_ATM) * (1.0 - np.exp(-dt / 1.0))  # the bulb exhausts
+                p_qs[i] -= vented
+                exchanged -= vented * d[D_V_QS] / rt
+            # cylinder target: proportional to the reduction, inshot floor, full cap
+            target = 0.0
+            if applied[i] > 0.0:
+                target = d[D_GAIN] * drop
+                if target < d[D_P_MIN]:
+                    target = d[D_P_MIN]
+                if em[i] > 0.0 or target > d[D_P_FULL]:
+                    target = d[D_P_FULL]
+            gauge = p_c[i] - P_ATM
+            if gauge < target:
+                tau = d[D_TAU_INSHOT] if gauge < d[D_INSHOT] else d[D_TAU_FILL]
+                dp = (target - gauge) / tau
+                if d[D_RATE_MAX] > 0.0 and gauge >= d[D_INSHOT] and dp > d[D_RATE_MAX]:
+                    dp = d[D_RATE_MAX]
+                room = p_ar[i] - p_c[i]  # the cylinder fills from the AR, no higher
+                if room <= 0.0:
+                    dp = 0.0
+                elif dt * dp * (d[D_V_CYL] + d[D_V_AR]) / d[D_V_AR] > room:
+                    dp = room * d[D_V_AR] / ((d[D_V_CYL] + d[D_V_AR]) * dt)
+                p_c[i] += dt * dp
+                p_ar[i] -= dt * dp * d[D_V_CYL] / d[D_V_AR]
+            else:
+                vented = (gauge - target) * (1.0 - np.exp(-dt / d[D_TAU_REL]))
+                p_c[i] -= vented
+                exchanged -= vented * d[D_V_CYL] / rt
+            # auxiliary reservoir recharged from the pipe through a check valve
+            if p[i] > p_ar[i]:
+                w_ar = d[D_V_AR] / rt * (p[i] - p_ar[i]) / d[D_TAU_AR]
+                source[i] -= w_ar
+                p_ar[i] += dt * w_ar * rt / d[D_V_AR]
+        for i in range(n):
+            net = source[i]
+            if i > 0:
+                net += flow[i - 1]
+            if i < n - 1:
+                net -= flow[i]
+            mass[i] += dt * net
+            if mass[i] < 0.0:
+                mass[i] = 0.0
+            p_new = mass[i] * rt / volume[i]
+            # pipe pressure rate for the emergency accelerators, filtered over 0.1 s
+            rate_f[i] += (dt / 0.1) * ((p_new - p[i]) / dt - rate_f[i])
+            p[i] = p_new
+    return out_t[:s], out_p[:s], out_c[:s], onset, out_m[:s], out_x[:s]
+
+
+CFL = 0.9
+"""dt = CFL * dx_min / c, below the explicit scheme's stability limit c dt / dx <= 1. Near
+the limit on purpose: at c dt / dx = 1 the staggered scheme propagates a uniform pipe's
+waves without dispersion, while at 0.5 small precursors run ahead of the front at up to
+dx / dt = 2c and would trip the distributors early."""
+
+
+VISCOSITY = 0.02
+"""Artificial viscosity of the flows as a share of c * dx_min: damps the highest grid mode
+(wavelength 2 dx) at about 0.02 pi^2 c / dx = 4 /s, a 300 m long wave 1000 times less."""
+
+
+def wave_speed_m_s(temperature_c: float) -> float:
+    """Acoustic speed of the isothermal pipe model, sqrt(R T) [m/s]."""
+    return float(np.sqrt(R_AIR * (temperature_c + 273.15)))
+
+
+def distributor_table(params, braked: np.ndarray) -> np.ndarray:
+    """(n, DISTRIBUTOR_FIELDS) in SI units from `params.distributor` (schema.Distributor);
+    a vehicle with `braked` False has no distributor."""
+    d = params.distributor
+    fill, release = d.time_constants_s()
+    row = np.zeros(DISTRIBUTOR_FIELDS)
+    row[D_SENS] = d.sensitivity_kpa * 1e3
+    row[D_TAU_CR] = d.control_time_constant_s
+    row[D_GAIN] = d.gain
+    row[D_P_MIN] = d.inshot_kpa * 1e3
+    row[D_INSHOT] = d.inshot_kpa * 1e3
+    row[D_TAU_INSHOT] = d.inshot_time_constant_s
+    row[D_P_FULL] = d.full_kpa * 1e3
+    row[D_TAU_FILL] = fill
+    row[D_TAU_REL] = release
+    row[D_RATE_MAX] = 0.0 if d.max_fill_rate_kpa_s is None else d.max_fill_rate_kpa_s * 1e3
+    row[D_V_CYL] = d.cylinder_volume_l * 1e-3
+    row[D_V_AR] = d.auxiliary_reservoir_l * 1e-3
+    row[D_V_CR] = d.control_reservoir_l * 1e-3
+    row[D_TAU_AR] = d.recharge_time_constant_s
+    row[D_V_QS] = d.quick_service_volume_l * 1e-3
+    row[D_A_QS] = d.quick_service_area_mm2 * 1e-6
+    row[D_EM_RATE] = d.emergency_rate_kpa_s * 1e3
+    row[D_A_EM] = d.emergency_vent_area_mm2 * 1e-6
+    row[D_ENABLED] = 1.0
+    table = np.tile(row, (len(braked), 1))
+    table[~np.asarray(braked, dtype=bool), D_ENABLED] = 0.0
+    return table
+
+
+def pipe_positions_m(lengths_m: np.ndarray, params) -> np.ndarray:
+    """Midpoints of the vehicles' pipe volumes along the pipe from the lead's front [m]."""
+    pipe = np.asarray(lengths_m, dtype=float) * params.pipe_length_factor
+    return np.cumsum(pipe) - 0.5 * pipe
+
+
+def solve(
+    lengths_m: np.ndarray,
+    braked: np.ndarray,
+    params,
+    *,
+    pipe_start_kpa: np.ndarray | None = None,
+    reservoir_start_kpa: np.ndarray | None = None,
+    closed: bool = False,
+    sample_s: float | None = None,
+) -> PneumaticSolution:
+    """Run the pneumatic model of a train (vehicles of `lengths_m` [m], `braked` with a
+    distributor) with the parameters `params` (schema.PneumaticBrake); the driver's action at
+    t = 0. `pipe_start_kpa` and `reservoir_start_kpa` (gauge, per vehicle) replace the
+    charged pipe and control/auxiliary reservoirs; `closed`: no driver's valve at all (a
+    closed system, for tests). Samples every `sample_s` (default: the knot interval)."""
+    lengths = np.asarray(lengths_m, dtype=float)
+    n = lengths.size
+    pipe_len = lengths * params.pipe_length_factor
+    diameter = params.pipe_inner_diameter_mm * 1e-3
+    area = 0.25 * np.pi * diameter**2
+    volume = area * pipe_len
+    link_dx = 0.5 * (pipe_len[:-1] + pipe_len[1:])
+    temperature = params.temperature_c + 273.15
+    c = wave_speed_m_s(params.temperature_c)
+    dt = CFL * float(link_dx.min() if n > 1 else pipe_len[0]) / c
+    sample = params.knot_interval_s if sample_s is None else sample_s
+    every = max(1, int(round(sample / dt)))
+    dt = sample / every  # samples fall on the scheme's steps
+    regime = P_ATM + params.regime_kpa * 1e3
+    charged = np.full(n, regime)
+    p_start = charged if pipe_start_kpa is None else P_ATM + np.asarray(pipe_start_kpa) * 1e3
+    valves = [[0, 0.0, params.valve_area_mm2 * 1e-6, params.valve_band_kpa * 1e3, 0.0]]
+    for remote in params.remote_valves:
+        valves.append([remote.vehicle - 1, remote.delay_s, 0.0, 0.0, 0.0])
+    valves = np.array(valves, dtype=float).reshape(-1, VALVE_FIELDS)
+    valves[:, W_AREA] = params.valve_area_mm2 * 1e-6
+    valves[:, W_BAND] = params.valve_band_kpa * 1e3
+    valves[:, W_MR] = P_ATM + params.main_reservoir_kpa * 1e3
+    emergency = params.application == "emergency"
+    if emergency:
+        valves[:, W_AREA] = params.emergency_valve_area_mm2 * 1e-6
+    if closed:
+        valves = valves[:0]
+    reservoirs = (
+        charged if reservoir_start_kpa is None else P_ATM + np.asarray(reservoir_start_kpa) * 1e3
+    )
+    vents = np.array(
+        [[v.vehicle - 1, v.at_s, v.area_mm2 * 1e-6] for v in params.vents], dtype=float
+    ).reshape(-1, 3)
+    t, pipe, cyl, onset, air, exchanged = simulate(
+        volume,
+        link_dx,
+        area,
+        diameter,
+        params.friction_factor,
+        params.leak_kpa_per_min / 60.0 / (params.regime_kpa * 1e3) * 1e3,
+        temperature,
+        distributor_table(params, braked),
+        valves,
+        vents,
+        p_start,
+        reservoirs.copy(),
+        reservoirs.copy(),
+        0.0,
+        params.reduction_kpa * 1e3,
+        params.reduction_rate_kpa_s * 1e3,
+        emergency,
+        -1.0 if params.release_after_s is None else params.release_after_s,
+        regime,
+        params.duration_s,
+        dt,
+        every,
+        VISCOSITY * c * float(link_dx.min() if n > 1 else pipe_len[0]),
+    )
+    return PneumaticSolution(
+        t_s=t,
+        pipe_kpa=(pipe - P_ATM) * 1e-3,
+        cylinder_kpa=(cyl - P_ATM) * 1e-3,
+        onset_s=onset,
+        air_mass_kg=air,
+        air_exchanged_kg=exchanged,
+        full_cylinder_kpa=np.full(n, params.distributor.full_kpa),
+        wave_speed_m_s=c,
+        dt_s=dt,
+    )
+
+
+@njit(cache=True)
+def decimate(times, values, tolerance):
+    """Indices of the points of the polyline (times, values) to keep so that the line
+    through the kept ones is within `tolerance` of every dropped point (greedy, from the
+    first point; the last is always kept)."""
+    m = times.shape[0]
+    keep = np.zeros(m, dtype=np.bool_)
+    keep[0] = True
+    keep[m - 1] = True
+    a = 0
+    j = 2
+    while j < m:
+        # can the segment a -> j replace the points between them?
+        t0, v0 = times[a], values[a]
+        slope = (values[j] - v0) / (times[j] - t0)
+        ok = True
+        for k in range(a + 1, j):
+            if abs(v0 + slope * (times[k] - t0) - values[k]) > tolerance:
+                ok = False
+                break
+        if not ok:
+            a = j - 1
+            keep[a] = True
+        j += 1
+    return np.nonzero(keep)[0]
+
+
+FRACTION_TOLERANCE = 0.002
+"""Largest error of the fill fractions handed to the kernel (0.2 % of B_max): the
+cylinder histories are thinned to the knots this needs."""
+
+
+def fill_curves(
+    solution: PneumaticSolution, braked: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray] | None]:
+    """Per vehicle the (times [s since the brake action], p_c / p_full) fill curve for the
+    kernel (engine.brakes), thinned to FRACTION_TOLERANCE; None for a vehicle without brake.
+    The last point is where the cylinder stops changing: the kernel holds it after."""
+    curves: list[tuple[np.ndarray, np.ndarray] | None] = []
+    for i in range(solution.cylinder_kpa.shape[1]):
+        if not braked[i]:
+            curves.append(None)
+            continue
+        fraction = np.clip(solution.cylinder_kpa[:, i] / solution.full_cylinder_kpa[i], 0.0, 1.0)
+        moving = np.nonzero(np.abs(np.diff(fraction)) > 1e-9)[0]
+        end = int(moving[-1]) + 2 if moving.size else 1
+        t = solution.t_s[:end]
+        f = fraction[:end]
+        index = decimate(t, f, FRACTION_TOLERANCE)
+        curves.append((t[index], f[index]))
+    return curves

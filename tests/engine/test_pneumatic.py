@@ -1,0 +1,199 @@
+"""The pneumatic brake model (engine.pneumatic, docs/air-brake.md) against the "Done when"
+list of issue #13: pipe physics, UIC 540 distributor behaviour, the hand-off to the train."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from engine import pneumatic, presets, schema
+from engine.brakes import brake_tables
+from engine.consist import ConsistError, parse_consist
+from engine.solve import simulate
+
+FREIGHT = np.full(101, 15.0)  # a locomotive-length lead and 100 wagons of 15 m
+FREIGHT[0] = 20.0
+ALL = np.ones(101, dtype=bool)
+
+
+def params(**kw) -> schema.PneumaticBrake:
+    distributor = kw.pop("distributor", {})
+    return schema.PneumaticBrake(distributor=schema.Distributor(**distributor), **kw)
+
+
+def first_time(times, values, predicate) -> float:
+    hit = np.nonzero(predicate(values))[0]
+    return float(times[hit[0]]) if hit.size else np.nan
+
+
+def test_closed_pipe_holds_its_pressure():
+    # no valve, no leak, every distributor charged: nothing may move (exactly, up to
+    # rounding: the scheme conserves mass and a uniform pipe has no force on its air)
+    sol = pneumatic.solve(FREIGHT, ALL, params(duration_s=60.0), closed=True)
+    assert np.abs(sol.pipe_kpa - 500.0).max() < 1e-9
+    assert np.abs(sol.cylinder_kpa).max() == 0.0
+
+
+def test_air_mass_is_conserved_in_a_closed_system():
+    # a pipe charged at 500 kPa with empty control and auxiliary reservoirs: the air only
+    # moves from the pipe into the reservoirs (no distributor applies: their control
+    # pressure stays below the pipe)
+    sol = pneumatic.solve(
+        FREIGHT, ALL, params(duration_s=60.0), reservoir_start_kpa=np.zeros(101), closed=True
+    )
+    assert np.isnan(sol.onset_s).all() and sol.air_exchanged_kg.max() == 0.0
+    drift = np.abs(sol.air_mass_kg / sol.air_mass_kg[0] - 1.0).max()
+    assert drift < 1e-12  # float64 rounding over 2,600 steps
+    assert sol.pipe_kpa[-1].max() < 100.0  # and it has moved: 12 l of pipe fed 109 l
+
+
+def test_air_is_accounted_for_in_an_open_system():
+    # an emergency application: what left through valves, vents and cylinder exhausts
+    # plus what is inside is the air at the start
+    sol = pneumatic.solve(FREIGHT, ALL, params(application="emergency", release_after_s=40.0))
+    # the pipe's 7 kg left, and the release fed some back
+    assert (
+        sol.air_exchanged_kg.min() < -5.0 and sol.air_exchanged_kg[-1] > sol.air_exchanged_kg.min()
+    )
+    balance = (sol.air_mass_kg - sol.air_exchanged_kg) / sol.air_mass_kg[0] - 1.0
+    assert np.abs(balance).max() < 1e-12
+
+
+def test_vented_uniform_pipe_front_runs_at_the_model_wave_speed():
+    # no distributors: the driver's valve vents the lead; the first 1 kPa fall reaches
+    # vehicle k at (x_k - x_j)/c after vehicle j. 5 % (the issue's tolerance) leaves room
+    # for the scheme's dispersion. (Deeper parts of the front run slower: friction of the
+    # outflow behind it turns the wave diffusive, the 5 kPa level runs at 180 m/s.)
+    sol = pneumatic.solve(
+        FREIGHT, np.zeros(101, bool), params(application="emergency"), sample_s=0.01
+    )
+    x = pneumatic.pipe_positions_m(FREIGHT, params())
+    arrival = [first_time(sol.t_s, sol.pipe_kpa[:, k], lambda p: p < 499.0) for k in (20, 80)]
+    speed = (x[80] - x[20]) / (arrival[1] - arrival[0])
+    assert speed == pytest.approx(sol.wave_speed_m_s, rel=0.05)
+    assert sol.wave_speed_m_s == pytest.approx(np.sqrt(287.05 * 288.15), rel=1e-12)
+
+
+def test_emergency_front_runs_at_250_to_290_m_s():
+    # issue #13: the accelerators make an emergency front run at 250-290 m/s on a
+    # standard freight pipe (32 mm, 15 m wagons, defaults)
+    sol = pneumatic.solve(FREIGHT, ALL, params(application="emergency"))
+    x = pneumatic.pipe_positions_m(FREIGHT, params())
+    assert np.isfinite(sol.onset_s).all()
+    assert 250.0 <= sol.front_speed_m_s(x, 1, 100) <= 290.0
+
+
+def test_slow_reduction_below_insensitivity_applies_nothing_a_fast_one_applies():
+    # UIC 540: a fall of 30 kPa in a minute must not apply, 60 kPa in 6 s must. Both with
+    # the driver's valve on a 20-vehicle train, and a leaking closed pipe at 25 kPa/min
+    short, braked = FREIGHT[:20], ALL[:20]
+    slow = pneumatic.solve(
+        short, braked, params(reduction_kpa=30.0, reduction_rate_kpa_s=0.5, duration_s=90.0)
+    )
+    assert np.isnan(slow.onset_s).all() and slow.cylinder_kpa.max() == 0.0
+    assert slow.pipe_kpa[-1].max() < 472.0  # the reduction did happen
+    leak = pneumatic.solve(
+        short, braked, params(leak_kpa_per_min=25.0, duration_s=90.0), closed=True
+    )
+    assert np.isnan(leak.onset_s).all() and leak.cylinder_kpa.max() == 0.0
+    assert leak.pipe_kpa[-1].max() < 485.0  # the control reservoirs feed the pipe too
+    fast = pneumatic.solve(
+        short, braked, params(reduction_kpa=60.0, reduction_rate_kpa_s=10.0, duration_s=30.0)
+    )
+    assert np.isfinite(fast.onset_s).all() and fast.cylinder_kpa[-1].min() > 100.0
+
+
+def fill_and_release(mode: str) -> tuple[float, float]:
+    """(fill to 95 % of full service, release to 40 kPa) [s] of the head cylinder of a
+    5-vehicle train: full service, released after 90 s (UIC 540 measures from the action)."""
+    sol = pneumatic.solve(
+        FREIGHT[:5],
+        ALL[:5],
+        params(
+            reduction_kpa=160.0,
+            reduction_rate_kpa_s=100.0,
+            release_after_s=90.0,
+            duration_s=200.0,
+            distributor={"mode": mode},
+        ),
+        sample_s=0.05,
+    )
+    cylinder = sol.cylinder_kpa[:, 0]
+    top = cylinder.max()
+    assert top == pytest.approx(380.0, abs=1.0)  # the full-service cap
+    fill = first_time(sol.t_s, cylinder, lambda p: p >= 0.95 * top)
+    after = sol.t_s >= 90.0
+    release = first_time(sol.t_s[after], cylinder[after], lambda p: p <= 40.0) - 90.0
+    return fill, release
+
+
+@pytest.mark.parametrize(("mode", "fill_band", "release_band"), [
+    ("P", (3.0, 5.0), (15.0, 20.0)),
+    ("G", (18.0, 30.0), (45.0, 60.0)),
+])  # fmt: skip
+def test_fill_and_release_times_are_in_the_uic_540_bands(mode, fill_band, release_band):
+    fill, release = fill_and_release(mode)
+    assert fill_band[0] <= fill <= fill_band[1]
+    assert release_band[0] <= release <= release_band[1]
+
+
+def test_service_cylinder_pressure_is_proportional_to_the_reduction():
+    # below full service the settled cylinder pressure is gain x reduction; the CR lost a
+    # little to the pipe before the distributor applied (its choke), hence 2 %
+    pressures = []
+    for depth in (60.0, 90.0, 120.0):
+        sol = pneumatic.solve(FREIGHT[:5], ALL[:5], params(reduction_kpa=depth, duration_s=60.0))
+        pressures.append(sol.cylinder_kpa[-1, 0])
+        assert sol.cylinder_kpa[-1, 0] == pytest.approx(2.5 * depth, rel=0.02)
+    assert pressures == sorted(pressures)
+
+
+def freight_consist(**pneumatic_block) -> dict:
+    consist = copy.deepcopy(presets.load("freight-100"))
+    consist["brake_system"] = {"model": "pneumatic", "pneumatic": pneumatic_block}
+    return consist
+
+
+def test_a_pneumatically_braked_train_closes_its_energy_balance():
+    result = simulate(freight_consist(application="service"), series=False)
+    summary = result.to_dict()["summary"]
+    assert summary["energy_balance_residual"] < 1e-4
+    assert summary["ended_by"] == "end"
+    assert summary["stopping_time_s"] is not None
+
+
+def test_the_kernel_gets_the_cylinder_pressures_as_fill_fractions():
+    consist = parse_consist(freight_consist(application="service"))
+    tables = brake_tables(consist)
+    solution = pneumatic.solve(FREIGHT, ALL, consist.brake_system.pneumatic)
+    for i in (0, 50, 100):
+        lo, hi = (
+            tables.curve_offsets[tables.curve_index[i]],
+            tables.curve_offsets[tables.curve_index[i] + 1],
+        )
+        knots = tables.start_s[i] + tables.curve_times_s[lo:hi]
+        fraction = np.interp(solution.t_s, knots, tables.curve_fractions[lo:hi], left=0.0)
+        exact = solution.cylinder_kpa[:, i] / 380.0
+        # the thinned curve is within its tolerance of the pneumatic model's samples
+        assert np.abs(fraction - exact).max() <= pneumatic.FRACTION_TOLERANCE + 1e-12
+        assert tables.start_s[i] == pytest.approx(solution.onset_s[i])
+
+
+def test_wave_model_is_the_default_and_unchanged():
+    consist = parse_consist(presets.load("freight-100"))
+    assert consist.brake_system.model == "wave" and consist.brake_system.pneumatic is None
+
+
+def test_bad_pneumatic_input_names_the_field():
+    wave_with_block = copy.deepcopy(presets.load("freight-100"))
+    wave_with_block["brake_system"]["pneumatic"] = {}
+    with pytest.raises(ConsistError, match=r"brake_system\.pneumatic"):
+        parse_consist(wave_with_block)
+    remote = freight_consist(remote_valves=[{"vehicle": 102, "delay_s": 1.0}])
+    with pytest.raises(ConsistError, match=r"remote_valves\[0\]\.vehicle.*1 to 101, got 102"):
+        parse_consist(remote)
+    low = freight_consist(regime_kpa=500.0, main_reservoir_kpa=450.0)
+    with pytest.raises(ConsistError, match="main_reservoir_kpa"):
+        parse_consist(low)
