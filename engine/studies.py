@@ -582,6 +582,7 @@ class Study:
     columns: list[Column]
     matrix: np.ndarray  # (size, len(columns)) float: values, or indices for discrete ones
     seed: int
+    unit: np.ndarray | None = None  # sobol/morris: SALib's sample in [0, 1], before the ppf
     validation: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -748,10 +749,10 @@ def parse_study(data: Any) -> Study:
         seed = int(np.random.SeedSequence().entropy % (2**32))
     columns = _columns(spec, base)
     _check_design(spec)
-    matrix = _design_matrix(spec, columns, seed)
+    matrix, unit = _design_matrix(spec, columns, seed)
     if matrix.shape[0] > MAX_RUNS:
         raise _fail(("design",), f"{matrix.shape[0]:,} runs: at most {MAX_RUNS:,}")
-    built = Study(spec=spec, base=base, columns=columns, matrix=matrix, seed=seed)
+    built = Study(spec=spec, base=base, columns=columns, matrix=matrix, seed=seed, unit=unit)
     if spec.kind == "calibration":  # its one run: the starting point
         built.matrix = np.array([[_initial(built, c) for c in columns]], dtype=float)
         _check_targets(spec, len(base["vehicles"]))
@@ -965,11 +966,15 @@ def _problem(columns: list[Column]) -> dict[str, Any]:
     return problem
 
 
-def _design_matrix(spec: StudySpec, columns: list[Column], seed: int) -> np.ndarray:
+def _design_matrix(
+    spec: StudySpec, columns: list[Column], seed: int
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The design's values (indices for discrete columns), and for sobol/morris the unit
+    sample they were mapped from (the analyses read it)."""
     design = spec.design
     d = len(columns)
     if spec.kind == "calibration":
-        return np.zeros((1, d))
+        return np.zeros((1, d)), None
     if d == 0 and design.kind != "random":
         raise _fail(("parameters",), "nothing varies: give parameters or a make-up")
     if design.kind == "grid":
@@ -977,20 +982,20 @@ def _design_matrix(spec: StudySpec, columns: list[Column], seed: int) -> np.ndar
         size = math.prod(len(a) for a in axes)
         if size > MAX_RUNS:
             raise _fail(("design",), f"{size:,} runs: at most {MAX_RUNS:,}")
-        return np.array(list(itertools.product(*axes)), dtype=float).reshape(size, d)
+        return np.array(list(itertools.product(*axes)), dtype=float).reshape(size, d), None
     n = design.samples
     if design.kind == "random":
         if n > MAX_RUNS:
             raise _fail(("design", "samples"), f"{n:,} runs: at most {MAX_RUNS:,}")
         u = np.random.default_rng(seed).random((n, d))
-        return _map(columns, u)
+        return _map(columns, u), None
     if design.kind == "lhs":
         if n > MAX_RUNS:
             raise _fail(("design", "samples"), f"{n:,} runs: at most {MAX_RUNS:,}")
         from scipy.stats import qmc
 
         u = qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(n)
-        return _map(columns, u)
+        return _map(columns, u), None
     problem = _problem(columns)
     factors = len(set(problem.get("groups", problem["names"])))
     if design.kind == "sobol":
@@ -1000,14 +1005,14 @@ def _design_matrix(spec: StudySpec, columns: list[Column], seed: int) -> np.ndar
         from SALib.sample import sobol as sobol_sample
 
         u = sobol_sample.sample(problem, n, calc_second_order=True, scramble=True, seed=seed)
-        return _map(columns, u)
+        return _map(columns, u), u
     size = n * (factors + 1)
     if size > MAX_RUNS:
         raise _fail(("design", "samples"), f"{size:,} runs (r*(D+1)): at most {MAX_RUNS:,}")
     from SALib.sample import morris as morris_sample
 
     u = morris_sample.sample(problem, n, num_levels=design.levels, seed=seed)
-    return _map(columns, u, midpoint_levels=design.levels)
+    return _map(columns, u, midpoint_levels=design.levels), u
 
 
 def _map(columns: list[Column], u: np.ndarray, midpoint_levels: int | None = None) -> np.ndarray:
@@ -1149,6 +1154,10 @@ def run_chunk(study_json: dict[str, Any], indices: list[int]) -> list[dict[str, 
     """
     from engine.solve import simulate, warm_up
 
+    design = study_json.get("design") or {}
+    if design.get("seed") is None and design.get("kind", "grid") != "grid":
+        # each worker would draw its own design: chunks must carry Study.to_json()
+        raise ValueError("run_chunk needs the study's to_json(): its design.seed is not set")
     built = _cached_study(_key(study_json))
     warm_up()
     rows = []
@@ -1345,7 +1354,7 @@ def _sensitivity(study: Study, done: list[dict[str, Any]]) -> dict[str, Any] | N
         by_output[name] = sensitivity_indices(
             kind,
             study.columns,
-            study.matrix,
+            study.unit,
             y,
             confidence=study.spec.verdict.confidence,
             levels=study.spec.design.levels,
@@ -1361,15 +1370,18 @@ def _nan(v: Any) -> float:
 def sensitivity_indices(
     method: str,
     columns: list[Column],
-    matrix: np.ndarray,
+    unit: np.ndarray,
     y: np.ndarray,
     *,
     confidence: float = 0.95,
     levels: int = 4,
     seed: int | None = None,
 ) -> dict[str, dict[str, float | None]]:
-    """Sobol' S1/ST (Saltelli 2010 estimators, bootstrap confidence) or Morris mu*/sigma
-    by parameter, through SALib.analyze; `y` in the order of the design's runs."""
+    """Sobol' S1/ST (SALib.analyze.sobol: Saltelli 2002/2010 estimators, bootstrap
+    confidence) or Morris mu*/sigma (SALib.analyze.morris, Campolongo 2007) by parameter
+    (a per-vehicle parameter is one group); `unit` the design's unit sample, `y` the
+    output in the order of the design's runs. Morris' mu* is in the output's unit per
+    unit of the parameter's range in [0, 1] (its distribution's quantile)."""
     problem = _problem(columns)
     names = list(dict.fromkeys(problem.get("groups", problem["names"])))
     if np.ptp(y) == 0.0:
@@ -1393,11 +1405,10 @@ def sensitivity_indices(
             for i, n in enumerate(names)
         }
     from SALib.analyze import morris as morris_analyze
-    from SALib.sample import morris as morris_sample  # noqa: F401  (the analysis' own pair)
 
-    # the unit design the runs were drawn from: values back to their cell's level
-    x = _unit_of(columns, matrix, levels)
-    res = morris_analyze.analyze(problem, x, y, conf_level=confidence, num_levels=levels, seed=seed)
+    res = morris_analyze.analyze(
+        problem, unit, y, conf_level=confidence, num_levels=levels, seed=seed
+    )
     return {
         n: {
             "mu_star": _finite(float(res["mu_star"][i])),
@@ -1406,18 +1417,6 @@ def sensitivity_indices(
         }
         for i, n in enumerate(names)
     }
-
-
-def _unit_of(columns: list[Column], matrix: np.ndarray, levels: int) -> np.ndarray:
-    """The Morris levels in [0, 1] of the design's values (inverse of `_unit_to_column`)."""
-    u = np.empty_like(matrix)
-    for j, col in enumerate(columns):
-        if col.values is not None:
-            cell = (matrix[:, j] + 0.5) / len(col.values)
-        else:
-            cell = col.distribution.cdf(matrix[:, j])
-        u[:, j] = np.round(cell * levels - 0.5) / (levels - 1)
-    return u
 
 
 def _surface(study: Study, done: list[dict[str, Any]]) -> dict[str, Any] | None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 
 import numpy as np
 import pytest
@@ -69,6 +70,7 @@ def test_grid_rows_equal_single_runs_and_trends():
     assert summary["outputs"]["max_compression_kn"]["max"] == peak.max()
     assert summary["outputs"]["max_compression_kn"]["worst_run"] == int(np.argmax(peak))
     assert summary["verdict"] == "pass"  # 77 kN against the default 2000 kN
+    json.dumps(summary, allow_nan=False)  # JSON-safe: no NaN, no numpy types
 
 
 def test_consist_of_a_run_and_its_parameters():
@@ -495,8 +497,6 @@ def test_makeup_shuffle_mix_and_locomotive_position():
 
 
 def test_cli_study_prints_the_summary_and_writes_the_table(tmp_path, capsys):
-    import json
-
     import pandas as pd
 
     from app.cli import main
@@ -517,3 +517,15 @@ def test_cli_study_prints_the_summary_and_writes_the_table(tmp_path, capsys):
     path.write_text(json.dumps(spec))
     assert main(["study", str(path)]) == 2
     assert "parameters[0].values[1]" in capsys.readouterr().err
+
+
+def test_to_json_fixes_the_seed_and_gives_the_same_design():
+    spec = _delay_spec(20)
+    del spec["design"]["seed"]
+    built = parse_study(spec)
+    again = parse_study(built.to_json())
+    assert again.seed == built.seed
+    assert np.array_equal(again.matrix, built.matrix)
+    assert again.consist(7) == built.consist(7)
+    with pytest.raises(ValueError, match="seed"):
+        run_chunk(spec, [0])  # a chunk without the seed would draw another design
