@@ -99,7 +99,7 @@ def test_grid_study_end_to_end(page, server, api, console, shot):
         "() => document.getElementById('study-status').dataset.status === 'done'",
         timeout=STUDY_TIMEOUT_MS,
     )
-    page.wait_for_selector("#study-verdict-card")
+    page.wait_for_selector('#study-results[data-drawn="final"]')
     study = api.get(f"/studies/{study_id}").json()
     summary = study["summary"]
     assert study["size"] == 9 and summary["done"] == 9 and summary["failed"] == 0
@@ -245,6 +245,9 @@ def test_progress_and_cancel(page, server, api, console):
     page.wait_for_function(
         "() => document.getElementById('study-progress').value > 0", timeout=STUDY_TIMEOUT_MS
     )
+    # the summary so far: the verdict table while it runs
+    page.wait_for_selector('#study-results[data-drawn="partial"] #study-verdicts')
+    assert "so far" in page.locator("#study-verdict-card").inner_text()
     page.click("#study-cancel")
     page.wait_for_function(
         "() => document.getElementById('study-status').dataset.status === 'cancelled'",

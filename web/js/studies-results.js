@@ -444,9 +444,15 @@ function verdictRule(study) {
   return "Cases, not a sample (grid, Sobol', Morris): fail when any run exceeds the limit, else pass. Brackets: confidence intervals of the sample's percentiles.";
 }
 
-/** Draw a study's results into `el` (summary from GET /studies/{id}, rows its runs table). */
+/**
+ * Draw a study's results into `el` (summary from GET /studies/{id}, rows its runs table).
+ * Without rows (null: a running study's partial summary) only what the summary holds is
+ * drawn: the verdict table and the envelope. `el.dataset.drawn` says which ("partial",
+ * "final").
+ */
 export function drawResults(el, study, rows) {
   clear(el);
+  el.dataset.drawn = rows ? "final" : "partial";
   const summary = study.summary;
   if (!summary || !summary.outputs) {
     el.append(h("p", { class: "hint" }, "No results yet."));
@@ -467,7 +473,7 @@ export function drawResults(el, study, rows) {
         h(
           "span",
           { class: "hint" },
-          `${summary.done} of ${summary.runs} runs done, ${summary.failed} failed`,
+          `${rows ? "" : "so far: "}${summary.done} of ${summary.runs} runs done, ${summary.failed} failed`,
         ),
         h("span", { class: "spacer" }),
         Number.isInteger(worst)
@@ -499,7 +505,7 @@ export function drawResults(el, study, rows) {
   const drawn = [];
   const later = (fn) => drawn.push(fn);
 
-  for (const name of outputs) {
+  for (const name of rows ? outputs : []) {
     const values = rows
       .filter((r) => r.row && Number.isFinite(r.row[name]))
       .map((r) => r.row[name]);
@@ -518,7 +524,7 @@ export function drawResults(el, study, rows) {
     later(() => envelopePlot(plot, quantity, band, limit));
   }
 
-  const params = [...new Set(rows.flatMap((r) => Object.keys(r.parameters || {})))];
+  const params = [...new Set((rows || []).flatMap((r) => Object.keys(r.parameters || {})))];
   if (params.length) {
     const { el: plot, card } = plotCard("study-scatter");
     let output = outputs[0];

@@ -8,6 +8,7 @@ import { mountBuilder } from "./studies-build.js";
 import { allRuns, drawResults } from "./studies-results.js";
 
 const POLL_MS = 1000;
+const PARTIAL_MS = 4000;
 const wait = (ms) =>
   new Promise((resolve) => {
     setTimeout(resolve, ms);
@@ -154,6 +155,8 @@ export async function mountStudy(root, id) {
   );
 
   let study;
+  let partialAt = 0; // when the partial summary was last drawn
+  let partialDone = -1;
   for (;;) {
     try {
       study = await api.study(id);
@@ -176,6 +179,13 @@ export async function mountStudy(root, id) {
     progress.value = study.status === "done" ? 1 : study.progress || 0;
     progressText.textContent = `${study.done} of ${study.size} runs done${study.failed ? `, ${study.failed} failed` : ""}`;
     if (!RUNNING.has(study.status)) break;
+    // the summary so far (the verdict table and the envelope), every few seconds
+    const now = Date.now();
+    if (study.done > 0 && study.done !== partialDone && now - partialAt >= PARTIAL_MS) {
+      partialAt = now;
+      partialDone = study.done;
+      drawResults(results, study, null);
+    }
     await wait(POLL_MS);
     if (gone()) return;
   }
