@@ -158,6 +158,11 @@ def test_grid_study_end_to_end(page, server, api, console, shot):
         page.click("#study-download-csv")
     table = pd.read_csv(io.BytesIO(download.value.path().read_bytes()))
     assert len(table) == 9
+    with page.expect_download() as download:
+        page.click("#study-download-parquet")
+    assert download.value.suggested_filename.endswith("-runs.parquet")
+    parquet = pd.read_parquet(io.BytesIO(download.value.path().read_bytes()))
+    assert len(parquet) == 9 and list(parquet.columns) == list(table.columns)
 
     # the worst run opens as a normal run of that run's consist
     worst = summary["worst_run"]
