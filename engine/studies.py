@@ -712,6 +712,8 @@ def _pydantic_issues(err: ValidationError) -> list[ConsistIssue]:
             if not (isinstance(part, str) and ("[" in part or part in _KINDS))
         )
         msg = e["msg"].removeprefix("Value error, ")
+        if loc == ("limits", "jerk_m_s3"):
+            msg = "must be null: the jerk is not computed without series"
         if e["type"] == "union_tag_invalid":
             msg = (
                 f"unknown distribution kind {e['input'].get('kind')!r}: one of uniform, "
@@ -1087,13 +1089,36 @@ def _check_rules(study: Study) -> int:
         try:
             validate_consist(study.consist(k))
         except ConsistError as err:
-            raise StudyError(
-                [
-                    ConsistIssue(("parameters",), f"run {k} ({_params_text(study, k)}): {issue}")
-                    for issue in err.issues
-                ]
-            ) from None
+            raise StudyError(_rule_issues(study, k, err.issues)) from None
     return len(runs)
+
+
+def _rule_issues(study: Study, k: int, issues: list[ConsistIssue]) -> list[ConsistIssue]:
+    """A broken rule of run k's consist at the parameter that wrote the field (its
+    value's position in `values` when it has one), or at the parameters as a whole; one
+    issue per parameter, with how many fields more broke the same way."""
+    out: dict[Path, list[str]] = {}
+    for issue in issues:
+        at: Path = ("parameters",)
+        for j, col in enumerate(study.columns):
+            hit = any(
+                issue.path[: len(keys)] == keys or keys[: len(issue.path)] == issue.path
+                for keys in col.targets
+            )
+            if hit and col.parameter >= 0:
+                at = ("parameters", col.parameter)
+                p = study.spec.parameters[col.parameter]
+                if p.values is not None:
+                    at = (*at, "values", int(study.matrix[k, j]))
+                break
+        where = _label(issue.path)
+        out.setdefault(at, []).append(f"{where}: {issue.message}")
+    result = []
+    for at, messages in out.items():
+        more = f" (and {len(messages) - 1} more fields)" if len(messages) > 1 else ""
+        text = f"run {k} ({_params_text(study, k)}) breaks a rule: {messages[0]}{more}"
+        result.append(ConsistIssue(at, text))
+    return result
 
 
 def _params_text(study: Study, k: int) -> str:

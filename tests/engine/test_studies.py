@@ -458,10 +458,19 @@ def test_rules_bounds_cannot_prove_are_checked_on_whole_consists():
     spec["parameters"] = [{"path": "brake_system.fill_curves.P.points[2][0]", "values": [3.2, 0.3]}]
     with pytest.raises(StudyError) as caught:
         parse_study(spec)
-    message = str(caught.value)
-    assert "run 1" in message and "fill_curves.P.points[2][0]" in message
+    path, message = _issue(caught.value)
+    assert path == ("parameters", 0, "values", 1)
+    assert "run 1" in message and "non-decreasing (0.3 s after 0.5 s)" in message
     spec["parameters"][0]["values"] = [3.2, 2.0]
     assert parse_study(spec).validation["fully_validated"] == 2
+    # a name: every vehicle's unknown curve is one issue at the value that named it
+    spec["parameters"] = [{"path": "vehicles[*].brake.fill_curve", "values": ["P", "X"]}]
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    assert len(caught.value.issues) == 1
+    path, message = _issue(caught.value)
+    assert path == ("parameters", 0, "values", 1)
+    assert "unknown fill curve 'X'" in message and "10 more" in message
 
 
 def test_makeup_shuffle_mix_and_locomotive_position():
