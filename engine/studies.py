@@ -512,6 +512,7 @@ class Column:
     bounds: Bounds | None = None
     numeric: bool = True
     value_free: bool = True  # bounds prove every rule (see _VALUE_FREE_HOLDERS)
+    scopes: list[tuple[Path, type]] | None = None  # where its rules live (None: the consist)
     group: str = ""  # sensitivity factor: the parameter's name
     weights: list[float] | None = None  # discrete: probabilities (None: equal)
 
@@ -767,6 +768,40 @@ def parse_study(data: Any) -> Study:
     return built
 
 
+def _rule_scopes(targets: list[Path], base: dict, real: bool) -> list[tuple[Path, type]] | None:
+    """The objects that hold every rule a number at `targets` can break, with their
+    models, when that is less than the whole consist: validating those is validating the
+    consist (the rules of the consist as a whole read names and vehicle numbers only).
+    None: validate whole consists."""
+    from engine import schema
+
+    if not real:
+        return None
+    overrides = (base.get("couplings") or {}).get("overrides")
+    scopes: dict[Path, type] = {}
+    for keys in targets:
+        if not all(_read(base, keys[:i])[0] for i in range(1, len(keys))):
+            return None  # created by the study: the whole consist says what is missing
+        if keys[0] == "scenario":
+            scopes[("scenario",)] = schema.Scenario  # track and driver rules live in it
+        elif keys[:2] == ("brake_system", "fill_curves") and len(keys) > 3:
+            scopes[keys[:3]] = schema.FillCurve
+        elif keys[:2] == ("couplings", "gear_curves") and len(keys) > 3:
+            scopes[keys[:3]] = schema.GearCurve
+        elif keys[0] == "vehicles" and len(keys) > 3 and keys[2] == "dynamic_brake":
+            scopes[keys[:3]] = schema.DynamicBrake
+        elif keys[:2] == ("couplings", "default") and len(keys) > 3 and not overrides:
+            if keys[2] in ("buffer", "draw_gear"):
+                scopes[keys[:3]] = schema.DeviceLaw
+            elif keys[2] == "gear":
+                scopes[keys[:3]] = schema.GearConnection
+            else:
+                return None
+        else:
+            return None
+    return list(scopes.items())
+
+
 def _columns(spec: StudySpec, base: dict) -> list[Column]:
     columns: list[Column] = []
     vehicles_varied = spec.makeup is not None and spec.makeup.mix is not None
@@ -792,6 +827,9 @@ def _columns(spec: StudySpec, base: dict) -> list[Column]:
             and (holder, leaf) not in _NOT_VALUE_FREE_FIELDS
             and not vehicles_varied
         )
+        # integers (vehicle and coupling numbers) meet rules of the whole train
+        real = kind == "number"
+        scopes = None if vehicles_varied else _rule_scopes(targets, base, real)
         default = node.get("default")
         for keys in targets:
             ok, current = _read(base, keys)
@@ -835,6 +873,7 @@ def _columns(spec: StudySpec, base: dict) -> list[Column]:
             bounds=bounds,
             numeric=numeric,
             value_free=value_free,
+            scopes=scopes,
             group=name,
             weights=weights,
         )
@@ -1073,9 +1112,11 @@ def _check_values(study: Study) -> None:
 
 
 def _check_rules(study: Study) -> int:
-    """Validate whole consists where bounds cannot prove the rules: one per distinct
-    combination of the other columns (those whose fields have rules between values, names,
-    or a make-up that brings new vehicles). Returns how many were validated."""
+    """Validate where bounds cannot prove the rules, once per distinct combination of the
+    columns whose fields have rules between values or names (or every run of a make-up
+    that brings new vehicles): the objects that hold those rules (a fill curve, the
+    scenario) where that is known, else the whole consist. Returns how many runs were
+    validated."""
     ruled = [j for j, c in enumerate(study.columns) if not c.value_free]
     mixed = study.spec.makeup is not None and study.spec.makeup.mix is not None
     if not ruled and not mixed:
@@ -1085,12 +1126,35 @@ def _check_rules(study: Study) -> int:
     else:
         _, first = np.unique(study.matrix[:, ruled], axis=0, return_index=True)
         runs = sorted(int(k) for k in first)
+    scoped = not mixed and all(study.columns[j].scopes is not None for j in ruled)
+    scopes = {path: model for j in ruled for path, model in (study.columns[j].scopes or [])}
+    scoped = scoped and study.spec.makeup is None  # a make-up moves what paths address
     for k in runs:
+        if scoped and _scopes_valid(study, k, ruled, scopes):
+            continue
         try:
             validate_consist(study.consist(k))
         except ConsistError as err:
             raise StudyError(_rule_issues(study, k, err.issues)) from None
     return len(runs)
+
+
+def _scopes_valid(study: Study, k: int, ruled: list[int], scopes: dict[Path, type]) -> bool:
+    """Run k's values written into copies of the rule-holding objects only, and those
+    validated (a fill curve is a hundredth of the consist); False: something breaks."""
+    objects = {path: _copy_json(_read(study.base, path)[1]) for path in scopes}
+    for j in ruled:
+        col = study.columns[j]
+        value = col.value(study.matrix[k, j])
+        for keys in col.targets:
+            path = next(p for p in scopes if keys[: len(p)] == p)
+            _write(objects[path], keys[len(path) :], value)
+    try:
+        for path, model in scopes.items():
+            model.model_validate(objects[path])
+    except ValidationError:
+        return False  # the whole consist's validation names the field in its words
+    return True
 
 
 def _rule_issues(study: Study, k: int, issues: list[ConsistIssue]) -> list[ConsistIssue]:

@@ -463,6 +463,13 @@ def test_rules_bounds_cannot_prove_are_checked_on_whole_consists():
     assert "run 1" in message and "non-decreasing (0.3 s after 0.5 s)" in message
     spec["parameters"][0]["values"] = [3.2, 2.0]
     assert parse_study(spec).validation["fully_validated"] == 2
+    # a scenario field: the scenario's rule (at most 2 000 000 samples) is checked
+    spec["parameters"] = [{"path": "scenario.output_interval_s", "values": [0.01, 1e-4]}]
+    spec["base"]["scenario"]["max_duration_s"] = 300
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    path, message = _issue(caught.value)
+    assert path == ("parameters", 0, "values", 1) and "too fine" in message
     # a name: every vehicle's unknown curve is one issue at the value that named it
     spec["parameters"] = [{"path": "vehicles[*].brake.fill_curve", "values": ["P", "X"]}]
     with pytest.raises(StudyError) as caught:
@@ -538,3 +545,26 @@ def test_to_json_fixes_the_seed_and_gives_the_same_design():
     assert again.consist(7) == built.consist(7)
     with pytest.raises(ValueError, match="seed"):
         run_chunk(spec, [0])  # a chunk without the seed would draw another design
+
+
+def test_bounds_only_models_have_only_the_reviewed_rules():
+    """engine.studies checks numbers in these models by their bounds alone, because their
+    rules read which fields are given, not the numbers (docs/studies.md, "The checks"). A
+    rule added to one of them must be reviewed there: this is the list that was."""
+    from engine import schema
+
+    reviewed = {
+        "Brake": {"_one_force"},
+        "BrakeSystem": {"_one_model"},
+        "CouplingDefault": {"_law_fields"},
+        "Limits": set(),
+        "Resistance": set(),
+        "Solver": set(),
+        "Traction": set(),
+        "Vehicle": {"_locomotive"},
+    }
+    got = {}
+    for name in studies._VALUE_FREE_HOLDERS:
+        decorators = getattr(schema, name).__pydantic_decorators__
+        got[name] = set(decorators.model_validators) | set(decorators.field_validators)
+    assert got == reviewed
