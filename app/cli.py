@@ -146,6 +146,13 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.study:
+        # a study through the service on both backends against simulate_many (app.study_bench)
+        from app.study_bench import run_study_bench
+
+        return run_study_bench(
+            runs=args.runs or (200 if args.quick else 2000), workers=args.workers
+        )
     if args.service:
         # The service's load test lives in the app, so the engine stays free of it.
         from app.loadtest import run_service_bench
@@ -237,6 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--service",
         action="store_true",
         help="load-test a real `ltdsim serve` against engine.simulate_many (app.loadtest)",
+    )
+    p.add_argument(
+        "--study",
+        action="store_true",
+        help="a study of --runs paper runs (default 2000) through `ltdsim serve`, process "
+        "pool and Dask, against engine.simulate_many (app.study_bench)",
     )
     p.add_argument("--runs", type=int, help="--service: distinct runs (default 100, quick 20)")
     p.add_argument("--clients", type=int, help="--service: submitting clients (default 4)")

@@ -232,3 +232,35 @@ def test_the_base_is_held_to_the_service_limits(client: httpx.Client) -> None:
     ]
     problems = _problems(client.post(f"{API}/studies", json=long_train))
     assert problems.get("base.vehicles", "").endswith("(service limit LTDSIM_MAX_VEHICLES)")
+
+
+def test_a_calibration_recovers_a_known_holding_coefficient(client: httpx.Client) -> None:
+    """One task on a worker (engine.studies.calibrate): fitted to the couplings' peak
+    compressions of a run made with mu_a = 0.125, from the preset's 0.11."""
+    truth = presets.load("paper")
+    for vehicle in truth["vehicles"]:
+        vehicle["brake"]["adhesion_coefficient"] = 0.125
+    couplings = engine.simulate(truth, series=False).to_dict()["couplings"]
+    spec = {
+        "name": "fit the holding coefficient",
+        "kind": "calibration",
+        "base": presets.load("paper"),
+        "parameters": [{"path": ADHESION, "range": [0.08, 0.16]}],
+        "targets": {
+            "couplings": [
+                {"index": c["index"], "max_compression_kn": c["max_compression_kn"]}
+                for c in couplings
+            ]
+        },
+    }
+    created = post_study(client, spec)
+    assert created["size"] == 1
+    study = wait_study(client, created["id"], timeout_s=180)
+    assert study["status"] == "done", study
+    fit = study["calibration"]
+    assert fit["success"] is True, fit
+    # the targets are the model's own output at 0.125: only the solver's and the finite
+    # differences' noise (well under 0.1 %, docs/studies.md) stands between fit and truth
+    assert fit["parameters"][ADHESION]["value"] == pytest.approx(0.125, rel=1e-3)
+    assert study["summary"] is None and study["progress"] == 1.0
+    assert client.post(f"{API}/studies/{created['id']}/runs/0/simulation").status_code == 404

@@ -27,6 +27,7 @@ from app.schemas.studies import (
     study_item,
     study_public,
 )
+from engine import presets
 from engine.studies import StudySpec
 
 router = APIRouter(tags=["studies"])
@@ -64,6 +65,18 @@ def study_schemas() -> dict[str, dict[str, Any]]:
     consist has parts of the same names (``Limits``)."""
     schema = StudySpec.model_json_schema(ref_template=_REF + "Study{model}")
     parts = schema.pop("$defs", {})
+    schema["examples"] = [
+        {
+            "name": "wave speed x holding coefficient",
+            "kind": "sample",
+            "base": presets.load("paper"),
+            "parameters": [
+                {"path": "brake_system.wave_speed_m_s", "values": [200, 250, 300]},
+                {"path": "vehicles[*].brake.adhesion_coefficient", "values": [0.09, 0.11, 0.13]},
+            ],
+            "design": {"kind": "grid"},
+        }
+    ]
     return {**{f"Study{name}": part for name, part in parts.items()}, STUDY_SCHEMA: schema}
 
 
