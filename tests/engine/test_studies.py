@@ -568,3 +568,43 @@ def test_bounds_only_models_have_only_the_reviewed_rules():
         decorators = getattr(schema, name).__pydantic_decorators__
         got[name] = set(decorators.model_validators) | set(decorators.field_validators)
     assert got == reviewed
+
+
+PAPER_TABLE = [(1, 26.5, None), (5, 55.0, None), (6, 55.0, 33.0), (7, 55.0, 33.0), (10, 26.5, None)]
+"""The seed paper's peaks (docs/paper-reproduction.md): about 55 kN compression at devices
+5-7, 26-27 kN at the first and last, about 33 kN tension at couplers 6-7 [kN]."""
+
+
+def test_calibration_to_the_seed_papers_table():
+    """The docs' demo: from plain defaults (mu_a 0.15, UIC 544-1's cap; the fill curve's
+    first stage on the straight line, 0.111 at 0.5 s) a fit of mu_a and that point to the
+    paper's table lands near the values docs/paper-reproduction.md chose from the
+    standards (0.11 and 0.22): within 5 % and 15 %, the paper's numbers being read off
+    its figures ("about 55 kN"); every residual is within that page's tolerances (10 % of
+    the middle peaks, 15 % of the ends and of the tension)."""
+    base = _paper(8.0)  # the tension peaks are at 6.3-6.4 s
+    for v in base["vehicles"]:
+        v["brake"]["adhesion_coefficient"] = 0.15
+    base["brake_system"]["fill_curves"]["P"]["points"][1][1] = 0.111
+    targets = [
+        {"index": i, "max_compression_kn": c, **({"max_tension_kn": t} if t else {})}
+        for i, c, t in PAPER_TABLE
+    ]
+    spec = {
+        "kind": "calibration",
+        "base": base,
+        "parameters": [
+            {"path": "vehicles[*].brake.adhesion_coefficient", "range": [0.05, 0.2]},
+            {"path": "brake_system.fill_curves.P.points[1][1]", "range": [0.0, 0.6]},
+        ],
+        "targets": {"couplings": targets},
+    }
+    fit = studies.calibrate(spec, workers=2)
+    mu = fit["parameters"]["vehicles[*].brake.adhesion_coefficient"]
+    point = fit["parameters"]["brake_system.fill_curves.P.points[1][1]"]
+    assert mu["value"] == pytest.approx(0.11, rel=0.05)
+    assert point["value"] == pytest.approx(0.22, rel=0.15)
+    wanted = [x for _, c, t in PAPER_TABLE for x in (c, t) if x is not None]
+    tolerance = [0.15 if x != 55.0 else 0.10 for x in wanted]
+    for r, x, tol in zip(fit["residuals"], wanted, tolerance, strict=True):
+        assert abs(r) <= tol * x
