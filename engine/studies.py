@@ -614,11 +614,12 @@ class Study:
         if not 0 <= k < self.size:
             raise IndexError(f"run {k} is not in 0..{self.size - 1}")
         data = self._base_of(k)
+        # the make-up first, then the parameters by position in the train it made
+        for j, col in enumerate(self.columns):
+            if col.parameter == -1:
+                _move_locomotive(data, int(col.value(self.matrix[k, j])))
         for j, col in enumerate(self.columns):
             value = col.value(self.matrix[k, j])
-            if col.parameter == -1:
-                _move_locomotive(data, int(value))
-                continue
             for keys in col.targets:
                 _write(data, keys, value)
         return data
@@ -1118,7 +1119,14 @@ def _check_rules(study: Study) -> int:
     scenario) where that is known, else the whole consist. Returns how many runs were
     validated."""
     ruled = [j for j, c in enumerate(study.columns) if not c.value_free]
-    mixed = study.spec.makeup is not None and study.spec.makeup.mix is not None
+    makeup = study.spec.makeup
+    mixed = makeup is not None and makeup.mix is not None
+    # a make-up that moves vehicles puts other vehicles under a vehicle's path: whether
+    # the field is given there is known per run only
+    mixed = mixed or (
+        makeup is not None
+        and any(keys[0] == "vehicles" for c in study.columns for keys in c.targets)
+    )
     if not ruled and not mixed:
         return 0
     if mixed:

@@ -504,10 +504,14 @@ def test_makeup_shuffle_mix_and_locomotive_position():
         parse_study({**spec, "makeup": {"mix": bad}})
     assert _issue(caught.value)[0] == ("makeup", "mix", "templates", 1, "mass_t")
 
-    built = parse_study({"base": base, "makeup": {"locomotive_position": [1, 6, 11]}})
+    front = [{"path": "vehicles[1].mass_t", "values": [60]}]  # by position after the move
+    built = parse_study(
+        {"base": base, "parameters": front, "makeup": {"locomotive_position": [1, 6, 11]}}
+    )
     assert built.size == 3
     moved = built.consist(1)
-    assert moved["vehicles"][5]["name"] == "engine"
+    assert moved["vehicles"][5]["name"] == "engine" and moved["vehicles"][5]["mass_t"] == 120
+    assert moved["vehicles"][0]["name"] == "coach 1" and moved["vehicles"][0]["mass_t"] == 60
     assert moved["brake_system"]["valve_vehicle"] == 6
     engine.parse_consist(moved)
 
