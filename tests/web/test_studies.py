@@ -61,6 +61,16 @@ def test_run_count_is_shown_before_starting(page, server, console):
     assert count.get_attribute("data-runs") == str(8 * (2 + 1))  # r·(D+1)
     page.select_option("#study-design", "lhs")
     assert count.get_attribute("data-runs") == "8"
+    # the train's fill-curve points are fields too (the paper's curve P: 0.22 at 0.5 s)
+    page.select_option(
+        '[data-path="parameters[0].path"]', "brake_system.fill_curves.P.points[1][1]"
+    )
+    row = page.locator('tr[data-index="0"]')
+    assert (
+        "Fill curve P · point 2 · p/p_max"
+        in row.locator(".study-field option:checked").inner_text()
+    )
+    assert "the train has 0.22" in row.inner_text()
     console.assert_clean()
 
 

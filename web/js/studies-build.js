@@ -85,10 +85,15 @@ let fieldCache = null;
 /**
  * What a study can vary: every numeric field of a vehicle (addressed over a range of
  * vehicles) and of the default coupling, the brake system, the scenario and the solver,
- * with the schema's unit and bounds. {id, parts (the schema's), vehicle, label}.
+ * with the schema's unit and bounds, and the points of the train's fill curves (time and
+ * p/p_max). {id, parts (the schema's), vehicle, label}.
  */
 export function variableFields() {
-  if (fieldCache) return fieldCache;
+  fieldCache ??= schemaFields();
+  return [...fieldCache, ...curvePoints()];
+}
+
+function schemaFields() {
   const out = [];
   for (const parts of numericLeaves(["vehicles", 0])) {
     const rest = parts.slice(2);
@@ -110,7 +115,28 @@ export function variableFields() {
       });
     }
   }
-  fieldCache = out;
+  return out;
+}
+
+/** The base train's fill-curve points, each coordinate a field (names that are plain
+ * identifiers: the engine's paths do not quote a key). */
+function curvePoints() {
+  const curves = (base && base.brake_system && base.brake_system.fill_curves) || {};
+  const out = [];
+  for (const [name, curve] of Object.entries(curves)) {
+    if (!/^[A-Za-z_][A-Za-z0-9_]*$/.test(name) || !curve || !Array.isArray(curve.points)) continue;
+    curve.points.forEach((_, i) => {
+      for (const axis of [0, 1]) {
+        const parts = ["brake_system", "fill_curves", name, "points", i, axis];
+        out.push({
+          id: formatPath(parts),
+          parts,
+          vehicle: false,
+          label: describePath(parts, null, { shown: true }),
+        });
+      }
+    });
+  }
   return out;
 }
 
