@@ -28,6 +28,7 @@ import numpy as np
 from plotly.offline import get_plotlyjs
 
 from engine.result import worst_couplings
+from engine.schema import Scenario
 
 # The figures' colours, train ramp, phase marks and time window, shared with the page
 # (web/js/plots.js reads the same file), so a run looks alike in the report and the page.
@@ -193,15 +194,19 @@ def figure_window(phases: dict[str, Any], end_s: float) -> dict[str, Any]:
     The paper's figures show the braking phases and the rebound after them (0-10 s for its
     train): at least min_s, else all_full_factor x the time all brakes are full, rounded up;
     they open on the whole run when it is not much longer than that (whole_run_factor).
-    The numbers are web/plot-style.json's (time_window). This is the one home of the rule:
-    the report calls it, and the service serves its answer with every result
-    (``figure_window``) for the dashboard, so that the page opens where the report does.
+    A run without braking phases (no brake is ever full: a trip without air brake, or a
+    train without brakes) has nothing for a window to frame: its figures open on the whole
+    run (a 5000 s trip opened on its first 10 s showed nothing of it); the window, min_s,
+    is still offered. The numbers are web/plot-style.json's (time_window). This is the one
+    home of the rule: the report calls it, and the service serves its answer with every
+    result (``figure_window``) for the dashboard, so that the page opens where the report
+    does.
     """
     rule = _STYLE["time_window"]
     all_full = phases.get("all_full_pressure_s")
-    finite = isinstance(all_full, int | float) and math.isfinite(all_full)
-    scaled = all_full * rule["all_full_factor"] if finite else rule["min_s"]
-    window = float(max(rule["min_s"], math.ceil(scaled)))
+    if not (isinstance(all_full, int | float) and math.isfinite(all_full)):
+        return {"window_s": float(rule["min_s"]), "opens_on_window": False}
+    window = float(max(rule["min_s"], math.ceil(all_full * rule["all_full_factor"])))
     return {"window_s": window, "opens_on_window": end_s > rule["whole_run_factor"] * window}
 
 
@@ -471,7 +476,41 @@ def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]], css: str = "")
     return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
 
 
-def _summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
+def has_air_brake(consist: dict[str, Any]) -> bool:
+    """Whether a run of the consist JSON brakes: its valve opens (scenario.air_brake) and
+    some vehicle has a brake enabled (absent: none, MODEL.md §6)."""
+    if (consist.get("scenario") or {}).get("air_brake") is False:
+        return False
+    vehicles = consist.get("vehicles") or []
+    return any(
+        isinstance(v.get("brake"), dict) and v["brake"].get("enabled", True) is not False
+        for v in vehicles
+    )
+
+
+def schedule_text(consist: dict[str, Any]) -> str | None:
+    """The driver's schedule in words ("notch −3 to 8, 12 rows, 5000 s"), or None."""
+    scenario = consist.get("scenario") or {}
+    driver = scenario.get("driver") or {}
+    rows = driver.get("notches") or []
+    if not rows:
+        return None
+    notches = [float(row[1]) for row in rows]
+    repeat = driver.get("repeat")
+    end = scenario.get("max_duration_s", Scenario.model_fields["max_duration_s"].default)
+    if scenario.get("end") == "duration" and scenario.get("duration_s") is not None:
+        end = min(end, scenario["duration_s"])
+    parts = [
+        f"notch {min(notches):g} to {max(notches):g}".replace("-", "\u2212"),
+        f"{len(rows)} rows" + (f", repeated every {repeat['period_s']:g} s" if repeat else ""),
+        f"{end:g} s",
+    ]
+    return ", ".join(parts)
+
+
+def _summary_rows(
+    result: dict[str, Any], consist: dict[str, Any] | None = None
+) -> list[tuple[str, str]]:
     summary = result.get("summary") or {}
     couplings = result.get("couplings") or []
     phases = summary.get("phases") or {}
@@ -500,12 +539,18 @@ def _summary_rows(result: dict[str, Any]) -> list[tuple[str, str]]:
             _esc(f"{residual:.2e}") if isinstance(residual, int | float) else "—",
         )
     )
-    rows.append(
-        (
-            "Braking phases (wave at last / first full / all full)",
-            " / ".join(_num(phases.get(k), 2) for k, _ in _PHASES) + " s",
+    consist = consist or {}
+    schedule = schedule_text(consist)
+    if schedule is not None:
+        rows.append(("Driver's schedule", _esc(schedule)))
+    # a run without air brake has no braking phases: no row of dashes for them
+    if not consist or has_air_brake(consist):
+        rows.append(
+            (
+                "Braking phases (wave at last / first full / all full)",
+                " / ".join(_num(phases.get(k), 2) for k, _ in _PHASES) + " s",
+            )
         )
-    )
     rows.append(
         (
             "Solver",
@@ -980,7 +1025,7 @@ def build_report_html(
         if part
     )
     summary_table = _table(
-        ["quantity", "value"], [[_esc(k), v] for k, v in _summary_rows(result)], "summary"
+        ["quantity", "value"], [[_esc(k), v] for k, v in _summary_rows(result, consist)], "summary"
     )
     warnings_html = (
         '<div class="warnings"><strong>Warnings</strong><ul>'

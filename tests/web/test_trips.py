@@ -344,3 +344,81 @@ def test_schedule_inputs_take_the_schemas_units_and_bounds(page, server, console
     notch = page.locator('[data-path="scenario.driver.notches[0][1]"]')
     # -8 ... 8 from the schema (engine.schema NOTCHES), not from the page
     assert (notch.get_attribute("min"), notch.get_attribute("max")) == ("-8", "8")
+
+
+def _posted_trip(api: Any, *, vehicles: int | None = None, duration_s: float = 30.0) -> str:
+    """benchmark-t1 (no air brake, a driver's schedule) shortened, posted; its run id."""
+    consist = presets.load("benchmark-t1")
+    consist["scenario"]["duration_s"] = duration_s
+    if vehicles is not None:
+        consist["name"] = f"benchmark-t1, first {vehicles} vehicles"
+        consist["vehicles"] = consist["vehicles"][:vehicles]
+        consist["couplings"]["overrides"] = [
+            o for o in consist["couplings"]["overrides"] if o["index"] < vehicles
+        ]
+    run = api.post("/simulations", json=consist)
+    assert run.status_code in (200, 201, 202), run.text
+    return run.json()["id"]
+
+
+def _shown_x(page: Any, plot_id: str) -> list[float]:
+    return page.evaluate(
+        "id => Array.from(document.getElementById(id)._fullLayout.xaxis.range)", plot_id
+    )
+
+
+def test_a_trip_without_air_brake_reads_as_a_trip(page, server, api, console, shot):
+    # benchmark-t1 over 30 s: no air brake, a driver's schedule of notches -8 to 8
+    run_id = _posted_trip(api)
+    page.goto(f"{server.base_url}/#/runs/{run_id}")
+    page.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
+    shot(page, "trip-no-air-brake")
+    result = api.get(f"/simulations/{run_id}/result").json()
+    # no braking phases: the figures open on the whole run (app/report.py figure_window)
+    assert result["figure_window"] == {"window_s": 10.0, "opens_on_window": False}
+    for plot_id in ("plot-forces", "plot-strokes"):
+        assert _shown_x(page, plot_id) == pytest.approx([0, 30], abs=0.5), plot_id
+    # the brake-force figure says why it is empty instead of drawing zeros
+    brake = page.locator("#plot-brake")
+    assert brake.get_attribute("data-no-air-brake") == "true"
+    assert "No air brake in this run" in brake.inner_text()
+    assert page.evaluate("!document.getElementById('plot-brake').data")
+    # the header says what applies: no braking wave, the schedule's notches and duration
+    hint = page.inner_text("#summary-panel .card-head .hint")
+    assert hint == "52 vehicles, 0 km/h, notch \u22128 to 8 over 30 s", hint
+    assert page.locator("#fig-phases").count() == 0
+    schedule = page.inner_text("#fig-schedule")
+    assert "notch \u22128 to 8" in schedule and "repeated every 408 s" in schedule
+    # the elevation axis reads to 0.1 m at most, though the trip climbs millimetres
+    ticks = page.evaluate(
+        """() => Array.from(document.querySelectorAll('#plot-trip-distance .y2tick text'))
+               .map(t => t.textContent)"""
+    )
+    assert len(ticks) >= 2, ticks
+    for tick in ticks:
+        decimals = tick.replace("\u2212", "-").partition(".")[2]
+        assert len(decimals) <= 1, ticks
+    # the HTML report's summary says the same
+    report = api.get(f"/simulations/{run_id}/report").text
+    assert "<td>Driver&#x27;s schedule</td>" in report or "<td>Driver's schedule</td>" in report
+    assert "notch \u22128 to 8, 132 rows, repeated every 408 s, 30 s" in report
+    assert "Braking phases" not in report
+    console.assert_clean()
+
+
+def test_a_short_trip_without_air_brake_hides_its_brake_lines(page, server, api, console):
+    # the short-train view (10 vehicles: one line per device)
+    run_id = _posted_trip(api, vehicles=10, duration_s=20.0)
+    page.goto(f"{server.base_url}/#/runs/{run_id}")
+    page.wait_for_selector('#run-body[data-drawn="true"]', timeout=RUN_TIMEOUT_MS)
+    brake = page.locator("#plot-brake")
+    assert "No air brake in this run" in brake.inner_text()
+    assert _shown_x(page, "plot-forces") == pytest.approx([0, 20], abs=0.5)
+    # the time link and its buttons work without the brake figure
+    buttons = page.locator(".plot-toolbar button[data-window]")
+    assert buttons.all_inner_texts() == ["0–10 s", "whole run"]
+    buttons.first.click()
+    page.wait_for_selector('#run-body[data-time-window="0–10"]')
+    assert _shown_x(page, "plot-forces") == pytest.approx([0, 10], abs=0.1)
+    assert _shown_x(page, "plot-strokes") == pytest.approx([0, 10], abs=0.1)
+    console.assert_clean()

@@ -870,7 +870,53 @@ function loadPaperPreset() {
   return paperPreset;
 }
 
-/** "11 vehicles, 160 km/h, wave 250 m/s": the train's fields with the schema's units. */
+/**
+ * Whether a run of `consist` brakes: its brake valve opens (scenario.air_brake) and some
+ * vehicle has a brake enabled (absent: none, MODEL.md §6); app/report.py has_air_brake.
+ */
+function hasAirBrake(consist) {
+  if (!consist) return true;
+  if ((consist.scenario || {}).air_brake === false) return false;
+  return (consist.vehicles || []).some(
+    (v) => v && v.brake && typeof v.brake === "object" && v.brake.enabled !== false,
+  );
+}
+
+/**
+ * The driver's schedule of `consist`: {notches: "−3 to 8", rows, repeat_s, end_s}, or null
+ * without one (app/report.py schedule_text says the same in the report).
+ */
+function driverSchedule(consist) {
+  const scenario = (consist && consist.scenario) || {};
+  const rows = (scenario.driver && scenario.driver.notches) || [];
+  if (!rows.length) return null;
+  const notches = rows.map((row) => Number(row[1]));
+  let lo = notches[0];
+  let hi = notches[0];
+  for (const z of notches) {
+    if (z < lo) lo = z;
+    if (z > hi) hi = z;
+  }
+  const minus = (z) => String(z).replace("-", "\u2212");
+  const maxDuration = scenario.max_duration_s ?? 300;
+  const end =
+    scenario.end === "duration" && scenario.duration_s !== undefined && scenario.duration_s !== null
+      ? Math.min(scenario.duration_s, maxDuration)
+      : maxDuration;
+  const repeat = scenario.driver.repeat;
+  return {
+    notches: `${minus(lo)} to ${minus(hi)}`,
+    rows: rows.length,
+    repeat_s: repeat ? repeat.period_s : null,
+    end_s: end,
+  };
+}
+
+/**
+ * "11 vehicles, 160 km/h, wave 250 m/s": the train's fields with the schema's units; what
+ * applies to the run: the braking wave only with an air brake, a driver's notch range and
+ * duration where there is a schedule ("52 vehicles, 0 km/h, notch −8 to 8 over 5000 s").
+ */
 function trainHint(consist) {
   const withItsUnit = (path) => {
     const parts = parsePath(path);
@@ -878,9 +924,20 @@ function trainHint(consist) {
     const value = getPath(consist, parts);
     return unit ? `${value} ${unit}` : String(value);
   };
-  const speed = withItsUnit("scenario.initial_speed_kmh");
-  const wave = withItsUnit("brake_system.wave_speed_m_s");
-  return `${consist.vehicles.length} vehicles, ${speed}, wave ${wave}`;
+  const parts = [`${consist.vehicles.length} vehicles`, withItsUnit("scenario.initial_speed_kmh")];
+  if (hasAirBrake(consist)) parts.push(`wave ${withItsUnit("brake_system.wave_speed_m_s")}`);
+  const schedule = driverSchedule(consist);
+  if (schedule) parts.push(`notch ${schedule.notches} over ${schedule.end_s} s`);
+  return parts.join(", ");
+}
+
+/** In place of a brake-force figure of zeros: the run has no air brake. */
+function noAirBrake(el) {
+  el.classList.add("plot-empty");
+  el.dataset.noAirBrake = "true";
+  el.textContent =
+    "No air brake in this run (scenario.air_brake false, or no vehicle with a brake): " +
+    "no brake force to show.";
 }
 
 function summaryPanel({ id, run, result, consist, paper }) {
@@ -893,6 +950,7 @@ function summaryPanel({ id, run, result, consist, paper }) {
   const phases = s.phases || {};
   const solver = s.solver || {};
   const warnings = s.warnings || [];
+  const schedule = driverSchedule(consist);
   const residual = Number(s.energy_balance_residual);
   const fig = (label, value, sub, idName) =>
     h(
@@ -980,31 +1038,42 @@ function summaryPanel({ id, run, result, consist, paper }) {
           : "",
         "fig-energy",
       ),
-      fig(
-        "Braking phases",
-        `${fmt(phases.wave_at_last_vehicle_s, 2)} / ${fmt(phases.first_full_pressure_s, 2)} / ${fmt(phases.all_full_pressure_s, 2)} s`,
-        [
-          "wave at last · first full · all full",
-          isPaperTrain(consist, paper)
-            ? [
-                " ",
-                h(
-                  "span",
-                  {
-                    id: "paper-phases",
-                    class: "explained",
-                    title:
-                      "The seed paper's figures: 0.9 / 4.5 / 5.4 s. The paper's coaches are shorter " +
-                      "than the preset's 26.4 m UIC-Z coaches, so its braking wave reaches the last " +
-                      "one 0.14 s sooner (docs/paper-reproduction.md).",
-                  },
-                  "(paper: 0.9 / 4.5 / 5.4 s)",
-                ),
-              ]
-            : null,
-        ],
-        "fig-phases",
-      ),
+      schedule
+        ? fig(
+            "Driver's schedule",
+            `notch ${schedule.notches}`,
+            `${schedule.rows} rows${schedule.repeat_s ? `, repeated every ${schedule.repeat_s} s` : ""}, ${schedule.end_s} s`,
+            "fig-schedule",
+          )
+        : null,
+      // a run without air brake has no braking phases: no figure of dashes for them
+      hasAirBrake(consist)
+        ? fig(
+            "Braking phases",
+            `${fmt(phases.wave_at_last_vehicle_s, 2)} / ${fmt(phases.first_full_pressure_s, 2)} / ${fmt(phases.all_full_pressure_s, 2)} s`,
+            [
+              "wave at last · first full · all full",
+              isPaperTrain(consist, paper)
+                ? [
+                    " ",
+                    h(
+                      "span",
+                      {
+                        id: "paper-phases",
+                        class: "explained",
+                        title:
+                          "The seed paper's figures: 0.9 / 4.5 / 5.4 s. The paper's coaches are shorter " +
+                          "than the preset's 26.4 m UIC-Z coaches, so its braking wave reaches the last " +
+                          "one 0.14 s sooner (docs/paper-reproduction.md).",
+                      },
+                      "(paper: 0.9 / 4.5 / 5.4 s)",
+                    ),
+                  ]
+                : null,
+            ],
+            "fig-phases",
+          )
+        : null,
       fig(
         "Solver",
         solver.method || "—",
@@ -1268,7 +1337,9 @@ function renderResults(body, ctx) {
   let link = null;
   // a single vehicle has no couplings: its device plots say so instead of empty axes
   const hasDevices = couplings.length > 0;
-  const timePlots = hasDevices ? [elStroke, elForce, elBrake] : [elBrake];
+  // a trip without air brake has no brake force to plot (noAirBrake says so instead)
+  const braked = hasAirBrake(consist);
+  const timePlots = [...(hasDevices ? [elStroke, elForce] : []), ...(braked ? [elBrake] : [])];
 
   clear(body).append(
     summaryPanel(ctx),
@@ -1360,20 +1431,24 @@ function renderResults(body, ctx) {
     }
     deviceSelect.parentElement.hidden = true;
   }
-  draws.push(
-    plotLines(elBrake, {
-      t,
-      rows: series.brake_force_kn || [],
-      names: vNames,
-      legendNames: shortNames(vNames),
-      legendTitle: "vehicle",
-      title: "Brake force of each vehicle — paper fig. 4 (brakes)",
-      ytitle: "brake force [kN]",
-      unit: "kN",
-      phases,
-      xrange,
-    }),
-  );
+  if (braked) {
+    draws.push(
+      plotLines(elBrake, {
+        t,
+        rows: series.brake_force_kn || [],
+        names: vNames,
+        legendNames: shortNames(vNames),
+        legendTitle: "vehicle",
+        title: "Brake force of each vehicle — paper fig. 4 (brakes)",
+        ytitle: "brake force [kN]",
+        unit: "kN",
+        phases,
+        xrange,
+      }),
+    );
+  } else {
+    noAirBrake(elBrake);
+  }
   const nv = (series.speed_kmh || []).length;
   draws.push(
     plotLines(elSpeed, {
@@ -1390,25 +1465,27 @@ function renderResults(body, ctx) {
       legendOnly: (k) => k !== 0 && k !== nv - 1,
     }),
   );
-  link = linkTimeAxes(
-    timePlots,
-    windowRefiner({
-      id,
-      body,
-      overview: series,
-      alive: ctx.alive,
-      width: () => plotWidthPx(timePlots[0]),
-      plots: [
-        ...(hasDevices
-          ? [
-              [elStroke, "stroke_mm"],
-              [elForce, "force_kn"],
-            ]
-          : []),
-        [elBrake, "brake_force_kn"],
-      ],
-    }),
-  );
+  link = !timePlots.length
+    ? null
+    : linkTimeAxes(
+        timePlots,
+        windowRefiner({
+          id,
+          body,
+          overview: series,
+          alive: ctx.alive,
+          width: () => plotWidthPx(timePlots[0]),
+          plots: [
+            ...(hasDevices
+              ? [
+                  [elStroke, "stroke_mm"],
+                  [elForce, "force_kn"],
+                ]
+              : []),
+            ...(braked ? [[elBrake, "brake_force_kn"]] : []),
+          ],
+        }),
+      );
 
   const drawLoop = loopDrawer(id, result, deviceSelect, elLoop, xrange);
   deviceSelect.addEventListener("change", drawLoop);
@@ -1855,6 +1932,14 @@ async function renderLongTrain(body, ctx) {
     });
     return true;
   };
+  if (!hasAirBrake(consist)) {
+    // a trip without air brake: a heatmap of zeros would say nothing
+    heatmaps.splice(
+      heatmaps.findIndex((f) => f.el === elBrake),
+      1,
+    );
+    noAirBrake(elBrake);
+  }
   const heatmapsLoaded = heatmaps.map((f) => loadHeatmap(f, width));
   for (const loaded of heatmapsLoaded) loaded.catch(() => {}); // reported where drawn
 

@@ -6,6 +6,9 @@ import { api } from "./api.js";
 import { h } from "./dom.js";
 import { plotFigure, STYLE } from "./plots.js";
 
+/** The least span of the elevation axis [m]. */
+const ELEVATION_SPAN_M = 2;
+
 /** Elevation [m] at track positions `xs` [m], from the gradient segments (‰ from from_m on;
  * the first also covers the track behind it), 0 at the first segment's from_m. */
 export function elevationAt(segments, xs) {
@@ -132,6 +135,16 @@ export async function renderTripPlots(slot, { id, consist, result, alive }) {
   // track is optional in the consist: absent, the train runs on level straight track
   const track = (consist.scenario && consist.scenario.track) || {};
   const elevation = elevationAt(track.gradient, profileX);
+  // its axis spans at least ELEVATION_SPAN_M with ticks to 0.1 m: over a short trip the
+  // elevation changes by millimetres, and Plotly's own ticks then read 0.0004 m
+  let eLo = Infinity;
+  let eHi = -Infinity;
+  for (const e of elevation) {
+    if (e < eLo) eLo = e;
+    if (e > eHi) eHi = e;
+  }
+  const eMid = (eLo + eHi) / 2;
+  const eHalf = Math.max((eHi - eLo) / 2, ELEVATION_SPAN_M / 2) * 1.05;
   await plotFigure(elDistance, {
     traces: [
       {
@@ -161,6 +174,8 @@ export async function renderTripPlots(slot, { id, consist, result, alive }) {
       yaxis2: {
         title: { text: "elevation [m]" },
         overlaying: "y",
+        range: [eMid - eHalf, eMid + eHalf],
+        tickformat: ".1~f",
         showgrid: false,
         side: "right",
         zeroline: false,
