@@ -61,6 +61,16 @@ def test_run_count_is_shown_before_starting(page, server, console):
     assert count.get_attribute("data-runs") == str(8 * (2 + 1))  # r·(D+1)
     page.select_option("#study-design", "lhs")
     assert count.get_attribute("data-runs") == "8"
+    # the locomotive's positions multiply a grid; a shuffle is for the random designs only
+    page.select_option("#study-design", "grid")
+    page.select_option('[data-path="parameters[0].path"]', "brake_system.wave_speed_m_s")
+    page.select_option("#study-makeup", "locomotive_position")
+    page.fill("#study-makeup-positions", "1, 11")
+    assert count.get_attribute("data-runs") == "18"  # 3 × 3 × 2
+    page.select_option("#study-makeup", "shuffle")
+    assert count.get_attribute("data-runs") == ""
+    assert "random or LHS" in count.inner_text()
+    page.select_option("#study-makeup", "none")
     # the train's fill-curve points are fields too (the paper's curve P: 0.22 at 0.5 s)
     page.select_option(
         '[data-path="parameters[0].path"]', "brake_system.fill_curves.P.points[1][1]"
@@ -274,4 +284,25 @@ def test_progress_and_cancel(page, server, api, console):
     # the page's last poll: a chunk already computing may still be counted after it
     shown = re.match(r"(\d+) of 3000 runs done", page.locator("#study-progress-text").inner_text())
     assert shown and 0 < int(shown.group(1)) <= study["done"]
+    console.assert_clean()
+
+
+def test_shuffled_makeup_runs(page, server, api, console):
+    """A make-up variation posted as the contract has it, run by the service."""
+    build_grid(page, server.base_url)
+    page.locator('tr[data-index="1"] button[aria-label="remove parameter 2"]').click()
+    page.locator('tr[data-index="0"] button[aria-label="remove parameter 1"]').click()
+    page.select_option("#study-design", "random")
+    page.fill("#study-samples", "3")
+    page.select_option("#study-makeup", "shuffle")
+    page.fill("#study-makeup-from", "2")
+    page.fill("#study-makeup-to", "11")
+    assert page.locator("#study-run-count").get_attribute("data-runs") == "3"
+    page.click("#study-start")
+    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
+    study_id = page.url.rsplit("#/studies/", 1)[1]
+    page.wait_for_selector('#study-results[data-drawn="final"]', timeout=STUDY_TIMEOUT_MS)
+    study = api.get(f"/studies/{study_id}").json()
+    assert study["spec"]["makeup"]["shuffle"] == {"vehicles": "2..11"}
+    assert study["status"] == "done" and study["done"] == 3
     console.assert_clean()

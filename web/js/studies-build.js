@@ -201,7 +201,20 @@ function freshForm(consist) {
     outputs: [...DEFAULT_OUTPUTS],
     limits,
     sources,
+    makeup: newMakeup(consist),
   };
+}
+
+/** The train make-up variation: none, a shuffle of vehicles a..b, locomotive positions. */
+function newMakeup(consist) {
+  const n = consist && Array.isArray(consist.vehicles) ? consist.vehicles.length : 1;
+  return { kind: "none", from: Math.min(2, n), to: n, positions: `1, ${n}` };
+}
+
+function makeupJson(m) {
+  if (!m || m.kind === "none") return null;
+  if (m.kind === "shuffle") return { shuffle: { vehicles: `${m.from}..${m.to}` } };
+  return { locomotive_position: numberList(m.positions) };
 }
 
 let form = null;
@@ -293,6 +306,7 @@ export function studyJson() {
     kind: "sample",
     base,
     parameters: form.parameters.map(parameterJson),
+    makeup: makeupJson(form.makeup),
     design,
     outputs: form.outputs,
     limits,
@@ -305,19 +319,26 @@ export function studyJson() {
  */
 export function runCount(f = form) {
   const params = f.parameters;
-  if (!params.length) return { runs: null, note: "add a parameter to vary" };
+  const makeup = (f.makeup && f.makeup.kind) || "none";
+  // the locomotive's positions are one more column of the design (a factor of its own)
+  const positions = makeup === "locomotive_position" ? numberList(f.makeup.positions).length : 0;
+  if (!params.length && makeup === "none")
+    return { runs: null, note: "add a parameter to vary (or a make-up)" };
+  if (makeup === "shuffle" && ["grid", "sobol", "morris"].includes(f.design))
+    return { runs: null, note: "a shuffle is random: use the random or LHS design" };
   if (f.design === "grid") {
     if (params.some((p) => p.spec !== "values"))
       return { runs: null, note: "a grid needs a list of values for every parameter" };
     if (params.some((p) => p.perVehicle && (fieldById(p.field) || {}).vehicle))
       return { runs: null, note: "a grid takes one value for all vehicles: untick per vehicle" };
-    const runs = params.reduce((n, p) => n * numberList(p.values).length, 1);
-    return { runs, note: params.map((p) => numberList(p.values).length).join(" × ") };
+    const counts = params.map((p) => numberList(p.values).length);
+    if (positions) counts.push(positions);
+    return { runs: counts.reduce((n, c) => n * c, 1), note: counts.join(" × ") };
   }
   const n = Number(f.samples);
   if (!Number.isInteger(n) || n < 1) return { runs: null, note: "enter the design's size N" };
   // D counts parameters: a per-vehicle parameter's columns are one factor (SALib groups)
-  const d = params.length;
+  const d = params.length + (positions ? 1 : 0);
   if (f.design === "sobol") return { runs: n * (2 * d + 2), note: `N·(2D+2), D = ${d}` };
   if (f.design === "morris") return { runs: n * (d + 1), note: `r·(D+1), D = ${d}` };
   return { runs: n, note: "N" };
@@ -662,6 +683,82 @@ function limitsTable() {
   );
 }
 
+function makeupControls() {
+  form.makeup ??= newMakeup(base);
+  const m = form.makeup;
+  const n = vehicleCount();
+  const number = (key, label) =>
+    input({
+      type: "number",
+      min: 1,
+      max: n,
+      step: 1,
+      class: "w-int",
+      id: `study-makeup-${key}`,
+      "aria-label": label,
+      value: m[key],
+      oninput: (e) => {
+        m[key] = Number(e.target.value);
+        changed();
+      },
+    });
+  let detail = null;
+  if (m.kind === "shuffle") {
+    detail = h(
+      "span",
+      { dataset: { path: "makeup.shuffle" } },
+      "vehicles ",
+      number("from", "first vehicle shuffled"),
+      " .. ",
+      number("to", "last vehicle shuffled"),
+      h("span", { class: "hint" }, " each run a random order of these vehicles"),
+    );
+  } else if (m.kind === "locomotive_position") {
+    detail = h(
+      "span",
+      {},
+      "positions ",
+      input({
+        type: "text",
+        class: "study-values",
+        id: "study-makeup-positions",
+        dataset: { path: "makeup.locomotive_position" },
+        value: m.positions,
+        placeholder: `e.g. 1, ${n}`,
+        oninput: (e) => {
+          m.positions = e.target.value;
+          changed();
+        },
+      }),
+      h("span", { class: "hint" }, ` the locomotive at each of these places (1 to ${n})`),
+    );
+  }
+  return [
+    h("h3", {}, "Train make-up"),
+    h(
+      "div",
+      { class: "toolbar", dataset: { path: "makeup" } },
+      h(
+        "select",
+        {
+          id: "study-makeup",
+          "aria-label": "train make-up variation",
+          onchange: (e) => {
+            m.kind = e.target.value;
+            changed({ redraw: true });
+          },
+        },
+        [
+          ["none", "as the train is"],
+          ["shuffle", "shuffle the wagon order"],
+          ["locomotive_position", "move the locomotive"],
+        ].map(([key, label]) => h("option", { value: key, selected: m.kind === key }, label)),
+      ),
+      detail,
+    ),
+  ];
+}
+
 function updateCount() {
   const el = root && root.querySelector(`#${ids.count}`);
   if (!el) return;
@@ -827,6 +924,7 @@ function render() {
           }),
         ),
       ),
+      makeupControls(),
       h("h3", {}, "Outputs"),
       h(
         "div",
