@@ -701,7 +701,7 @@ def _move_locomotive(data: dict, position: int) -> None:
 # --------------------------------------------------------------------------- parsing
 
 
-_KINDS = ("uniform", "normal", "truncnormal", "lognormal", "choice")
+_UNION_TAGS = ("uniform", "normal", "truncnormal", "lognormal", "choice", "float", "str", "int")
 
 
 def _pydantic_issues(err: ValidationError) -> list[ConsistIssue]:
@@ -711,7 +711,7 @@ def _pydantic_issues(err: ValidationError) -> list[ConsistIssue]:
         loc = tuple(
             part
             for part in e["loc"]
-            if not (isinstance(part, str) and ("[" in part or part in _KINDS))
+            if not (isinstance(part, str) and ("[" in part or part in _UNION_TAGS))
         )
         msg = e["msg"].removeprefix("Value error, ")
         if loc == ("limits", "jerk_m_s3"):
@@ -724,7 +724,16 @@ def _pydantic_issues(err: ValidationError) -> list[ConsistIssue]:
                 else msg
             )
         issues.append(ConsistIssue(loc, msg))
-    return issues
+    # the members of a union fail at one place: one issue saying what would do
+    merged: dict[Path, list[str]] = {}
+    for issue in issues:
+        merged.setdefault(issue.path, []).append(issue.message)
+    out = []
+    for loc, messages in merged.items():
+        first, *rest = dict.fromkeys(messages)
+        rest = [m.removeprefix("Input should be ") for m in rest]
+        out.append(ConsistIssue(loc, " or ".join([first, *rest])))
+    return out
 
 
 def parse_study(data: Any) -> Study:
@@ -916,6 +925,15 @@ def _columns(spec: StudySpec, base: dict) -> list[Column]:
                 raise StudyError(issues) from None
     if spec.makeup is not None and spec.makeup.shuffle is not None:
         _makeup_numbers(spec, len(base["vehicles"]))
+    written: dict[Path, int] = {}
+    for col in columns:
+        for keys in col.targets:
+            first = written.setdefault(keys, col.parameter)
+            if first != col.parameter:
+                raise _fail(
+                    ("parameters", col.parameter, "path"),
+                    f"writes {_label(keys)}, which parameters[{first}] writes too",
+                )
     names = [c.name for c in columns]
     duplicate = next((n for n in names if names.count(n) > 1), None)
     if duplicate is not None:

@@ -130,6 +130,18 @@ def test_errors_name_the_field(change, path, words):
     assert isinstance(caught.value, engine.ConsistError)
 
 
+def test_two_parameters_writing_one_field_are_refused():
+    spec = _grid_spec()
+    spec["parameters"].append(
+        {"path": "vehicles[3..4].brake.adhesion_coefficient", "values": [0.1]}
+    )
+    with pytest.raises(StudyError) as caught:
+        parse_study(spec)
+    path, message = _issue(caught.value)
+    assert path == ("parameters", 2, "path")
+    assert "vehicles[3].brake.adhesion_coefficient" in message and "parameters[1]" in message
+
+
 def test_base_errors_are_under_base():
     spec = _grid_spec()
     spec["base"]["vehicles"][3]["mass_t"] = 0
