@@ -624,3 +624,38 @@ def test_calibration_to_the_seed_papers_table():
     tolerance = [0.15 if x != 55.0 else 0.10 for x in wanted]
     for r, x, tol in zip(fit["residuals"], wanted, tolerance, strict=True):
         assert abs(r) <= tol * x
+
+
+def test_latin_hypercube_strata_and_weighted_choices():
+    """LHS puts exactly one of N runs in each of N equal-probability strata of every
+    parameter; a choice with weights 3:1 over 4000 random runs gives the first value in
+    75 % of them (binomial sd 0.7 %: asserted within 3 %)."""
+    spec = _grid_spec()
+    spec["parameters"] = [
+        {"path": "brake_system.wave_speed_m_s", "range": [200, 300]},
+        {
+            "path": "vehicles[*].mass_t",
+            "distribution": {"kind": "lognormal", "mean_log": 3.9, "sd_log": 0.1},
+        },
+    ]
+    spec["design"] = {"kind": "lhs", "samples": 50, "seed": 9}
+    built = parse_study(spec)
+    strata = np.floor((built.matrix[:, 0] - 200) / 100 * 50)
+    assert sorted(strata.astype(int)) == list(range(50))
+    from scipy import stats
+
+    u = stats.lognorm(s=0.1, scale=np.exp(3.9)).cdf(built.matrix[:, 1])
+    assert sorted(np.floor(u * 50).astype(int)) == list(range(50))
+
+    spec["parameters"] = [
+        {
+            "path": "brake_system.wave_speed_m_s",
+            "distribution": {"kind": "choice", "values": [200, 300], "weights": [3, 1]},
+        }
+    ]
+    spec["design"] = {"kind": "random", "samples": 4000, "seed": 9}
+    built = parse_study(spec)
+    share = np.mean(
+        [built.parameters_of(k)["brake_system.wave_speed_m_s"] == 200 for k in range(4000)]
+    )
+    assert share == pytest.approx(0.75, abs=0.03)
