@@ -212,7 +212,8 @@ class Brake(_Model):
         "(response scatter, studies of it: docs/studies.md); negative: earlier, as the "
         "nominal wave time stands for the mean response; a start before brake_start_s is "
         "held at brake_start_s (no distributor responds before the valve opens); "
-        "−2…10 s spans the response scatter of UIC 540 distributors and a sluggish one",
+        "−2…10 s spans the response scatter of UIC 540 distributors and a sluggish one; "
+        'brake_system.model "wave" only (the pneumatic model finds each onset itself)',
     )
 
     @model_validator(mode="after")
