@@ -561,6 +561,10 @@ def test_to_json_fixes_the_seed_and_gives_the_same_design():
     assert again.consist(7) == built.consist(7)
     with pytest.raises(ValueError, match="seed"):
         run_chunk(spec, [0])  # a chunk without the seed would draw another design
+    for kind in ("lhs", "sobol", "morris"):  # every worker rebuilds the same design
+        spec["design"] = {"kind": kind, "samples": 8}
+        built = parse_study(spec)
+        assert np.array_equal(parse_study(built.to_json()).matrix, built.matrix), kind
 
 
 def test_bounds_only_models_have_only_the_reviewed_rules():
