@@ -47,7 +47,7 @@ def build_grid(page: Any, base_url: str) -> None:
     page.fill('[data-path="parameters[1].values"]', ", ".join(f"{v:g}" for v in ADHESION))
 
 
-def test_run_count_is_shown_before_starting(page, server, console):
+def test_run_count_is_shown_before_starting(page, server, console, shot):
     build_grid(page, server.base_url)
     count = page.locator("#study-run-count")
     assert count.get_attribute("data-runs") == "9"  # grid: 3 × 3
@@ -67,6 +67,7 @@ def test_run_count_is_shown_before_starting(page, server, console):
     page.select_option("#study-makeup", "locomotive_position")
     page.fill("#study-makeup-positions", "1, 11")
     assert count.get_attribute("data-runs") == "18"  # 3 × 3 × 2
+    shot(page, "builder")
     page.select_option("#study-makeup", "shuffle")
     assert count.get_attribute("data-runs") == ""
     assert "random or LHS" in count.inner_text()

@@ -349,7 +349,6 @@ export function runCount(f = form) {
 const ids = { count: "study-run-count" };
 let root = null;
 let onStarted = null;
-let serverBound = null;
 
 function input(attrs) {
   return h("input", { autocomplete: "off", ...attrs });
@@ -763,10 +762,8 @@ function updateCount() {
   const el = root && root.querySelector(`#${ids.count}`);
   if (!el) return;
   const { runs, note } = runCount();
-  const bound = serverBound ? ` (the service accepts at most ${serverBound})` : "";
-  el.textContent = runs === null ? note : `${runs} runs · ${note}${bound}`;
+  el.textContent = runs === null ? note : `${runs} runs · ${note}`;
   el.dataset.runs = runs === null ? "" : String(runs);
-  el.classList.toggle("error-text", runs !== null && serverBound !== null && runs > serverBound);
   const samples = root.querySelector("#study-samples-row");
   if (samples) samples.hidden = form.design === "grid";
 }
@@ -1059,10 +1056,9 @@ async function start() {
  * Draw the builder in `el`. The base is the editor's draft (the current train), else the
  * paper preset; the form is kept in localStorage and starts over when the train changed.
  */
-export async function mountBuilder(el, { started, maxRuns = null }) {
+export async function mountBuilder(el, { started }) {
   root = el;
   onStarted = started;
-  serverBound = maxRuns;
   const draft = currentTrain() || (await api.preset("paper"));
   const train = normalise(draft);
   const trainJson = JSON.stringify(train);
