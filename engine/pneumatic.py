@@ -397,7 +397,7 @@ def distributor_table(params, braked: np.ndarray) -> np.ndarray:
     """(n, DISTRIBUTOR_FIELDS) in SI units from `params.distributor` (schema.Distributor);
     a vehicle with `braked` False has no distributor."""
     d = params.distributor
-    fill, release = d.time_constants_s()
+    fill, release, rate = d.fill_and_release()
     row = np.zeros(DISTRIBUTOR_FIELDS)
     row[D_SENS] = d.sensitivity_kpa * 1e3
     row[D_TAU_CR] = d.control_time_constant_s
@@ -408,7 +408,7 @@ def distributor_table(params, braked: np.ndarray) -> np.ndarray:
     row[D_P_FULL] = d.full_kpa * 1e3
     row[D_TAU_FILL] = fill
     row[D_TAU_REL] = release
-    row[D_RATE_MAX] = 0.0 if d.max_fill_rate_kpa_s is None else d.max_fill_rate_kpa_s * 1e3
+    row[D_RATE_MAX] = 0.0 if rate is None else rate * 1e3
     row[D_V_CYL] = d.cylinder_volume_l * 1e-3
     row[D_V_AR] = d.auxiliary_reservoir_l * 1e-3
     row[D_V_CR] = d.control_reservoir_l * 1e-3

@@ -781,7 +781,7 @@ class Distributor(_Model):
         gt=0,
         le=100,
         unit="s",
-        description="first-order fill time constant above the inshot; absent: P 1.2, G 7",
+        description="first-order fill time constant above the inshot; absent: P 1.2, G 2",
     )
     release_time_constant_s: float | None = quantity(
         None,
@@ -795,7 +795,8 @@ class Distributor(_Model):
         gt=0,
         le=1000,
         unit="kPa/s",
-        description="largest fill rate above the inshot (a choked fill); absent: none",
+        description="largest fill rate above the inshot (a choked fill: G fills almost "
+        "linearly); absent: P none, G 16",
     )
     cylinder_volume_l: float = quantity(
         10.0, gt=0, le=200, unit="l", description="brake cylinder volume (all cylinders)"
@@ -840,13 +841,14 @@ class Distributor(_Model):
         description="the accelerator's local vent of the pipe to the atmosphere",
     )
 
-    def time_constants_s(self) -> tuple[float, float]:
-        """(fill, release) time constants [s], the mode's defaults where absent."""
-        fill = {"P": 1.2, "G": 7.0}[self.mode]
-        release = {"P": 7.5, "G": 22.0}[self.mode]
+    def fill_and_release(self) -> tuple[float, float, float | None]:
+        """(fill [s], release [s] time constants, largest fill rate [kPa/s] or None), the
+        mode's defaults where absent (UIC 540 bands, docs/air-brake.md §2)."""
+        fill, release, rate = {"P": (1.2, 7.5, None), "G": (2.0, 22.0, 16.0)}[self.mode]
         return (
             fill if self.fill_time_constant_s is None else self.fill_time_constant_s,
             release if self.release_time_constant_s is None else self.release_time_constant_s,
+            rate if self.max_fill_rate_kpa_s is None else self.max_fill_rate_kpa_s,
         )
 
 

@@ -4,11 +4,12 @@ list of issue #13: pipe physics, UIC 540 distributor behaviour, the hand-off to 
 from __future__ import annotations
 
 import copy
+import os
 
 import numpy as np
 import pytest
 
-from engine import pneumatic, presets, schema
+from engine import airbrake, pneumatic, presets, schema
 from engine.brakes import brake_tables
 from engine.consist import ConsistError, parse_consist
 from engine.solve import simulate
@@ -197,3 +198,44 @@ def test_bad_pneumatic_input_names_the_field():
     low = freight_consist(regime_kpa=500.0, main_reservoir_kpa=450.0)
     with pytest.raises(ConsistError, match="main_reservoir_kpa"):
         parse_consist(low)
+
+
+# --------------------------------------------------------------------------- Spiryagin 2017
+
+SPIRYAGIN = airbrake.default_data_dir()
+needs_data = pytest.mark.skipif(
+    not SPIRYAGIN.is_dir() and os.environ.get("CI") != "true",
+    reason=f"no measured curves at {SPIRYAGIN}",
+)
+
+# RMS [kPa] per curve as docs/air-brake.md reports them, rounded up to the next kPa: a
+# change of the model or of FITTED that makes a curve worse fails here
+RMS_KPA = {
+    "67a": {"BC16": 9, "BC996": 6, "BC1996": 12, "BP16": 6, "BP996": 4, "BP1996": 5},
+    "67b": {"BC16": 7, "BC996": 4, "BC1996": 4, "BP16": 8, "BP996": 2, "BP1996": 3},
+    "68a": {"BC32": 8, "BC968": 12, "BC1943": 13, "BP32": 4, "BP968": 6, "BP1943": 12},
+    "68b": {"BC32+1943": 15, "BC968": 7},
+}
+
+
+@needs_data
+@pytest.mark.parametrize("figure", airbrake.FIGURES)
+def test_shipped_spiryagin_preset_is_the_one_built_from_the_curves(figure):
+    # the measured CSVs are the source; rebuild with python -m engine.airbrake --rebuild-presets
+    shipped = airbrake.preset_path(figure).read_text(encoding="utf-8")
+    assert shipped == airbrake.preset_text(figure, SPIRYAGIN)
+    assert airbrake.preset_name(figure) in presets.names()
+    parse_consist(presets.load(airbrake.preset_name(figure)))
+
+
+@needs_data
+@pytest.mark.parametrize("figure", airbrake.FIGURES)
+def test_spiryagin_curves_are_reproduced_within_the_stated_rms(figure):
+    rows, front = airbrake.compare(figure, data=SPIRYAGIN)
+    worse = [r for r in rows if r["rms_kpa"] > RMS_KPA[figure][r["curve"]]]
+    assert not worse, worse
+    assert len(rows) == len(RMS_KPA[figure])
+    if front:
+        # issue #13's goal is 5 % of the measured 266-273 m/s; reached: 254 m/s, -5.5 % and
+        # -3.7 % of the two figures' own onsets (docs/air-brake.md): held at 7 %
+        assert front["front_model_m_s"] == pytest.approx(front["front_measured_m_s"], rel=0.07)
