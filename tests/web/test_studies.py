@@ -33,6 +33,21 @@ def plot_data(page: Any, plot_id: str) -> list[dict[str, Any]]:
     )
 
 
+def start(page: Any) -> str:
+    """Start the study built on the page; its id, from the page it opens."""
+    page.click("#study-start")
+    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
+    return page.url.rsplit("#/studies/", 1)[1]
+
+
+def wait_until(page: Any, status: str) -> None:
+    page.wait_for_function(
+        "s => document.getElementById('study-status').dataset.status === s",
+        arg=status,
+        timeout=STUDY_TIMEOUT_MS,
+    )
+
+
 def build_grid(page: Any, base_url: str) -> None:
     """The paper train in the editor, then the 3×3 grid on the Studies page."""
     open_editor(page, base_url)
@@ -113,13 +128,8 @@ def test_refused_value_is_shown_at_its_field(page, server, api, console):
 
 def test_grid_study_end_to_end(page, server, api, console, shot):
     build_grid(page, server.base_url)
-    page.click("#study-start")
-    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
-    study_id = page.url.rsplit("#/studies/", 1)[1]
-    page.wait_for_function(
-        "() => document.getElementById('study-status').dataset.status === 'done'",
-        timeout=STUDY_TIMEOUT_MS,
-    )
+    study_id = start(page)
+    wait_until(page, "done")
     page.wait_for_selector('#study-results[data-drawn="final"]')
     study = api.get(f"/studies/{study_id}").json()
     summary = study["summary"]
@@ -233,13 +243,8 @@ def test_sobol_study_draws_its_indices(page, server, api, console):
     page.fill("#study-samples", "4")  # a power of two, as Sobol' sequences want
     count = page.locator("#study-run-count")
     assert count.get_attribute("data-runs") == str(4 * (2 * 2 + 2))
-    page.click("#study-start")
-    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
-    study_id = page.url.rsplit("#/studies/", 1)[1]
-    page.wait_for_function(
-        "() => document.getElementById('study-status').dataset.status === 'done'",
-        timeout=STUDY_TIMEOUT_MS,
-    )
+    study_id = start(page)
+    wait_until(page, "done")
     page.wait_for_selector("#study-sensitivity .main-svg")
     summary = api.get(f"/studies/{study_id}").json()["summary"]
     assert summary["runs"] == 24
@@ -260,13 +265,8 @@ def test_progress_and_cancel(page, server, api, console):
     set_ranges(page)
     page.select_option("#study-design", "random")
     page.fill("#study-samples", "3000")  # long enough to be running when cancelled
-    page.click("#study-start")
-    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
-    study_id = page.url.rsplit("#/studies/", 1)[1]
-    page.wait_for_function(
-        "() => document.getElementById('study-status').dataset.status === 'running'",
-        timeout=STUDY_TIMEOUT_MS,
-    )
+    study_id = start(page)
+    wait_until(page, "running")
     # the bar follows GET /studies/{id}: it moves once the first chunk is in
     page.wait_for_function(
         "() => document.getElementById('study-progress').value > 0", timeout=STUDY_TIMEOUT_MS
@@ -275,10 +275,7 @@ def test_progress_and_cancel(page, server, api, console):
     page.wait_for_selector('#study-results[data-drawn="partial"] #study-verdicts')
     assert "so far" in page.locator("#study-verdict-card").inner_text()
     page.click("#study-cancel")
-    page.wait_for_function(
-        "() => document.getElementById('study-status').dataset.status === 'cancelled'",
-        timeout=STUDY_TIMEOUT_MS,
-    )
+    wait_until(page, "cancelled")
     study = api.get(f"/studies/{study_id}").json()
     assert study["status"] == "cancelled" and study["done"] < 3000
     assert page.locator("#study-cancel").is_hidden()
@@ -299,9 +296,7 @@ def test_shuffled_makeup_runs(page, server, api, console):
     page.fill("#study-makeup-from", "2")
     page.fill("#study-makeup-to", "11")
     assert page.locator("#study-run-count").get_attribute("data-runs") == "3"
-    page.click("#study-start")
-    page.wait_for_url(re.compile(r"#/studies/[^/]+$"))
-    study_id = page.url.rsplit("#/studies/", 1)[1]
+    study_id = start(page)
     page.wait_for_selector('#study-results[data-drawn="final"]', timeout=STUDY_TIMEOUT_MS)
     study = api.get(f"/studies/{study_id}").json()
     assert study["spec"]["makeup"]["shuffle"] == {"vehicles": "2..11"}

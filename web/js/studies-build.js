@@ -390,35 +390,30 @@ function fieldSelect(p, k) {
   );
 }
 
+/** The first or last vehicle (1-based) a vehicle parameter addresses. */
+function vehicleNumber(p, k, key, word) {
+  return numberInput(null, p[key], {
+    "aria-label": `parameter ${k + 1}: ${word}`,
+    min: 1,
+    max: vehicleCount(),
+    step: 1,
+    class: `w-int study-${key}`,
+    oninput: (e) => {
+      p[key] = Number(e.target.value);
+      changed();
+    },
+  });
+}
+
 function vehicleControls(p, k) {
   const n = vehicleCount();
   const range = h(
     "span",
     { class: "study-range", hidden: p.vehicles === "all" },
     " ",
-    numberInput(null, p.from, {
-      "aria-label": `parameter ${k + 1}: first vehicle`,
-      min: 1,
-      max: n,
-      step: 1,
-      class: "w-int study-from",
-      oninput: (e) => {
-        p.from = Number(e.target.value);
-        changed();
-      },
-    }),
+    vehicleNumber(p, k, "from", "first vehicle"),
     " .. ",
-    numberInput(null, p.to, {
-      "aria-label": `parameter ${k + 1}: last vehicle`,
-      min: 1,
-      max: n,
-      step: 1,
-      class: "w-int study-to",
-      oninput: (e) => {
-        p.to = Number(e.target.value);
-        changed();
-      },
-    }),
+    vehicleNumber(p, k, "to", "last vehicle"),
   );
   return h(
     "span",

@@ -566,58 +566,31 @@ export function drawResults(el, study, rows) {
     later(redraw);
   }
 
-  if (summary.surface && summary.surface.z) {
-    const { el: plot, card } = plotCard("study-surface");
-    const surfaceOutputs = Object.keys(summary.surface.z);
-    let output = surfaceOutputs[0];
-    const redraw = () => surfacePlot(plot, summary.surface, output);
-    card.prepend(
-      h(
-        "div",
-        { class: "toolbar plot-toolbar" },
-        h(
-          "label",
-          {},
-          "Response surface of ",
-          outputSelect("study-surface-output", surfaceOutputs, output, (v) => {
-            output = v;
-            redraw();
-          }),
-        ),
-      ),
-    );
+  /** A plot with a chooser of the output it draws, for the summary's per-output figures. */
+  const perOutput = (id, label, choices, drawOne) => {
+    const { el: plot, card } = plotCard(id);
+    let output = choices[0];
+    const redraw = () => drawOne(plot, output);
+    const chooser = outputSelect(`${id}-output`, choices, output, (v) => {
+      output = v;
+      redraw();
+    });
+    card.prepend(h("div", { class: "toolbar plot-toolbar" }, h("label", {}, label, chooser)));
     plots.append(card);
     later(redraw);
-  }
+  };
 
-  const sensitive =
-    summary.sensitivity &&
-    summary.sensitivity.by_output &&
-    Object.values(summary.sensitivity.by_output).some(Boolean);
-  if (sensitive) {
-    const { el: plot, card } = plotCard("study-sensitivity");
-    const sensOutputs = Object.keys(summary.sensitivity.by_output).filter(
-      (o) => summary.sensitivity.by_output[o],
+  if (summary.surface && summary.surface.z) {
+    perOutput("study-surface", "Response surface of ", Object.keys(summary.surface.z), (plot, o) =>
+      surfacePlot(plot, summary.surface, o),
     );
-    let output = sensOutputs[0];
-    const redraw = () => sensitivityPlot(plot, summary.sensitivity, output);
-    card.prepend(
-      h(
-        "div",
-        { class: "toolbar plot-toolbar" },
-        h(
-          "label",
-          {},
-          "Sensitivity of ",
-          outputSelect("study-sensitivity-output", sensOutputs, output, (v) => {
-            output = v;
-            redraw();
-          }),
-        ),
-      ),
+  }
+  const byOutput = (summary.sensitivity && summary.sensitivity.by_output) || {};
+  const sensOutputs = Object.keys(byOutput).filter((o) => byOutput[o]);
+  if (sensOutputs.length) {
+    perOutput("study-sensitivity", "Sensitivity of ", sensOutputs, (plot, o) =>
+      sensitivityPlot(plot, summary.sensitivity, o),
     );
-    plots.append(card);
-    later(redraw);
   }
   for (const fn of drawn) fn();
 }
