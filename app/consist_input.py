@@ -9,14 +9,13 @@ with the engine's paths and messages unchanged.
 from __future__ import annotations
 
 import json
-import math
 from typing import Any
 
 from fastapi import HTTPException, Request, status
 
 import engine
 from engine.consist import format_path
-from engine.result import series_values
+from engine.result import consist_series_values
 
 
 class ConsistRejected(Exception):
@@ -102,7 +101,6 @@ def validate(
     except engine.ConsistError as err:
         raise ConsistRejected(err.to_list()) from None
     problems: list[dict[str, Any]] = []
-    n = consist.n_vehicles
     scenario = consist.scenario
     if consist.t_end_s > max_simulated_s:
         field = (
@@ -116,14 +114,13 @@ def validate(
                 f"this service simulates at most {max_simulated_s:g} s, got {consist.t_end_s:g} s (service limit {limit_names[1]})",
             )
         )
-    samples = math.floor(consist.t_end_s / scenario.output_interval_s) + 1
-    locomotives = sum(1 for vehicle in consist.vehicles if vehicle.traction is not None)
-    values = series_values(n, samples, locomotives)
+    # the envelope and the chosen positions (scenario.outputs) count too
+    values = consist_series_values(consist)
     if values > max_series_values:
         problems.append(
             issue(
                 ("scenario", "output_interval_s"),
-                f"the series would hold {values:,} values, more than this service stores ({max_series_values:,}, LTDSIM_MAX_SERIES_VALUES): choose a coarser interval",
+                f"the series would hold {values:,} values, more than this service stores ({max_series_values:,}, LTDSIM_MAX_SERIES_VALUES): choose a coarser interval (or fewer outputs)",
             )
         )
     if problems:
