@@ -106,16 +106,19 @@ function schemaFields() {
     });
   }
   for (const root of [["couplings", "default"], ["brake_system"], ["scenario"], ["solver"]]) {
-    for (const parts of numericLeaves(root)) {
-      out.push({
-        id: formatPath(parts),
-        parts,
-        vehicle: false,
-        label: describePath(parts, null, { shown: true }),
-      });
-    }
+    out.push(...numericLeaves(root).map(trainField));
   }
   return out;
+}
+
+/** A field of the train as a whole (not per vehicle), addressed by its JSON path. */
+function trainField(parts) {
+  return {
+    id: formatPath(parts),
+    parts,
+    vehicle: false,
+    label: describePath(parts, null, { shown: true }),
+  };
 }
 
 /** The base train's fill-curve points, each coordinate a field (names that are plain
@@ -127,13 +130,7 @@ function curvePoints() {
     if (!/^[A-Za-z_][A-Za-z0-9_]*$/.test(name) || !curve || !Array.isArray(curve.points)) continue;
     curve.points.forEach((_, i) => {
       for (const axis of [0, 1]) {
-        const parts = ["brake_system", "fill_curves", name, "points", i, axis];
-        out.push({
-          id: formatPath(parts),
-          parts,
-          vehicle: false,
-          label: describePath(parts, null, { shown: true }),
-        });
+        out.push(trainField(["brake_system", "fill_curves", name, "points", i, axis]));
       }
     });
   }
