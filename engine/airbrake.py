@@ -35,20 +35,20 @@ BRAKE_RATIO = 0.05
 
 FITTED: dict[str, Any] = {
     "pipe_inner_diameter_mm": 32.0,
-    "friction_factor": 0.064,
+    "friction_factor": 0.0639,
     "valve_area_mm2": 150.0,
-    "reduction_rate_kpa_s": 155.0,
+    "reduction_rate_kpa_s": 371.0,
     "distributor": {
         "mode": "G",
-        "sensitivity_kpa": 12.8,
-        "gain": 2.51,
-        "inshot_kpa": 57.0,
-        "inshot_time_constant_s": 0.64,
-        "full_kpa": 346.0,
-        "fill_time_constant_s": 1.2,
-        "max_fill_rate_kpa_s": 15.8,
-        "quick_service_volume_l": 0.63,
-        "quick_service_area_mm2": 52.0,
+        "sensitivity_kpa": 12.1,
+        "gain": 2.53,
+        "inshot_kpa": 51.0,
+        "inshot_time_constant_s": 0.776,
+        "full_kpa": 342.0,
+        "fill_time_constant_s": 1.01,
+        "max_fill_rate_kpa_s": 14.9,
+        "quick_service_volume_l": 0.58,
+        "quick_service_area_mm2": 89.2,
         "emergency_rate_kpa_s": 0.0,
     },
 }
@@ -247,6 +247,10 @@ def compare(figure: str, block: dict[str, Any] | None = None, data: Path | None 
     return rows, front
 
 
+FRONT_WEIGHT_KPA = 2.0
+"""Weight of 1 % of front-speed error in `fit`, as kPa of RMS."""
+
+
 def fit(data: Path | None = None) -> dict[str, Any]:  # pragma: no cover - run by hand
     """Least-squares choice of the shared parameters over all curves of the four figures
     (scipy); prints and returns the block to write into FITTED."""
@@ -276,8 +280,11 @@ def fit(data: Path | None = None) -> dict[str, Any]:  # pragma: no cover - run b
         out = []
         for figure in FIGURES:
             full = {**pneumatic_block(figure, data), **block_of(x)}
-            rows, _ = compare(figure, full, data)
+            rows, front = compare(figure, full, data)
             out.extend(r["rms_kpa"] for r in rows)
+            if front:  # 1 % of front speed weighs as 2 kPa of RMS (the issue's 5 % goal)
+                ratio = front["front_model_m_s"] / front["front_measured_m_s"] - 1.0
+                out.append(FRONT_WEIGHT_KPA * 100.0 * ratio)
         return np.asarray(out)
 
     x0 = [

@@ -211,10 +211,10 @@ needs_data = pytest.mark.skipif(
 # RMS [kPa] per curve as docs/air-brake.md reports them, rounded up to the next kPa: a
 # change of the model or of FITTED that makes a curve worse fails here
 RMS_KPA = {
-    "67a": {"BC16": 9, "BC996": 6, "BC1996": 12, "BP16": 6, "BP996": 4, "BP1996": 5},
-    "67b": {"BC16": 7, "BC996": 4, "BC1996": 4, "BP16": 8, "BP996": 2, "BP1996": 3},
-    "68a": {"BC32": 8, "BC968": 12, "BC1943": 13, "BP32": 4, "BP968": 6, "BP1943": 12},
-    "68b": {"BC32+1943": 15, "BC968": 7},
+    "67a": {"BC16": 10, "BC996": 3, "BC1996": 5, "BP16": 5, "BP996": 2, "BP1996": 2},
+    "67b": {"BC16": 7, "BC996": 4, "BC1996": 4, "BP16": 7, "BP996": 2, "BP1996": 2},
+    "68a": {"BC32": 8, "BC968": 12, "BC1943": 14, "BP32": 3, "BP968": 6, "BP1943": 12},
+    "68b": {"BC32+1943": 15, "BC968": 9},
 }
 
 
@@ -236,6 +236,7 @@ def test_spiryagin_curves_are_reproduced_within_the_stated_rms(figure):
     assert not worse, worse
     assert len(rows) == len(RMS_KPA[figure])
     if front:
-        # issue #13's goal is 5 % of the measured 266-273 m/s; reached: 254 m/s, -5.5 % and
-        # -3.7 % of the two figures' own onsets (docs/air-brake.md): held at 7 %
-        assert front["front_model_m_s"] == pytest.approx(front["front_measured_m_s"], rel=0.07)
+        # issue #13: within 5 % of the measured front (266-273 m/s; these figures' own
+        # onsets at 10 kPa give 269 and 263 m/s)
+        assert front["front_model_m_s"] == pytest.approx(front["front_measured_m_s"], rel=0.05)
+        assert 266.0 * 0.95 <= front["front_model_m_s"] <= 273.0 * 1.05
