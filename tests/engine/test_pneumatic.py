@@ -240,3 +240,40 @@ def test_spiryagin_curves_are_reproduced_within_the_stated_rms(figure):
         # onsets at 10 kPa give 269 and 263 m/s)
         assert front["front_model_m_s"] == pytest.approx(front["front_measured_m_s"], rel=0.05)
         assert 266.0 * 0.95 <= front["front_model_m_s"] <= 273.0 * 1.05
+
+
+def test_a_burst_hose_applies_the_train_from_where_it_burst():
+    # no driver's action (its valve keeps charging the head): a vent at vehicle 51 opens
+    # at 2 s; the front runs both ways from there, the two ends within 5 % of each other
+    sol = pneumatic.solve(
+        FREIGHT,
+        ALL,
+        params(
+            application="service",
+            reduction_kpa=5.0,
+            reduction_rate_kpa_s=0.01,  # below any sensitivity: the driver does nothing
+            vents=[schema.PipeVent(vehicle=51, at_s=2.0, area_mm2=800.0)],
+        ),
+    )
+    onset = sol.onset_s
+    assert np.nanargmin(onset) == 50 and onset[50] >= 2.0
+    assert onset[0] == pytest.approx(onset[100], rel=0.05)
+    assert sol.cylinder_kpa[-1, 100] > 300.0  # the tail brakes hard
+
+
+def test_head_and_tail_venting_meets_in_the_middle():
+    # a remote valve at the last vehicle acting 1 s after the lead: the tail's distributor
+    # applies 1 s after the head's; the fronts meet where the head's has run 1 s longer,
+    # (x_0 + x_100 + v)/2 at front speed v (about 270 m/s), within 4 wagons (60 m)
+    sol = pneumatic.solve(
+        FREIGHT, ALL, params(remote_valves=[schema.RemoteValve(vehicle=101, delay_s=1.0)])
+    )
+    onset = sol.onset_s
+    assert onset[100] - onset[0] == pytest.approx(1.0, abs=0.2)
+    x = pneumatic.pipe_positions_m(FREIGHT, params())
+    meeting = 0.5 * (x[0] + x[100] + 270.0)
+    assert abs(x[int(np.argmax(onset))] - meeting) <= 60.0
+    head_only = pneumatic.solve(FREIGHT, ALL, params())
+    # and the last distributor applies half-way between: (head-only last + head + 1 s)/2
+    expected = 0.5 * (head_only.onset_s.max() + onset[0] + 1.0)
+    assert onset.max() == pytest.approx(expected, abs=0.25)  # 0.25 s: 4 wagons of front
