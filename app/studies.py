@@ -48,8 +48,10 @@ log = logging.getLogger("ltdsim.studies")
 
 # How often the manager looks for new studies of its own, cancellations and deletions [s].
 _SCAN_S = 0.5
-# A partial summary at most this often, or ten times what the last one cost if more.
+# A partial summary at most this often, or 40 times what the last one cost if more, so
+# that it takes at most 2.5 % of the manager's thread (10 000 rows: about 0.15 s here).
 _SUMMARY_EVERY_S = 2.0
+_SUMMARY_COST_FACTOR = 40
 # Chunks in flight per worker of the executor: enough that no worker waits for the
 # manager's next submission, few enough that a cancel leaves little queued.
 _IN_FLIGHT_PER_WORKER = 3
@@ -241,9 +243,24 @@ def delete_study(session: Session, *, study_id: str) -> None:
     session.commit()
 
 
-def store_rows(session: Session, *, study_id: str, rows: list[dict[str, Any]]) -> tuple[int, int]:
+def store_rows(
+    session: Session, *, study_id: str, rows: list[dict[str, Any]]
+) -> tuple[int, int] | None:
     """Insert a chunk's rows, each (study, index) once whatever was stored before, and
-    count the study's done and failed runs from its rows; returns (done, failed)."""
+    count the study's done and failed runs from its rows; returns (done, failed), or None
+    (nothing written) when the study is no longer queued or running (cancelled, deleted).
+
+    The study's row is written first: on PostgreSQL its lock orders this against a
+    concurrent cancel or delete, and a deleted study gets no rows left behind."""
+    now = utcnow()
+    touched = session.execute(
+        update(Study)
+        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
+        .values(status="running", updated_at=now)
+    )
+    if not touched.rowcount:
+        session.rollback()
+        return None
     values = [
         {
             "study_id": study_id,
@@ -259,11 +276,7 @@ def store_rows(session: Session, *, study_id: str, rows: list[dict[str, Any]]) -
         insert = postgresql.insert if dialect == "postgresql" else sqlite.insert
         session.execute(insert(StudyRun).on_conflict_do_nothing(), values)
     done, failed = _counts(session, study_id)
-    session.execute(
-        update(Study)
-        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
-        .values(status="running", done=done, failed=failed, updated_at=utcnow())
-    )
+    session.execute(update(Study).where(Study.id == study_id).values(done=done, failed=failed))
     session.commit()
     return done, failed
 
@@ -501,7 +514,7 @@ class StudyManager:
                 active.size - len(items),
             )
         if not active.pending:  # every row is in: only the summary was missing
-            self._complete(active)
+            self._complete_or_retry(active)
 
     def _capacity(self) -> int:
         try:
@@ -563,15 +576,35 @@ class StudyManager:
             ]
         else:
             items = list(future.result())
-        with self.sessions() as session:
-            store_rows(session, study_id=study_id, rows=items)
+        try:
+            with self.sessions() as session:
+                stored = store_rows(session, study_id=study_id, rows=items)
+        except Exception:
+            # the database is away: start the study again from what is stored, once the
+            # database is back (_scan); the chunk is computed again then
+            log.exception(
+                "study %s: a chunk's rows were not stored; taken up again later", study_id
+            )
+            self._drop(study_id)
+            return
+        if stored is None:  # cancelled or deleted meanwhile
+            self._drop(study_id)
+            return
         for item in items:
             active.items.setdefault(int(item["index"]), item)
         if not active.pending and not active.in_flight:
+            self._complete_or_retry(active)
+
+    def _complete_or_retry(self, active: _Active) -> None:
+        try:
             self._complete(active)
+        except Exception:
+            log.exception("study %s: its end was not stored; taken up again later", active.id)
+            self._drop(active.id)
 
     def _calibrated(self, active: _Active, future: Future[Any]) -> None:
         error = future.exception()
+        self._active.pop(active.id, None)  # on a failed write below: taken up again (_scan)
         with self.sessions() as session:
             if error is None:
                 result = future.result()
@@ -586,7 +619,6 @@ class StudyManager:
             else:
                 reason = error.reason if isinstance(error, RunFailed) else str(error)
                 _finish(session, study_id=active.id, status="failed", failed=1, error=reason)
-        self._active.pop(active.id, None)
 
     def _summarise_if_due(self, active: _Active) -> None:
         if active.kind == "calibration" or not active.items:
@@ -595,7 +627,9 @@ class StudyManager:
         if now < active.summary_due:
             return
         summary = self._summary(active)
-        active.summary_due = time.monotonic() + max(_SUMMARY_EVERY_S, 10 * active.summary_cost_s)
+        active.summary_due = time.monotonic() + max(
+            _SUMMARY_EVERY_S, _SUMMARY_COST_FACTOR * active.summary_cost_s
+        )
         if summary is None:
             return
         with self.sessions() as session:

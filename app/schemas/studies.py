@@ -29,6 +29,114 @@ class StudyCreated(BaseModel):
     links: StudyLinks
 
 
+Bound = float | None
+"""An end of a confidence interval; None where the runs cannot bound it (the upper end
+of P99 below about 300 runs, docs/studies.md)."""
+
+
+class QuantileIntervals(BaseModel):
+    p95: tuple[Bound, Bound] = Field(description="confidence interval of P95 [lo, hi]")
+    p99: tuple[Bound, Bound] = Field(description="confidence interval of P99 [lo, hi]")
+
+
+class OutputSummary(BaseModel):
+    """One output's statistics over the runs stored so far (null before any)."""
+
+    p50: float | None
+    p95: float | None
+    p99: float | None
+    max: float | None
+    mean: float | None
+    ci: QuantileIntervals
+    limit: float | None = Field(description="its limit, the study's or the base consist's")
+    limit_source: str | None = Field(description="where the limit comes from")
+    exceed_probability: float | None = Field(description="fraction of runs above the limit")
+    exceed_ci: tuple[float, float] | None = Field(
+        description="its Clopper-Pearson interval [lo, hi]"
+    )
+    verdict: Verdict | None
+    worst_run: int | None = Field(description="index of the run with the largest value")
+
+
+class Band(BaseModel):
+    """Per coupling from the front (empty before any run): the band of the runs' maxima."""
+
+    p5: list[float]
+    p50: list[float]
+    p95: list[float]
+    max: list[float]
+
+
+class Envelope(BaseModel):
+    compression_kn: Band
+    tension_kn: Band
+
+
+class SobolIndices(BaseModel):
+    S1: float | None
+    S1_conf: float | None
+    ST: float | None
+    ST_conf: float | None
+
+
+class MorrisIndices(BaseModel):
+    mu_star: float | None
+    mu_star_conf: float | None
+    sigma: float | None
+
+
+class Sensitivity(BaseModel):
+    """Once every run of a Sobol' or Morris design is in: indices by output and parameter
+    (an output that is not finite in every run: null)."""
+
+    method: Literal["sobol", "morris"]
+    by_output: dict[str, dict[str, SobolIndices | MorrisIndices] | None]
+
+
+class Surface(BaseModel):
+    """A grid of two parameters: z[output][j][i] at (x_values[i], y_values[j])."""
+
+    x: str
+    y: str
+    x_values: list[float | str]
+    y_values: list[float | str]
+    z: dict[str, list[list[float | None]]]
+
+
+class StudySummary(BaseModel):
+    """engine.studies.summarise of the runs stored so far (docs/studies.md)."""
+
+    runs: int = Field(description="runs of the study")
+    done: int = Field(description="runs the statistics are made of")
+    failed: int
+    outputs: dict[str, OutputSummary]
+    envelope: Envelope
+    sensitivity: Sensitivity | None
+    surface: Surface | None
+    verdict: Verdict = Field(description="fail if any output fails; pass if all pass")
+    worst_run: int | None = Field(description="the run nearest to (or furthest past) a limit")
+
+
+class FittedParameter(BaseModel):
+    value: float
+    std_error: float | None = Field(description="from the Jacobian at the solution")
+    initial: float
+    bounds: tuple[float, float]
+
+
+class Calibration(BaseModel):
+    """engine.studies.calibrate: the least-squares fit to the targets."""
+
+    parameters: dict[str, FittedParameter]
+    residuals: list[float] = Field(
+        description="model - target at the solution, in the targets' units"
+    )
+    rms: float
+    evaluations: int = Field(description="runs computed")
+    success: bool
+    message: str
+
+
 class StudyItem(BaseModel):
     """A study as the list shows it: its state, without spec and results."""
 
@@ -57,13 +165,13 @@ class StudyPublic(StudyItem):
         description="the study as the engine normalised it (seed fixed): POST it again for "
         "the same runs"
     )
-    summary: dict[str, Any] | None = Field(
+    summary: StudySummary | None = Field(
         None,
         description="engine.studies.summarise of the runs stored so far: percentiles with "
         "confidence intervals, exceedance probabilities and verdicts per output, the force "
         "envelope, sensitivity indices, the response surface (docs/studies.md)",
     )
-    calibration: dict[str, Any] | None = Field(
+    calibration: Calibration | None = Field(
         None,
         description="a calibration's fit (engine.studies.calibrate): parameters with value "
         "and standard error, residuals, rms, evaluations, success, message",

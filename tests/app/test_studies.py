@@ -183,6 +183,8 @@ def test_cancel_stops_a_study(client: httpx.Client) -> None:
     time.sleep(1.5)
     after = client.get(f"{API}/studies/{study_id}").json()
     assert after["status"] == "cancelled"
+    # the partial summary made while it ran stays: of runs stored, not of the design
+    assert after["summary"]["runs"] == 300 and 0 < after["summary"]["done"] <= stored
     assert client.get(f"{API}/studies/{study_id}/runs").json()["total"] == stored < 300
     # delete: gone with its runs
     assert client.delete(f"{API}/studies/{study_id}").status_code == 204
