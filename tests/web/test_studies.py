@@ -27,6 +27,7 @@ def plot_data(page: Any, plot_id: str) -> list[dict[str, Any]]:
     return page.evaluate(
         """id => (document.getElementById(id).data || []).map(t => ({
                type: t.type || 'scatter', name: t.name,
+               customdata: t.customdata ? Array.from(t.customdata) : null,
                x: t.x ? Array.from(t.x) : null, y: t.y ? Array.from(t.y) : null,
                z: t.z ? Array.from(t.z, r => Array.from(r)) : null}))""",
         plot_id,
@@ -252,8 +253,11 @@ def test_sobol_study_draws_its_indices(page, server, api, console):
     indices = summary["sensitivity"]["by_output"][output]
     bars = plot_data(page, "study-sensitivity")
     assert [b["name"] for b in bars] == ["first order S1", "total order ST"]
-    assert set(bars[0]["y"]) == set(indices)
-    for name, s1 in zip(bars[0]["y"], bars[0]["x"], strict=True):
+    assert set(bars[0]["customdata"]) == set(indices)
+    # labelled as the page labels fields, in the shown unit
+    assert "Brake system · wave speed [m/s]" in bars[0]["y"]
+    assert "Vehicles (all) · brake · adhesion μ" in bars[0]["y"]
+    for name, s1 in zip(bars[0]["customdata"], bars[0]["x"], strict=True):
         assert s1 == pytest.approx(indices[name]["S1"], rel=1e-12)
     # not a grid: no response surface
     assert page.locator("#study-surface").count() == 0

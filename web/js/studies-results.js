@@ -6,7 +6,7 @@
 
 import { api, downloadName, links, wireDownload } from "./api.js";
 import { clear, fmt, h, toast } from "./dom.js";
-import { parsePath } from "./model.js";
+import { describePath, parsePath } from "./model.js";
 import { STYLE } from "./plots.js";
 import { fieldInfo, shownUnitOf, toShown } from "./schema.js";
 import { outputLabel, outputUnit } from "./studies-build.js";
@@ -45,16 +45,26 @@ function plotCard(id, title) {
   return { el, card: h("div", { class: "card plot-card" }, title ? h("h3", {}, title) : null, el) };
 }
 
-/** A parameter column (its path, "vehicles[*].mass_t" or "vehicles[3].brake.delay_s") as
- * the schema's field: {label, factor, unit} to show its values in the field's shown unit. */
+/**
+ * A parameter column (its path, "vehicles[*].mass_t" or, per vehicle, "vehicles[3].mass_t")
+ * as the schema's field: {label ("Vehicles (all) · mass [t]", in the shown unit), unit,
+ * shown (a JSON value in that unit)}; a column the schema does not know keeps its name.
+ */
 export function parameterField(name) {
-  const parts = parsePath(String(name).replace(/\[(\*|\d+\.\.\d+)\]/g, "[0]"));
+  const text = String(name);
+  const vehicles = /^vehicles\[([^\]]+)\]\.(.+)$/.exec(text);
+  const parts = parsePath(vehicles ? `vehicles[0].${vehicles[2]}` : text);
   const info = parts.length ? fieldInfo(parts) : null;
-  if (!info) return { label: name, factor: 1, unit: "" };
-  const unit = shownUnitOf(parts);
+  if (!info) return { label: text, unit: "", shown: (v) => v };
+  let label;
+  if (vehicles) {
+    const which = vehicles[1] === "*" ? "all" : vehicles[1].replace("..", "–");
+    const rest = describePath(parts.slice(2), null, { shown: true });
+    label = `Vehicles ${which === "all" ? "(all)" : which} · ${rest}`;
+  } else label = describePath(parts, null, { shown: true });
   return {
-    label: unit ? `${name} [${unit}]` : name,
-    unit,
+    label,
+    unit: shownUnitOf(parts),
     shown: (v) => (typeof v === "number" ? toShown(v, parts) : v),
   };
 }
@@ -291,7 +301,7 @@ function envelopePlot(el, quantity, band, limit) {
 
 function scatterPlot(el, rows, output, param) {
   const field = parameterField(param);
-  const shown = field.shown || ((v) => v);
+  const { shown } = field;
   const ok = rows.filter((r) => r.row && Number.isFinite(r.row[output]) && r.parameters);
   const trace = {
     type: "scatter",
@@ -305,7 +315,7 @@ function scatterPlot(el, rows, output, param) {
   return draw(
     el,
     [trace],
-    layout(`${outputLabel(output)} against ${param}`, field.label, outputLabel(output)),
+    layout(`${outputLabel(output)} against ${field.label}`, field.label, outputLabel(output)),
   );
 }
 
@@ -315,8 +325,8 @@ function surfacePlot(el, surface, output) {
   const fy = parameterField(surface.y);
   const trace = {
     type: "heatmap",
-    x: surface.x_values.map(fx.shown || ((v) => v)),
-    y: surface.y_values.map(fy.shown || ((v) => v)),
+    x: surface.x_values.map(fx.shown),
+    y: surface.y_values.map(fy.shown),
     z,
     colorscale: "Viridis",
     colorbar: { title: { text: outputUnit(output) } },
@@ -324,6 +334,8 @@ function surfacePlot(el, surface, output) {
   };
   return draw(el, [trace], layout(`${outputLabel(output)} over the grid`, fx.label, fy.label));
 }
+
+const labelOf = (name) => parameterField(name).label;
 
 function sensitivityPlot(el, sensitivity, output) {
   const indices = (sensitivity.by_output || {})[output] || {};
@@ -337,7 +349,8 @@ function sensitivityPlot(el, sensitivity, output) {
     ].map(([key, conf, label, color]) => ({
       type: "bar",
       orientation: "h",
-      y: names,
+      y: names.map(labelOf),
+      customdata: names,
       x: names.map((p) => indices[p][key]),
       error_x: { type: "data", array: names.map((p) => indices[p][conf]), visible: true },
       name: label,
@@ -354,7 +367,8 @@ function sensitivityPlot(el, sensitivity, output) {
       {
         type: "bar",
         orientation: "h",
-        y: order,
+        y: order.map(labelOf),
+        customdata: order,
         x: order.map((p) => indices[p].mu_star),
         error_x: { type: "data", array: order.map((p) => indices[p].mu_star_conf), visible: true },
         name: "μ*",
@@ -363,7 +377,8 @@ function sensitivityPlot(el, sensitivity, output) {
       {
         type: "bar",
         orientation: "h",
-        y: order,
+        y: order.map(labelOf),
+        customdata: order,
         x: order.map((p) => indices[p].sigma),
         name: "σ",
         marker: { color: STYLE.run_colors[3] },
@@ -378,7 +393,7 @@ function sensitivityPlot(el, sensitivity, output) {
       },
     );
   }
-  lay.margin.l = 12 + 7 * Math.max(10, ...names.map((n) => n.length));
+  lay.margin.l = 12 + 6.5 * Math.max(10, ...names.map((n) => labelOf(n).length));
   return draw(el, traces, lay);
 }
 
@@ -557,7 +572,7 @@ export function drawResults(el, study, rows) {
                 redraw();
               },
             },
-            params.map((p) => h("option", { value: p }, p)),
+            params.map((p) => h("option", { value: p }, parameterField(p).label)),
           ),
         ),
       ),
