@@ -157,6 +157,7 @@ def _pneumatic_tables(
             t, f = curve
             onset = solution.onset_s[i]
             if np.isfinite(onset):  # t_i: the application front reaches vehicle i
+                # (the knots before it fall at negative times, all at fraction 0)
                 start[i] += onset
                 t = t - onset
             curve_index[i] = len(times)
