@@ -306,3 +306,29 @@ def test_shuffled_makeup_runs(page, server, api, console):
     assert study["spec"]["makeup"]["shuffle"] == {"vehicles": "2..11"}
     assert study["status"] == "done" and study["done"] == 3
     console.assert_clean()
+
+
+def test_morris_tornado_and_delete(page, server, api, console):
+    build_grid(page, server.base_url)
+    set_ranges(page)
+    page.select_option("#study-design", "morris")
+    page.fill("#study-samples", "3")  # trajectories r
+    assert page.locator("#study-run-count").get_attribute("data-runs") == str(3 * (2 + 1))
+    study_id = start(page)
+    wait_until(page, "done")
+    page.wait_for_selector("#study-sensitivity .main-svg")
+    summary = api.get(f"/studies/{study_id}").json()["summary"]
+    output = page.locator("#study-sensitivity-output").input_value()
+    indices = summary["sensitivity"]["by_output"][output]
+    mu, sigma = plot_data(page, "study-sensitivity")
+    assert (mu["name"], sigma["name"]) == ("μ*", "σ")
+    # a tornado: the largest μ* drawn last (on top of a horizontal bar chart)
+    assert mu["x"] == sorted(mu["x"])
+    for name, value in zip(mu["customdata"], mu["x"], strict=True):
+        assert value == pytest.approx(indices[name]["mu_star"], rel=1e-12)
+    # Delete (asked first) removes it from the service and goes back to the list
+    page.once("dialog", lambda dialog: dialog.accept())
+    page.click("#study-delete")
+    page.wait_for_url(re.compile(r"#/studies$"))
+    assert api.get(f"/studies/{study_id}").status_code == 404
+    console.assert_clean()

@@ -134,6 +134,26 @@ export async function mountStudy(root, id) {
     },
     "Cancel",
   );
+  const remove = h(
+    "button",
+    {
+      type: "button",
+      id: "study-delete",
+      class: "ghost",
+      title: "delete this study and its runs' table (runs opened from it stay)",
+      onclick: async () => {
+        if (!window.confirm("Delete this study and its runs' table?")) return;
+        try {
+          await api.removeStudy(id);
+          toast("Study deleted");
+          location.hash = "#/studies";
+        } catch (err) {
+          toast(`Could not delete: ${err.message}`, "error");
+        }
+      },
+    },
+    "Delete",
+  );
   const error = h("p", { class: "error-text", id: "study-error", hidden: true });
   const results = h("div", { id: "study-results" });
   root.append(
@@ -146,6 +166,7 @@ export async function mountStudy(root, id) {
         title,
         status,
         h("span", { class: "spacer" }),
+        remove,
         h("a", { href: "#/studies", class: "button ghost" }, "All studies"),
       ),
       h("div", { class: "toolbar", id: "study-progress-row" }, progress, progressText, cancel),
