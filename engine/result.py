@@ -135,7 +135,9 @@ class Result:
                         (n-1, m), ``speed_kmh``, ``brake_force_kn``, ``cylinder_fraction``
                         (n, m), ``notch`` [-] and ``tractive_force_kn`` (positive:
                         traction, negative: dynamic brake) (locomotives, m),
-                        ``lead_position_m`` (m,): the track position of the lead's front [m]
+                        ``lead_position_m`` (m,): the track position of the lead's front [m];
+                        with scenario.outputs the envelope (ENVELOPE_SERIES, (n-1, m)) and
+                        the chosen positions (POSITION_AXES, POSITION_SERIES: (p, m_p))
     energy : dict       the terms of the energy balance [J]: the initial kinetic energy and
                         the traction work went into all the others
     """
