@@ -69,7 +69,6 @@ def test_run_count_is_shown_before_starting(page, server, console, shot):
     assert count.get_attribute("data-runs") == "9"  # grid: 3 × 3
     assert count.inner_text().startswith("9 runs")
     # the sampling designs count as engine.studies does, D = 2 parameters
-    page.select_option('[data-path="parameters[0].path"]', "brake_system.wave_speed_m_s")
     page.select_option("#study-design", "sobol")
     page.fill("#study-samples", "8")
     assert count.get_attribute("data-runs") == str(8 * (2 * 2 + 2))  # N·(2D+2)
@@ -79,7 +78,6 @@ def test_run_count_is_shown_before_starting(page, server, console, shot):
     assert count.get_attribute("data-runs") == "8"
     # the locomotive's positions multiply a grid; a shuffle is for the random designs only
     page.select_option("#study-design", "grid")
-    page.select_option('[data-path="parameters[0].path"]', "brake_system.wave_speed_m_s")
     page.select_option("#study-makeup", "locomotive_position")
     page.fill("#study-makeup-positions", "1, 11")
     assert count.get_attribute("data-runs") == "18"  # 3 × 3 × 2
@@ -88,6 +86,10 @@ def test_run_count_is_shown_before_starting(page, server, console, shot):
     assert count.get_attribute("data-runs") == ""
     assert "random or LHS" in count.inner_text()
     page.select_option("#study-makeup", "none")
+    # a list with semicolons reads commas as decimal commas (a comma-decimal spreadsheet)
+    page.fill('[data-path="parameters[1].values"]', "0,09; 0,11")
+    assert count.get_attribute("data-runs") == "6"  # 3 × 2
+    page.fill('[data-path="parameters[1].values"]', "0.09, 0.11, 0.13")
     # the train's fill-curve points are fields too (the paper's curve P: 0.22 at 0.5 s)
     page.select_option(
         '[data-path="parameters[0].path"]', "brake_system.fill_curves.P.points[1][1]"

@@ -236,12 +236,18 @@ function loadForm() {
 
 // ------------------------------------------------------------------ from the form to JSON
 
-/** "200, 250; 300" -> [200, 250, 300] (a decimal comma is not read: commas separate). */
+/**
+ * A typed list of numbers: "200, 250 300" -> [200, 250, 300]; with a semicolon anywhere the
+ * semicolons separate and a comma is a decimal comma ("0,09; 0,11" -> [0.09, 0.11]), as a
+ * spreadsheet in a comma-decimal locale copies. What is not a number stays NaN (posted as
+ * null), so the service names the item.
+ */
 function numberList(text) {
-  return String(text)
-    .split(/[\s,;]+/)
-    .filter(Boolean)
-    .map(Number);
+  const raw = String(text);
+  const items = raw.includes(";")
+    ? raw.split(";").map((item) => item.trim().replace(",", "."))
+    : raw.split(/[\s,]+/);
+  return items.filter(Boolean).map(Number);
 }
 
 function vehicleCount() {
