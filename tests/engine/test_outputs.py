@@ -164,3 +164,25 @@ def test_bad_outputs_are_rejected_naming_the_field(outputs, path, words):
         engine.parse_consist(consist)
     issues = caught.value.to_list()
     assert any(i["path"] == path and words in i["msg"] for i in issues), issues
+
+
+def test_the_scipy_backends_book_the_outputs_too():
+    # scipy-radau hands its steps to the same accept_step: the same envelope rule holds
+    consist = presets.load("paper")
+    consist["scenario"]["outputs"] = {
+        "envelope": True,
+        "positions": [3],
+        "position_interval_s": 0.005,
+    }
+    consist["solver"] = {"method": "scipy-radau", "rtol": 1e-6}
+    result = engine.simulate(consist)
+    series = result.series
+    assert np.all(series["force_kn_min"] <= series["force_kn"])
+    assert np.all(series["force_kn"] <= series["force_kn_max"])
+    peak = result.couplings[2]["max_compression_kn"]
+    assert -float(series["force_kn_min"][2].min()) == pytest.approx(peak, rel=1e-6)
+    # the positions every 5 ms to the end of the run (its stop, between two samples)
+    times = series["position_t_s"]
+    assert times[-1] == result.summary["end_time_s"]
+    np.testing.assert_allclose(np.diff(times[:-1]), 0.005, rtol=1e-9)
+    assert series["position_force_kn"].shape == (1, times.size)
