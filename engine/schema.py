@@ -1327,7 +1327,6 @@ class Scenario(_Model):
     )
     track: Track = Field(default_factory=Track, description="absent: level straight track")
     driver: Driver = Field(None, description="absent: no driver: every locomotive idles at notch 0")
-
     outputs: Outputs = Field(
         default_factory=Outputs,
         description="absent: the series only; an envelope and chosen positions for long trips",
