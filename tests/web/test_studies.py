@@ -125,6 +125,12 @@ def test_refused_value_is_shown_at_its_field(page, server, api, console):
     message.wait_for()
     assert "20001" in message.inner_text().replace(",", "")
     assert page.locator('.field-error[data-for^="parameters"]').count() == 0
+    # a blank end of a range is posted as null (not Number("")'s 0) and named by the service
+    page.fill("#study-samples", "4")
+    page.locator('[data-path="parameters[0].range"]').last.fill("")
+    page.click("#study-start")
+    page.locator('.field-error[data-for^="parameters[0].range"]').wait_for()
+    assert page.locator('.field-error[data-for^="design"]').count() == 0
     assert api.get("/studies").json()["total"] == before  # nothing was started
     console.assert_clean()
 

@@ -250,6 +250,12 @@ function numberList(text) {
   return items.filter(Boolean).map(Number);
 }
 
+/** A typed number; blank is NaN (posted as null, which the service names), not Number's 0. */
+function typed(text) {
+  const t = String(text ?? "").trim();
+  return t === "" ? NaN : Number(t);
+}
+
 function vehicleCount() {
   return base && Array.isArray(base.vehicles) ? base.vehicles.length : 0;
 }
@@ -273,7 +279,7 @@ function parameterJson(p) {
   if (!field) return out;
   if (p.spec === "values") out.values = numberList(p.values).map((v) => toJson(v, field));
   else if (p.spec === "range") {
-    out.range = [toJson(Number(p.low), field), toJson(Number(p.high), field)];
+    out.range = [toJson(typed(p.low), field), toJson(typed(p.high), field)];
   } else {
     const dist = { kind: p.dist.kind };
     for (const key of DISTRIBUTIONS[p.dist.kind]) {
@@ -281,9 +287,8 @@ function parameterJson(p) {
       if (key === "values") dist.values = numberList(text).map((v) => toJson(v, field));
       else if (key === "weights") {
         if (String(text).trim()) dist.weights = numberList(text);
-      } else if (UNITLESS.has(key)) dist[key] = Number(text);
-      else if (key === "sd") dist.sd = toJson(Number(text), field);
-      else dist[key] = toJson(Number(text), field);
+      } else if (UNITLESS.has(key)) dist[key] = typed(text);
+      else dist[key] = toJson(typed(text), field); // sd too: the unit's factor is linear
     }
     out.distribution = dist;
   }
@@ -297,12 +302,14 @@ export function studyJson() {
   const sources = {};
   for (const [key] of LIMITS) {
     const text = String(form.limits[key] ?? "").trim();
-    limits[key] = text === "" ? null : Number(text);
+    limits[key] = text === "" ? null : typed(text);
     if (text !== "" && String(form.sources[key] || "").trim()) sources[key] = form.sources[key];
   }
   limits.sources = sources;
-  const design = { kind: form.design, seed: Number(form.seed) };
-  design.samples = form.design === "grid" ? null : Number(form.samples);
+  // a blank seed: the service draws one and stores it with the study
+  const seed = typed(form.seed);
+  const design = { kind: form.design, seed: Number.isFinite(seed) ? seed : null };
+  design.samples = form.design === "grid" ? null : typed(form.samples);
   return {
     schema_version: 1,
     name: form.name,
