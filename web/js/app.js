@@ -7,7 +7,8 @@ import { clear, h, toast } from "./dom.js";
 import { mountEditor, rerender, setConsist } from "./editor.js";
 import { mountRun, mountRunList } from "./runs.js";
 import { ensureSchema } from "./schema.js";
-import { mountStudies, mountStudy } from "./studies.js";
+import { mountStudies } from "./studies-build.js";
+import { mountStudy } from "./studies.js";
 
 const views = {
   editor: document.getElementById("view-editor"),

@@ -1,21 +1,26 @@
-// The Studies page, building a study (issue #12): the current train as the base, the
-// parameters picked from the consist's schema (units, bounds), values / a range / a
-// distribution for each, the design and its size, the outputs and limits, the number of runs
-// before starting, and the service's 422s next to the fields they name.
+// The Studies page, #/studies (issue #12): the form that builds a study from the current
+// train (parameters picked from the consist's schema with their units and bounds, values / a
+// range / a distribution for each, the make-up, the design and its size, outputs and limits),
+// the number of runs before starting, the service's 422s next to the fields they name, and
+// the recent studies under it. What the form means as a study is studies.js.
 
 import { api } from "./api.js";
 import { clear, h, toast } from "./dom.js";
-import { describePath, detailPath, formatPath, normalise } from "./model.js";
+import { describePath, detailPath, normalise } from "./model.js";
+import { clean, rangeText, shownBounds, shownUnitOf, toShown } from "./schema.js";
 import {
-  clean,
-  fieldInfo,
-  fromShown,
-  nodeAt,
-  rangeText,
-  shownBounds,
-  shownUnitOf,
-  toShown,
-} from "./schema.js";
+  DISTRIBUTIONS,
+  UNITLESS,
+  fieldById,
+  freshForm,
+  newMakeup,
+  newParameter,
+  runCount,
+  studyJson,
+  studyList,
+  variableFields,
+} from "./studies.js";
+import { LIMITS, OUTPUTS, outputLabel } from "./studies-results.js";
 
 const DRAFT_KEY = "ltdsim.draft"; // the editor's draft (web/js/editor.js): the current train
 const BUILD_KEY = "ltdsim.studyDraft"; // this form, kept over a reload
@@ -27,120 +32,6 @@ export const DESIGNS = [
   ["sobol", "Sobol' (sensitivity: first and total order)"],
   ["morris", "Morris (sensitivity: μ*, σ)"],
 ];
-const DISTRIBUTIONS = {
-  uniform: ["low", "high"],
-  normal: ["mean", "sd"],
-  truncnormal: ["mean", "sd", "low", "high"],
-  lognormal: ["mean_log", "sd_log"],
-  choice: ["values", "weights"],
-};
-// the parameters of a distribution that are not in the field's unit
-const UNITLESS = new Set(["mean_log", "sd_log", "weights"]);
-
-/** A run's scalar outputs (engine.studies.run_row) with their units. */
-export const OUTPUTS = [
-  ["max_compression_kn", "max compression", "kN"],
-  ["max_tension_kn", "max tension", "kN"],
-  ["max_deceleration_m_s2", "max deceleration", "m/s²"],
-  ["stopping_distance_m", "stopping distance", "m"],
-  ["max_stroke_mm", "max stroke", "mm"],
-  ["stopping_time_s", "stopping time", "s"],
-  ["energy_balance_residual", "energy balance residual", "-"],
-];
-const DEFAULT_OUTPUTS = OUTPUTS.slice(0, 4).map(([key]) => key);
-
-/** The study's limits: [key, label, unit, the consist's `limits` field it is prefilled from].
- * Jerk is in the contract but not computed without series (engine.studies: must be null). */
-export const LIMITS = [
-  ["compression_kn", "admissible compression", "kN", "compression_kn"],
-  ["tension_kn", "coupler tension strength", "kN", "tension_kn"],
-  ["stroke_mm", "buffer stroke", "mm", null],
-  ["deceleration_m_s2", "deceleration", "m/s²", null],
-];
-
-export function outputLabel(key) {
-  const found = OUTPUTS.find(([k]) => k === key);
-  return found ? `${found[1]} [${found[2]}]` : key;
-}
-export function outputUnit(key) {
-  const found = OUTPUTS.find(([k]) => k === key);
-  return found ? found[2] : "";
-}
-
-// ------------------------------------------------------------------ the fields one can vary
-
-/** The numeric fields under `parts` of the schema, each as its path parts. */
-function numericLeaves(parts, depth = 0) {
-  const node = nodeAt(parts);
-  if (!node) return [];
-  if ((node.type === "number" || node.type === "integer") && !node.enum) return [parts];
-  if (!node.properties || depth > 4) return [];
-  return Object.keys(node.properties).flatMap((key) =>
-    key === "schema_version" ? [] : numericLeaves([...parts, key], depth + 1),
-  );
-}
-
-let fieldCache = null;
-
-/**
- * What a study can vary: every numeric field of a vehicle (addressed over a range of
- * vehicles) and of the default coupling, the brake system, the scenario and the solver,
- * with the schema's unit and bounds, and the points of the train's fill curves (time and
- * p/p_max). {id, parts (the schema's), vehicle, label}.
- */
-export function variableFields() {
-  fieldCache ??= schemaFields();
-  return [...fieldCache, ...curvePoints()];
-}
-
-function schemaFields() {
-  const out = [];
-  for (const parts of numericLeaves(["vehicles", 0])) {
-    const rest = parts.slice(2);
-    out.push({
-      id: `vehicles.${formatPath(rest)}`,
-      parts,
-      rest,
-      vehicle: true,
-      label: `Vehicles · ${describePath(rest, null, { shown: true })}`,
-    });
-  }
-  for (const root of [["couplings", "default"], ["brake_system"], ["scenario"], ["solver"]]) {
-    out.push(...numericLeaves(root).map(trainField));
-  }
-  return out;
-}
-
-/** A field of the train as a whole (not per vehicle), addressed by its JSON path. */
-function trainField(parts) {
-  return {
-    id: formatPath(parts),
-    parts,
-    vehicle: false,
-    label: describePath(parts, null, { shown: true }),
-  };
-}
-
-/** The base train's fill-curve points, each coordinate a field (names that are plain
- * identifiers: the engine's paths do not quote a key). */
-function curvePoints() {
-  const curves = (base && base.brake_system && base.brake_system.fill_curves) || {};
-  const out = [];
-  for (const [name, curve] of Object.entries(curves)) {
-    if (!/^[A-Za-z_][A-Za-z0-9_]*$/.test(name) || !curve || !Array.isArray(curve.points)) continue;
-    curve.points.forEach((_, i) => {
-      for (const axis of [0, 1]) {
-        out.push(trainField(["brake_system", "fill_curves", name, "points", i, axis]));
-      }
-    });
-  }
-  return out;
-}
-
-function fieldById(id) {
-  return variableFields().find((f) => f.id === id) || null;
-}
-
 // ------------------------------------------------------------------ the form's state
 
 function currentTrain() {
@@ -152,70 +43,12 @@ function currentTrain() {
   }
 }
 
-function newParameter() {
-  return {
-    field: "brake_system.wave_speed_m_s",
-    vehicles: "all", // "all" or "range"
-    from: 1,
-    to: 1,
-    perVehicle: false,
-    spec: "values", // "values", "range" or "distribution"
-    values: "",
-    low: "",
-    high: "",
-    dist: { kind: "normal", mean: "", sd: "", low: "", high: "", mean_log: "", sd_log: "" },
-  };
-}
-
-function defaultLimits(consist) {
-  const limits = {};
-  const sources = {};
-  for (const [key, , , from] of LIMITS) {
-    if (!from) {
-      limits[key] = "";
-      sources[key] = "";
-      continue;
-    }
-    const given = consist && consist.limits && consist.limits[from];
-    const info = fieldInfo(["limits", from]);
-    const value = given ?? (info ? info.default : undefined);
-    limits[key] = value === undefined || value === null ? "" : String(value);
-    // worded as engine.studies words a limit it takes from the base consist
-    const why = info && info.description ? info.description : "";
-    sources[key] = `base consist limits.${from}: ${why}`;
-  }
-  return { limits, sources };
-}
-
-function freshForm(consist) {
-  const { limits, sources } = defaultLimits(consist);
-  return {
-    name: consist && consist.name ? `study of ${consist.name}`.slice(0, 200) : "study",
-    parameters: [],
-    design: "grid",
-    samples: "64",
-    seed: "1",
-    outputs: [...DEFAULT_OUTPUTS],
-    limits,
-    sources,
-    makeup: newMakeup(consist),
-  };
-}
-
-/** The train make-up variation: none, a shuffle of vehicles a..b, locomotive positions. */
-function newMakeup(consist) {
-  const n = consist && Array.isArray(consist.vehicles) ? consist.vehicles.length : 1;
-  return { kind: "none", from: Math.min(2, n), to: n, positions: `1, ${n}` };
-}
-
-function makeupJson(m) {
-  if (!m || m.kind === "none") return null;
-  if (m.kind === "shuffle") return { shuffle: { vehicles: `${m.from}..${m.to}` } };
-  return { locomotive_position: numberList(m.positions) };
-}
-
 let form = null;
 let base = null; // the consist the study varies
+
+function vehicleCount() {
+  return base && Array.isArray(base.vehicles) ? base.vehicles.length : 0;
+}
 
 function saveForm() {
   try {
@@ -232,126 +65,6 @@ function loadForm() {
   } catch {
     return null;
   }
-}
-
-// ------------------------------------------------------------------ from the form to JSON
-
-/**
- * A typed list of numbers: "200, 250 300" -> [200, 250, 300]; with a semicolon anywhere the
- * semicolons separate and a comma is a decimal comma ("0,09; 0,11" -> [0.09, 0.11]), as a
- * spreadsheet in a comma-decimal locale copies. What is not a number stays NaN (posted as
- * null), so the service names the item.
- */
-function numberList(text) {
-  const raw = String(text);
-  const items = raw.includes(";")
-    ? raw.split(";").map((item) => item.trim().replace(",", "."))
-    : raw.split(/[\s,]+/);
-  return items.filter(Boolean).map(Number);
-}
-
-/** A typed number; blank is NaN (posted as null, which the service names), not Number's 0. */
-function typed(text) {
-  const t = String(text ?? "").trim();
-  return t === "" ? NaN : Number(t);
-}
-
-function vehicleCount() {
-  return base && Array.isArray(base.vehicles) ? base.vehicles.length : 0;
-}
-
-/** The study path of a parameter row: vehicles[*].mass_t, vehicles[2..11].brake.delay_s. */
-export function parameterPath(p) {
-  const field = fieldById(p.field);
-  if (!field) return p.field;
-  if (!field.vehicle) return formatPath(field.parts);
-  const range = p.vehicles === "all" ? "*" : `${p.from}..${p.to}`;
-  return `vehicles[${range}].${formatPath(field.rest)}`;
-}
-
-function toJson(value, field) {
-  return Number.isFinite(value) ? fromShown(value, field.parts) : value;
-}
-
-function parameterJson(p) {
-  const field = fieldById(p.field);
-  const out = { path: parameterPath(p) };
-  if (!field) return out;
-  if (p.spec === "values") out.values = numberList(p.values).map((v) => toJson(v, field));
-  else if (p.spec === "range") {
-    out.range = [toJson(typed(p.low), field), toJson(typed(p.high), field)];
-  } else {
-    const dist = { kind: p.dist.kind };
-    for (const key of DISTRIBUTIONS[p.dist.kind]) {
-      const text = p.dist[key] ?? "";
-      if (key === "values") dist.values = numberList(text).map((v) => toJson(v, field));
-      else if (key === "weights") {
-        if (String(text).trim()) dist.weights = numberList(text);
-      } else if (UNITLESS.has(key)) dist[key] = typed(text);
-      else dist[key] = toJson(typed(text), field); // sd too: the unit's factor is linear
-    }
-    out.distribution = dist;
-  }
-  if (field.vehicle && p.perVehicle) out.per_vehicle = true;
-  return out;
-}
-
-/** The study JSON of the form (study-contract.md): what Start posts. */
-export function studyJson() {
-  const limits = {};
-  const sources = {};
-  for (const [key] of LIMITS) {
-    const text = String(form.limits[key] ?? "").trim();
-    limits[key] = text === "" ? null : typed(text);
-    if (text !== "" && String(form.sources[key] || "").trim()) sources[key] = form.sources[key];
-  }
-  limits.sources = sources;
-  // a blank seed: the service draws one and stores it with the study
-  const seed = typed(form.seed);
-  const design = { kind: form.design, seed: Number.isFinite(seed) ? seed : null };
-  design.samples = form.design === "grid" ? null : typed(form.samples);
-  return {
-    schema_version: 1,
-    name: form.name,
-    kind: "sample",
-    base,
-    parameters: form.parameters.map(parameterJson),
-    makeup: makeupJson(form.makeup),
-    design,
-    outputs: form.outputs,
-    limits,
-  };
-}
-
-/**
- * The number of runs the design makes (as engine.studies counts them): grid = the product
- * of the value counts; sobol = N·(2D+2); morris = r·(D+1); random and lhs = N. {runs, note}.
- */
-export function runCount(f = form) {
-  const params = f.parameters;
-  const makeup = (f.makeup && f.makeup.kind) || "none";
-  // the locomotive's positions are one more column of the design (a factor of its own)
-  const positions = makeup === "locomotive_position" ? numberList(f.makeup.positions).length : 0;
-  if (!params.length && makeup === "none")
-    return { runs: null, note: "add a parameter to vary (or a make-up)" };
-  if (makeup === "shuffle" && ["grid", "sobol", "morris"].includes(f.design))
-    return { runs: null, note: "a shuffle is random: use the random or LHS design" };
-  if (f.design === "grid") {
-    if (params.some((p) => p.spec !== "values"))
-      return { runs: null, note: "a grid needs a list of values for every parameter" };
-    if (params.some((p) => p.perVehicle && (fieldById(p.field) || {}).vehicle))
-      return { runs: null, note: "a grid takes one value for all vehicles: untick per vehicle" };
-    const counts = params.map((p) => numberList(p.values).length);
-    if (positions) counts.push(positions);
-    return { runs: counts.reduce((n, c) => n * c, 1), note: counts.join(" × ") };
-  }
-  const n = Number(f.samples);
-  if (!Number.isInteger(n) || n < 1) return { runs: null, note: "enter the design's size N" };
-  // D counts parameters: a per-vehicle parameter's columns are one factor (SALib groups)
-  const d = params.length + (positions ? 1 : 0);
-  if (f.design === "sobol") return { runs: n * (2 * d + 2), note: `N·(2D+2), D = ${d}` };
-  if (f.design === "morris") return { runs: n * (d + 1), note: `r·(D+1), D = ${d}` };
-  return { runs: n, note: "N" };
 }
 
 // ------------------------------------------------------------------ the form
@@ -384,7 +97,7 @@ function changed({ redraw = false } = {}) {
 }
 
 function fieldSelect(p, k) {
-  const fields = variableFields();
+  const fields = variableFields(base);
   return h(
     "select",
     {
@@ -566,7 +279,7 @@ function specControls(p, k, field) {
 }
 
 function parameterRow(p, k) {
-  const field = fieldById(p.field);
+  const field = fieldById(base, p.field);
   const unit = field ? shownUnitOf(field.parts) : "";
   const range = field ? rangeText(field.parts) : "";
   const current = field ? currentValues(field, p) : null;
@@ -766,7 +479,7 @@ function makeupControls() {
 function updateCount() {
   const el = root && root.querySelector(`#${ids.count}`);
   if (!el) return;
-  const { runs, note } = runCount();
+  const { runs, note } = runCount(form, base);
   el.textContent = runs === null ? note : `${runs} runs · ${note}`;
   el.dataset.runs = runs === null ? "" : String(runs);
   const samples = root.querySelector("#study-samples-row");
@@ -776,7 +489,7 @@ function updateCount() {
 function render() {
   clear(root);
   const n = vehicleCount();
-  const fields = variableFields();
+  const fields = variableFields(base);
   root.append(
     h(
       "section",
@@ -1046,7 +759,7 @@ async function start() {
   clearErrors();
   button.disabled = true;
   try {
-    const made = await api.createStudy(studyJson());
+    const made = await api.createStudy(studyJson(form, base));
     toast(`Study started: ${made.size} runs`);
     if (onStarted) onStarted(made);
   } catch (err) {
@@ -1061,7 +774,7 @@ async function start() {
  * Draw the builder in `el`. The base is the editor's draft (the current train), else the
  * paper preset; the form is kept in localStorage and starts over when the train changed.
  */
-export async function mountBuilder(el, { started }) {
+async function mountBuilder(el, { started }) {
   root = el;
   onStarted = started;
   const draft = currentTrain() || (await api.preset("paper"));
@@ -1078,4 +791,19 @@ export async function mountBuilder(el, { started }) {
   }
   base = train;
   render();
+}
+
+/** #/studies: the builder and the recent studies (a study's polling stops by itself: the
+ * page's address changed). */
+export async function mountStudies(view) {
+  clear(view);
+  const builder = h("div", { id: "study-build" });
+  const list = h("div", { id: "study-list" });
+  view.append(builder, list);
+  await mountBuilder(builder, {
+    started: (made) => {
+      location.hash = `#/studies/${encodeURIComponent(made.id)}`;
+    },
+  });
+  await studyList(list);
 }

@@ -9,7 +9,35 @@ import { clear, fmt, h, toast } from "./dom.js";
 import { describePath, parsePath } from "./model.js";
 import { STYLE } from "./plots.js";
 import { fieldInfo, shownUnitOf, toShown } from "./schema.js";
-import { outputLabel, outputUnit } from "./studies-build.js";
+
+/** A run's scalar outputs (engine.studies.run_row) with their units. */
+export const OUTPUTS = [
+  ["max_compression_kn", "max compression", "kN"],
+  ["max_tension_kn", "max tension", "kN"],
+  ["max_deceleration_m_s2", "max deceleration", "m/s²"],
+  ["stopping_distance_m", "stopping distance", "m"],
+  ["max_stroke_mm", "max stroke", "mm"],
+  ["stopping_time_s", "stopping time", "s"],
+  ["energy_balance_residual", "energy balance residual", "-"],
+];
+
+/** The study's limits: [key, label, unit, the consist's `limits` field it is prefilled from].
+ * Jerk is in the contract but not computed without series (engine.studies: must be null). */
+export const LIMITS = [
+  ["compression_kn", "admissible compression", "kN", "compression_kn"],
+  ["tension_kn", "coupler tension strength", "kN", "tension_kn"],
+  ["stroke_mm", "buffer stroke", "mm", null],
+  ["deceleration_m_s2", "deceleration", "m/s²", null],
+];
+
+export function outputLabel(key) {
+  const found = OUTPUTS.find(([k]) => k === key);
+  return found ? `${found[1]} [${found[2]}]` : key;
+}
+export function outputUnit(key) {
+  const found = OUTPUTS.find(([k]) => k === key);
+  return found ? found[2] : "";
+}
 
 const FONT = { family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size: 12 };
 const CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ["lasso2d"] };
