@@ -8,7 +8,8 @@ of N runs over the brake-wave speed of the paper preset; while it runs, GET /stu
 and GET /studies every ``poll_s`` (their latencies, as the Studies page polls); the study's
 wall time from its POST to its last run stored (``finished_at - created_at``) and runs/s.
 ``engine.simulate_many(series=False)`` on the same N consists in this process (its pool
-start included), before the service. The ratio is the efficiency the issue asks >= 0.8 of.
+start included), before and after each service round; the ratio of the service's runs/s
+to the mean of those two is the efficiency the issue asks >= 0.8 of.
 The server process's CPU seconds per run show the service's own cost per run (the part
 the chunks spread: docs/studies.md).
 
@@ -174,39 +175,42 @@ def _start(server: Server, *, dask: bool) -> Server:
 
 
 def run_study_bench(runs: int = 2000, workers: int | None = None, poll_s: float = 0.5) -> int:
+    """Each backend's round between two rounds of simulate_many, its efficiency against
+    their mean: on a machine shared with other work the engine's pace drifts within
+    minutes (17 to 51 runs/s here within a quarter of an hour)."""
     workers = workers or os.cpu_count() or 1
     spec = study_spec(runs)
-    load = os.getloadavg()
-    print(f"machine: {machine()}; load average at start {load[0]:.1f}", flush=True)
-    engine_s = engine_round(spec, workers)
-    print(
-        f"engine.simulate_many: {runs} runs in {engine_s:.1f} s ({runs / engine_s:.1f} runs/s)",
-        flush=True,
-    )
+    print(f"machine: {machine()}; load average at start {os.getloadavg()[0]:.1f}", flush=True)
+    engine_s = [engine_round(spec, workers)]
+    print(f"engine.simulate_many: {runs} runs in {engine_s[-1]:.1f} s", flush=True)
     rows = []
     for backend in ("process", "dask"):
         with tempfile.TemporaryDirectory(prefix="ltdsim-study-bench-") as folder:
             figures = service_round(
                 spec, workers=workers, backend=backend, poll_s=poll_s, folder=Path(folder)
             )
-        figures["efficiency"] = figures["runs_per_s"] / (runs / engine_s)
+        engine_s.append(engine_round(spec, workers))
+        print(f"engine.simulate_many: {runs} runs in {engine_s[-1]:.1f} s", flush=True)
+        around = (engine_s[-2] + engine_s[-1]) / 2
+        figures["engine_runs_per_s"] = runs / around
+        figures["efficiency"] = figures["runs_per_s"] / (runs / around)
+        figures["load_average"] = os.getloadavg()[0]
         rows.append(figures)
         print(json.dumps(figures), flush=True)
-    print(f"load average at end {os.getloadavg()[0]:.1f}")
     print()
     print(
-        "| backend | runs | wall [s] | runs/s | vs simulate_many | status p50/p95/max [ms] "
-        "| list p50/p95/max [ms] | server CPU per run [ms] |"
+        "| backend | runs | wall [s] | runs/s | simulate_many around it [runs/s] | ratio "
+        "| status p50/p95/max [ms] | list p50/p95/max [ms] | server CPU per run [ms] | load |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    print(f"| engine.simulate_many | {runs} | {engine_s:.1f} | {runs / engine_s:.1f} | 1 | | | |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for f in rows:
         s, li = f["status_latency"], f["list_latency"]
         print(
             f"| {f['backend']} | {f['runs']} | {f['wall_s']:.1f} | {f['runs_per_s']:.1f} "
-            f"| {f['efficiency']:.2f} | {s['p50_ms']:.0f}/{s['p95_ms']:.0f}/{s['max_ms']:.0f} "
+            f"| {f['engine_runs_per_s']:.1f} | {f['efficiency']:.2f} "
+            f"| {s['p50_ms']:.0f}/{s['p95_ms']:.0f}/{s['max_ms']:.0f} "
             f"| {li['p50_ms']:.0f}/{li['p95_ms']:.0f}/{li['max_ms']:.0f} "
-            f"| {f['server_cpu_ms_per_run']:.2f} |"
+            f"| {f['server_cpu_ms_per_run']:.2f} | {f['load_average']:.1f} |"
         )
     return 0
 

@@ -1,45 +1,28 @@
-"""A study on the Dask backend (``LTDSIM_EXECUTOR=dask``, a real ``LocalCluster`` whose
-workers cannot import ``app``): a worker killed while it computes a chunk of the study is
-replaced, the scheduler computes the chunk again, and the study finishes with every run
-stored exactly once."""
+"""A study on the Dask backend (``LTDSIM_EXECUTOR=dask``, the real ``LocalCluster`` of
+test_dask_executor, whose workers cannot import ``app`` and whose scheduler allows one lost
+worker per task): a worker killed while it computes a chunk of the study is replaced, the
+scheduler computes the chunk again, and the study finishes with every run stored exactly
+once."""
 
 from __future__ import annotations
 
 import os
 import signal
 import time
-from pathlib import Path
 
-import dask
 import httpx
 import pytest
-from distributed import Client, LocalCluster
+from distributed import Client
 
 from tests.app.test_studies import wide_study
-from tests.dask import worker_probe
+from tests.dask import test_dask_executor, worker_probe
 from tests.support.server import ServerProcess
 
 pytestmark = pytest.mark.timeout(400)
 
-PRELOAD = Path(__file__).with_name("no_app_on_workers.py")
+cluster = test_dask_executor.cluster  # the same local cluster fixture, one per module
+
 RUNS = 200
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    with dask.config.set({"distributed.scheduler.allowed-failures": 2}):
-        local = LocalCluster(
-            processes=True,
-            n_workers=2,
-            threads_per_worker=1,
-            host="127.0.0.1",
-            dashboard_address=None,
-            preload=[str(PRELOAD)],
-        )
-    try:
-        yield local
-    finally:
-        local.close()
 
 
 def _computing_a_chunk(observer: Client, study_id: str) -> str | None:
