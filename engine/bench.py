@@ -115,6 +115,25 @@ def accuracy_case(
     )
 
 
+def with_pneumatic_brake(row: Row, consist: dict[str, Any], repeats: int) -> Row:
+    """`row` (the wave model's run of `consist`) with the same train braked by the
+    pneumatic model in emergency (docs/air-brake.md) in its extra: the median and its ratio
+    to the row's, against issue #13's bound of 3x. Not part of the row's ok: that stays the
+    wave model's targets."""
+    data = copy.deepcopy(consist)
+    data["brake_system"] = {"model": "pneumatic", "pneumatic": {"application": "emergency"}}
+    median, result = _timed(data, repeats)
+    ratio = median / row.median_s
+    mark = "ok" if ratio <= 3.0 else "MISSED"
+    note = (
+        f"pneumatic brake, emergency: {median * 1e3:.0f} ms, "
+        f"{result.summary['solver']['steps']} steps, {ratio:.1f}x the wave model "
+        f"(target <= 3x) [{mark}]"
+    )
+    row.extra = f"{row.extra}; {note}" if row.extra else note
+    return row
+
+
 def scaling_case(sizes: tuple[int, ...], repeats: int, quick: bool) -> Row:
     """The freight scenario at each size: median time, steps, the cost of one step attempt
     per vehicle and the peaks' deviation from the compiled path at a 100x tighter
@@ -199,15 +218,14 @@ def run_rows(quick: bool = False) -> list[Row]:
         )
     )
     wagons = 20 if quick else 100
-    rows.append(
-        accuracy_case(
-            f"locomotive + {wagons} wagons, G brake, 120 s",
-            freight(wagons),
-            2.0,
-            0.01,
-            1 if quick else 3,
-        )
+    freight_row = accuracy_case(
+        f"locomotive + {wagons} wagons, G brake, 120 s",
+        freight(wagons),
+        2.0,
+        0.01,
+        1 if quick else 3,
     )
+    rows.append(with_pneumatic_brake(freight_row, freight(wagons), 1 if quick else 3))
     sizes = (25, 50) if quick else (25, 50, 100, 200, 400)
     rows.append(scaling_case(sizes, 1 if quick else 3, quick))
     rows.append(benchmark_case(1, 500.0, 1 if quick else 3, quick))
