@@ -131,9 +131,14 @@ def braked_vehicles(consist: Consist) -> np.ndarray:
 
 def pneumatic_solution(consist: Consist) -> pneumatic.PneumaticSolution:
     """The pneumatic model of `consist` (brake_system.model "pneumatic"), its times counted
-    from the brake action at scenario.brake_start_s."""
+    from the brake action at scenario.brake_start_s, up to pneumatic.duration_s or the end
+    of the run, whichever comes first."""
+    params = consist.brake_system.pneumatic
+    left = consist.t_end_s - consist.scenario.brake_start_s
+    if left < params.duration_s:
+        params = params.model_copy(update={"duration_s": max(left, params.knot_interval_s)})
     lengths = np.array([v.length_m for v in consist.vehicles])
-    return pneumatic.solve(lengths, braked_vehicles(consist), consist.brake_system.pneumatic)
+    return pneumatic.solve(lengths, braked_vehicles(consist), params)
 
 
 def _pneumatic_tables(

@@ -22,15 +22,15 @@ Model (docs/air-brake.md §2):
   the pipe is `sensitivity` below the CR, a quick-service bulb filled from the pipe, an
   emergency accelerator venting the pipe locally when it falls faster than a threshold,
   a cylinder target proportional to the reduction (a minimum inshot, a full-service cap),
-  filled from the auxiliary reservoir (AR) with a first-order time constant (P or G mode)
-  and released in the same way (graduated release), AR recharged from the pipe through a
-  check valve;
+  filled from the auxiliary reservoir (AR) with a first-order time constant and a largest
+  rate (P or G mode) and released first-order (graduated release), AR recharged from the
+  pipe through a check valve;
 - leakage: each pipe volume leaks to the atmosphere in proportion to its gauge pressure.
 
 Scheme: symplectic Euler on the staggered grid (flows first, friction point-implicit, then
-the masses), dt = cfl * dx_min / c. Explicit because the front is a wave: an implicit step
-at the CFL step would smear it, and at the step that resolves it the explicit one is stable;
-each step is O(n).
+the masses; orifices point-implicit; a small artificial viscosity), dt = CFL dx_min / c.
+Explicit because the front is a wave: an implicit step at the CFL step would smear it, and
+at the step that resolves it the explicit one is stable; each step is O(n).
 """
 
 from __future__ import annotations

@@ -852,6 +852,11 @@ class Distributor(_Model):
         )
 
 
+MAX_PNEUMATIC_KNOTS = 10_000
+"""Samples of the pneumatic model per vehicle (duration_s / knot_interval_s), at most: its
+pressures of 400 vehicles then hold 64 MB."""
+
+
 class PneumaticBrake(_Model):
     """The brake pipe, driver's valves and distributors of the pneumatic model
     (docs/air-brake.md): pressures are gauge."""
@@ -973,6 +978,12 @@ class PneumaticBrake(_Model):
             raise _rule("must be above regime_kpa", "main_reservoir_kpa")
         if self.reduction_kpa >= self.regime_kpa:
             raise _rule("must be below regime_kpa", "reduction_kpa")
+        knots = self.duration_s / self.knot_interval_s
+        if knots > MAX_PNEUMATIC_KNOTS:
+            raise _rule(
+                f"too fine: {knots:.0f} knots over duration_s (at most {MAX_PNEUMATIC_KNOTS:,})",
+                "knot_interval_s",
+            )
         return self
 
 

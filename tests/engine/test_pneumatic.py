@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from engine import airbrake, pneumatic, presets, schema
-from engine.brakes import brake_tables
+from engine.brakes import brake_tables, pneumatic_solution
 from engine.consist import ConsistError, parse_consist
 from engine.solve import simulate
 
@@ -198,6 +198,11 @@ def test_bad_pneumatic_input_names_the_field():
     low = freight_consist(regime_kpa=500.0, main_reservoir_kpa=450.0)
     with pytest.raises(ConsistError, match="main_reservoir_kpa"):
         parse_consist(low)
+    # the model's samples are bounded (memory: n vehicles x duration / knot interval)
+    fine = freight_consist(duration_s=3600.0, knot_interval_s=0.1)
+    with pytest.raises(ConsistError, match=r"knot_interval_s: too fine: 36000 knots"):
+        parse_consist(fine)
+    parse_consist(freight_consist(duration_s=1000.0, knot_interval_s=0.1))
 
 
 # --------------------------------------------------------------------------- Spiryagin 2017
@@ -277,3 +282,11 @@ def test_head_and_tail_venting_meets_in_the_middle():
     # and the last distributor applies half-way between: (head-only last + head + 1 s)/2
     expected = 0.5 * (head_only.onset_s.max() + onset[0] + 1.0)
     assert onset.max() == pytest.approx(expected, abs=0.25)  # 0.25 s: 4 wagons of front
+
+
+def test_the_pipe_is_simulated_no_longer_than_the_run():
+    # a 30 s run with the brake at 10 s needs 20 s of the pneumatic model, not its 120
+    data = freight_consist(application="service")
+    data["scenario"].update(duration_s=30.0, brake_start_s=10.0)
+    solution = pneumatic_solution(parse_consist(data))
+    assert solution.t_s[-1] == pytest.approx(20.0)
