@@ -18,7 +18,7 @@ import {
   restyleLines,
   shownRange,
 } from "./plots.js";
-import { ensureSchema, unitOf } from "./schema.js";
+import { ensureSchema, fieldInfo, unitOf } from "./schema.js";
 import { renderTripPlots } from "./trip-plots.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
@@ -921,11 +921,18 @@ function trainHint(consist) {
   const withItsUnit = (path) => {
     const parts = parsePath(path);
     const unit = unitOf(parts);
-    const value = getPath(consist, parts);
+    // a field the consist leaves out has its schema default (the engine's value)
+    const value = getPath(consist, parts) ?? fieldInfo(parts)?.default;
     return unit ? `${value} ${unit}` : String(value);
   };
   const parts = [`${consist.vehicles.length} vehicles`, withItsUnit("scenario.initial_speed_kmh")];
-  if (hasAirBrake(consist)) parts.push(`wave ${withItsUnit("brake_system.wave_speed_m_s")}`);
+  if (hasAirBrake(consist)) {
+    // the pneumatic model has no prescribed wave: its front comes out of the pipe's flow
+    const pneumatic = consist.brake_system?.model === "pneumatic";
+    parts.push(
+      pneumatic ? "pneumatic brake" : `wave ${withItsUnit("brake_system.wave_speed_m_s")}`,
+    );
+  }
   const schedule = driverSchedule(consist);
   if (schedule) parts.push(`notch ${schedule.notches} over ${schedule.end_s} s`);
   return parts.join(", ");
