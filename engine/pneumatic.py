@@ -28,7 +28,8 @@ Model (docs/air-brake.md §2):
 - leakage: each pipe volume leaks to the atmosphere in proportion to its gauge pressure.
 
 Scheme: symplectic Euler on the staggered grid (flows first, friction point-implicit, then
-the masses; orifices point-implicit; a small artificial viscosity), dt = CFL dx_min / c.
+the masses; orifices point-implicit; a small artificial viscosity), dt at most CFL times
+the stability limit of the pipe's volumes and links (`stable_step_s`).
 Explicit because the front is a wave: an implicit step at the CFL step would smear it, and
 at the step that resolves it the explicit one is stable; each step is O(n).
 """
@@ -178,6 +179,7 @@ def simulate(
     dt,
     sample_every,
     viscosity,
+    p_max,
 ):
     """Integrate the pneumatic model (module docstring) from t = 0 to t_end [s].
 
@@ -187,10 +189,13 @@ def simulate(
     valves : (m, VALVE_FIELDS); vents : (k, 3) [cell, open at s, area m²];
     p_start, cr_start, ar_start : (n,) [Pa abs]; the driver's action: start [s], depth [Pa],
     rate [Pa/s], emergency (bool), release [s after start, -1 none], regime [Pa abs];
-    viscosity [m²/s]: the artificial viscosity of the flows.
+    viscosity [m²/s]: the artificial viscosity of the flows; p_max [Pa abs]: the highest
+    pressure any air can have (the main reservoir's, or the highest start).
 
     Returns sample times, pipe and cylinder pressures [Pa abs], onset times, air masses
-    inside and exchanged with the outside [kg].
+    inside and exchanged with the outside [kg], and the failure: (-1, -1) when every
+    pressure stayed finite and within [0, p_max], else the time [s] and the vehicle (0-based)
+    where one left (the run stops there; `solve` raises).
     """
     n = volume.shape[0]
     rt = R_AIR * temperature
@@ -218,6 +223,8 @@ def simulate(
     exchanged = 0.0  # air fed from the main reservoir minus air exhausted [kg]
     laminar = 32.0 * MU_AIR / (diameter * diameter)
     s = 0
+    failed_t = -1.0
+    failed_i = -1
     for step in range(steps + 1):
         t = step * dt
         if step % sample_every == 0 and s < k_samples:
@@ -367,25 +374,57 @@ def simulate(
             if i < n - 1:
                 net -= flow[i]
             mass[i] += dt * net
-            if mass[i] < 0.0:
-                mass[i] = 0.0
             p_new = mass[i] * rt / volume[i]
+            if not (0.0 < p_new <= p_max):  # also nan: an unstable step or a bug, not air
+                failed_i = i
             # pipe pressure rate for the emergency accelerators, filtered over 0.1 s
             rate_f[i] += (dt / 0.1) * ((p_new - p[i]) / dt - rate_f[i])
             p[i] = p_new
-    return out_t[:s], out_p[:s], out_c[:s], onset, out_m[:s], out_x[:s]
+            # the reservoirs and cylinders as well: nothing may leave [0, p_max]
+            for q in (p_cr[i], p_ar[i], p_c[i], p_qs[i]):
+                if not (0.0 <= q <= p_max):
+                    failed_i = i
+        if failed_i >= 0:
+            failed_t = t + dt
+            break
+    return out_t[:s], out_p[:s], out_c[:s], onset, out_m[:s], out_x[:s], failed_t, failed_i
 
 
 CFL = 0.9
-"""dt = CFL * dx_min / c, below the explicit scheme's stability limit c dt / dx <= 1. Near
+"""The step is at most CFL times the explicit scheme's stability limit (`stable_step_s`;
+c dt / dx <= 1 on a uniform pipe), and the largest that divides the sample interval. Near
 the limit on purpose: at c dt / dx = 1 the staggered scheme propagates a uniform pipe's
 waves without dispersion, while at 0.5 small precursors run ahead of the front at up to
 dx / dt = 2c and would trip the distributors early."""
 
 
+def stable_step_s(pipe_length_m: np.ndarray, wave_speed: float) -> float:
+    """The largest stable step [s] of the scheme's pipe: volumes of `pipe_length_m` [m]
+    (centre to centre links between them), acoustic speed `wave_speed` [m/s].
+
+    Linearised, the scheme is p_i' = c² (w_i-1 - w_i) / (A L_i), w_k' = A (p_k - p_k+1) /
+    dx_k, flows first and masses with the new flows (symplectic Euler): stable while
+    dt ω_max <= 2, ω² the eigenvalues of c² L⁻¹ B dx⁻¹ Bᵀ (B the difference matrix). Their
+    Gershgorin bound, row i, is ω² <= 2 c² (1/dx_i-1 + 1/dx_i) / L_i; so dt <= min over i of
+    sqrt(2 L_i / (1/dx_i-1 + 1/dx_i)) / c: dx / c on a uniform pipe (exact there), and
+    never below min(L, dx) / c. Alternating 10/30 m vehicles give 14.1 m / c, below the
+    20 m links (the exact limit is 17.3 m / c; the step from the links alone, 18 m / c at
+    CFL 0.9, was unstable).
+    """
+    length = np.asarray(pipe_length_m, dtype=float)
+    if length.size < 2:
+        return float(length[0] / wave_speed)  # no link: no wave; a step of its own length
+    link = 0.5 * (length[:-1] + length[1:])
+    inverse = np.zeros(length.size)
+    inverse[:-1] += 1.0 / link
+    inverse[1:] += 1.0 / link
+    return float(np.sqrt(2.0 * length / inverse).min() / wave_speed)
+
+
 VISCOSITY = 0.02
-"""Artificial viscosity of the flows as a share of c * dx_min: damps the highest grid mode
-(wavelength 2 dx) at about 0.02 pi^2 c / dx = 4 /s, a 300 m long wave 1000 times less."""
+"""Artificial viscosity of the flows as a share of c * dx_min (the shortest link): damps the
+highest grid mode (wavelength 2 dx) at about 0.02 pi^2 c / dx = 4 /s, a 300 m long wave
+1000 times less."""
 
 
 def wave_speed_m_s(temperature_c: float) -> float:
@@ -453,10 +492,12 @@ def solve(
     link_dx = 0.5 * (pipe_len[:-1] + pipe_len[1:])
     temperature = params.temperature_c + 273.15
     c = wave_speed_m_s(params.temperature_c)
-    dt = CFL * float(link_dx.min() if n > 1 else pipe_len[0]) / c
+    limit = stable_step_s(pipe_len, c)
     sample = params.knot_interval_s if sample_s is None else sample_s
-    every = max(1, int(round(sample / dt)))
-    dt = sample / every  # samples fall on the scheme's steps
+    # samples fall on the scheme's steps, none longer than CFL times the limit (a rounded
+    # stride made them up to 1.5 times too long); 1e-9: a ratio whole up to rounding
+    every = max(1, int(np.ceil(sample / (CFL * limit) * (1.0 - 1e-9))))
+    dt = sample / every
     regime = P_ATM + params.regime_kpa * 1e3
     charged = np.full(n, regime)
     p_start = charged if pipe_start_kpa is None else P_ATM + np.asarray(pipe_start_kpa) * 1e3
@@ -478,7 +519,10 @@ def solve(
     vents = np.array(
         [[v.vehicle - 1, v.at_s, v.area_mm2 * 1e-6] for v in params.vents], dtype=float
     ).reshape(-1, 3)
-    t, pipe, cyl, onset, air, exchanged = simulate(
+    p_max = max(
+        P_ATM + params.main_reservoir_kpa * 1e3, float(p_start.max()), float(reservoirs.max())
+    )
+    t, pipe, cyl, onset, air, exchanged, failed_t, failed_i = simulate(
         volume,
         link_dx,
         area,
@@ -502,7 +546,17 @@ def solve(
         dt,
         every,
         VISCOSITY * c * float(link_dx.min() if n > 1 else pipe_len[0]),
+        p_max,
     )
+    if failed_i >= 0:
+        from engine.steps import SimulationError  # here: engine.steps imports this module
+
+        raise SimulationError(
+            f"pneumatic brake: a pressure at vehicle {failed_i + 1} left 0 to "
+            f"{p_max * 1e-3:.0f} kPa absolute (the main reservoir's) or was not finite at "
+            f"t = {failed_t:.4g} s: the pipe model is unstable for this train "
+            f"(step {dt * 1e3:.3g} ms)"
+        )
     return PneumaticSolution(
         t_s=t,
         pipe_kpa=(pipe - P_ATM) * 1e-3,

@@ -12,7 +12,7 @@ import pytest
 from engine import airbrake, pneumatic, presets, schema
 from engine.brakes import brake_tables, pneumatic_solution
 from engine.consist import ConsistError, parse_consist
-from engine.solve import simulate
+from engine.solve import SimulationError, simulate
 
 FREIGHT = np.full(101, 15.0)  # a locomotive-length lead and 100 wagons of 15 m
 FREIGHT[0] = 20.0
@@ -290,3 +290,120 @@ def test_the_pipe_is_simulated_no_longer_than_the_run():
     data["scenario"].update(duration_s=30.0, brake_start_s=10.0)
     solution = pneumatic_solution(parse_consist(data))
     assert solution.t_s[-1] == pytest.approx(20.0)
+
+
+# ----------------------------------------------------------------- the step's stability rule
+
+MIXED = {"10/30": (10.0, 30.0), "6/20": (6.0, 20.0), "2/50": (2.0, 50.0)}
+
+
+def alternating(short: float, long: float, n: int = 100) -> np.ndarray:
+    return np.where(np.arange(n) % 2 == 0, short, long)
+
+
+def exact_step_limit(pipe_m: np.ndarray, c: float) -> float:
+    # 2 / omega_max of the linearised pipe (stable_step_s' docstring): the eigenvalues of
+    # c^2 L^-1 B dx^-1 B^T, taken symmetric as L^-1/2 (B dx^-1 B^T) L^-1/2
+    link = 0.5 * (pipe_m[:-1] + pipe_m[1:])
+    b = np.zeros((pipe_m.size, link.size))
+    b[np.arange(link.size), np.arange(link.size)] = 1.0
+    b[np.arange(link.size) + 1, np.arange(link.size)] = -1.0
+    scale = 1.0 / np.sqrt(pipe_m)
+    k = scale[:, None] * (b / link) @ b.T * scale[None, :]
+    return 2.0 / (c * np.sqrt(np.linalg.eigvalsh(k).max()))
+
+
+@pytest.mark.parametrize(
+    "lengths",
+    [np.full(50, 20.0), FREIGHT, *(alternating(*pair, n=50) for pair in MIXED.values())],
+    ids=["uniform", "freight", *MIXED],
+)
+def test_the_step_rule_is_below_the_exact_stability_limit(lengths):
+    # the Gershgorin bound may be cautious (about 0.8 of the exact limit for 10/30) but
+    # never above the limit; on a uniform pipe it is the limit, dx / c (rounding only)
+    c = pneumatic.wave_speed_m_s(15.0)
+    exact = exact_step_limit(lengths, c)
+    bound = pneumatic.stable_step_s(lengths, c)
+    assert bound <= exact * (1.0 + 1e-9)
+    assert bound >= min(lengths.min(), 0.5 * (lengths[:-1] + lengths[1:]).min()) / c
+    if np.ptp(lengths) == 0.0:
+        assert bound == pytest.approx(lengths[0] / c, rel=1e-12)
+        assert exact == pytest.approx(lengths[0] / c, rel=1e-3)  # the ends' modes: near
+
+
+def check_bounded_and_conserved(sol, block: schema.PneumaticBrake, closed: bool) -> None:
+    assert sol.t_s[-1] == pytest.approx(block.duration_s, abs=sol.dt_s)  # ran to the end
+    assert np.isfinite(sol.pipe_kpa).all() and np.isfinite(sol.cylinder_kpa).all()
+    top = max(block.main_reservoir_kpa, block.regime_kpa)
+    # gauge: no pressure below vacuum (-101.325 kPa) or above the main reservoir
+    assert sol.pipe_kpa.min() > -P_ATM_KPA and sol.pipe_kpa.max() <= top
+    assert sol.cylinder_kpa.min() >= -1e-9 and sol.cylinder_kpa.max() <= top
+    balance = (sol.air_mass_kg - sol.air_exchanged_kg) / sol.air_mass_kg[0] - 1.0
+    assert np.abs(balance).max() < 1e-12  # float64 rounding over a few thousand steps
+    if closed:
+        assert sol.air_exchanged_kg.max() == 0.0 == sol.air_exchanged_kg.min()
+
+
+P_ATM_KPA = pneumatic.P_ATM * 1e-3
+
+
+@pytest.mark.parametrize("application", ["service", "emergency"])
+@pytest.mark.parametrize("pair", list(MIXED), ids=list(MIXED))
+def test_alternating_vehicle_lengths_run_stably(pair, application):
+    # 100 vehicles alternating short/long: the step from the centre distances alone (20 m
+    # for 10/30) was above the limit of the short volumes and the pipe emptied (issue #13
+    # review); every length that limits it now does
+    lengths = alternating(*MIXED[pair])
+    block = params(application=application)
+    c = pneumatic.wave_speed_m_s(block.temperature_c)
+    sol = pneumatic.solve(lengths, np.ones(lengths.size, bool), block)
+    assert sol.dt_s <= pneumatic.CFL * exact_step_limit(lengths, c)
+    check_bounded_and_conserved(sol, block, closed=False)
+    # and it braked: every distributor applied, and the last cylinder of the 2.6 km 2/50
+    # train in service (282 kPa) is within 20 % of the first (339 kPa)
+    assert np.isfinite(sol.onset_s).all()
+    assert sol.cylinder_kpa[-1].min() > 0.8 * sol.cylinder_kpa[-1].max()
+    # a closed pipe (no valve) into empty reservoirs: the air only moves, none is made
+    closed = pneumatic.solve(
+        lengths,
+        np.ones(lengths.size, bool),
+        block,
+        reservoir_start_kpa=np.zeros(lengths.size),
+        closed=True,
+    )
+    check_bounded_and_conserved(closed, block, closed=True)
+
+
+@pytest.mark.parametrize("knot_s", [0.07, 0.09])
+def test_knot_intervals_just_above_the_step_limit_run_stably(knot_s):
+    # 20 m vehicles: the limit step is 20 m / c = 69.5 ms and CFL 0.9 of it 62.6 ms; knots
+    # of 0.07 and 0.09 s (1.12 and 1.44 of that) were rounded to one step per knot, c dt / dx
+    # 1.01 and 1.29, and the pipe emptied. Now two steps a knot: 35 and 45 ms
+    lengths = np.full(100, 20.0)
+    block = params(knot_interval_s=knot_s)
+    sol = pneumatic.solve(lengths, np.ones(100, bool), block)
+    assert sol.dt_s == pytest.approx(knot_s / 2, rel=1e-12)
+    assert sol.wave_speed_m_s * sol.dt_s / 20.0 <= pneumatic.CFL
+    check_bounded_and_conserved(sol, block, closed=False)
+    closed = pneumatic.solve(
+        lengths, np.ones(100, bool), block, reservoir_start_kpa=np.zeros(100), closed=True
+    )
+    check_bounded_and_conserved(closed, block, closed=True)
+
+
+def test_a_consist_of_mixed_lengths_gets_its_pneumatic_brake():
+    # the user's path: a validated consist whose vehicles alternate 10 and 30 m
+    data = freight_consist(application="service", knot_interval_s=0.09)
+    for i, vehicle in enumerate(data["vehicles"]):
+        vehicle["length_m"] = 10.0 if i % 2 else 30.0
+    solution = pneumatic_solution(parse_consist(data))
+    assert np.isfinite(solution.cylinder_kpa).all() and solution.cylinder_kpa.max() > 300.0
+
+
+def test_an_unstable_step_raises_a_simulation_error(monkeypatch):
+    # the guard, tried with a step the rule would never take (1.5 times the limit): the
+    # pipe's shortest mode grows until a pressure leaves [0, main reservoir], and the solve
+    # ends with a clear SimulationError, not a ZeroDivisionError
+    monkeypatch.setattr(pneumatic, "CFL", 1.5)
+    with pytest.raises(SimulationError, match=r"pneumatic brake: a pressure at vehicle \d+ left"):
+        pneumatic.solve(FREIGHT, ALL, params(application="emergency"))
