@@ -776,21 +776,21 @@ class Distributor(_Model):
         description="full-service (and emergency) cylinder pressure; the brake's "
         "max_force_kn or adhesion_coefficient is the force at this pressure",
     )
-    fill_time_constant_s: float | None = quantity(
+    fill_time_constant_s: float = quantity(
         None,
         gt=0,
         le=100,
         unit="s",
         description="first-order fill time constant above the inshot; absent: P 1.2, G 2",
     )
-    release_time_constant_s: float | None = quantity(
+    release_time_constant_s: float = quantity(
         None,
         gt=0,
         le=200,
         unit="s",
         description="first-order release time constant; absent: P 7.5, G 22",
     )
-    max_fill_rate_kpa_s: float | None = quantity(
+    max_fill_rate_kpa_s: float = quantity(
         None,
         gt=0,
         le=1000,
@@ -937,7 +937,7 @@ class PneumaticBrake(_Model):
         unit="kPa/s",
         description="service: rate at which the equalising reservoir is reduced",
     )
-    release_after_s: float | None = quantity(
+    release_after_s: float = quantity(
         None,
         gt=0,
         le=1e4,
@@ -1006,7 +1006,7 @@ class BrakeSystem(_Model):
         description="wave: the braking wave and fill curves above (MODEL.md §3); pneumatic: "
         "the pipe, valves and distributors of `pneumatic` (docs/air-brake.md)",
     )
-    pneumatic: PneumaticBrake | None = Field(
+    pneumatic: PneumaticBrake = Field(
         None, description='the pneumatic model\'s parameters (model "pneumatic"); absent: defaults'
     )
 
