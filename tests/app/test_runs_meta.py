@@ -13,6 +13,7 @@ from typing import Any
 import httpx
 import pytest
 from alembic import command
+from alembic.script import ScriptDirectory
 from sqlalchemy import inspect, text
 
 from app import db, runs
@@ -297,8 +298,10 @@ def test_the_migration_adds_notes_and_tags_and_keeps_the_runs(empty_database: st
         db.upgrade(sql)
         assert {"run_notes", "run_tags"} <= set(inspect(sql).get_table_names())
         with sql.connect() as connection:
+            # upgraded to the newest revision (0004 and every one after it)
+            head = ScriptDirectory.from_config(config).get_current_head()
             assert connection.execute(text("SELECT version_num FROM alembic_version")).scalar() == (
-                "0004"
+                head
             )
             config.attributes["connection"] = connection
             command.check(config)  # the models and the migrations describe the same schema
