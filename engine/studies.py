@@ -1307,28 +1307,51 @@ def quantile_ci(
     return _finite(ci.low), _finite(ci.high)
 
 
-def exceedance(values: np.ndarray, limit: float, confidence: float) -> tuple[float, list[float]]:
-    """Fraction of runs above the limit and its Clopper–Pearson (exact) interval."""
+def exceedance(
+    values: np.ndarray, limit: float, confidence: float, failed: int = 0
+) -> tuple[float, list[float]]:
+    """Fraction of the runs with a value above the limit and its Clopper–Pearson (exact)
+    interval over all runs, the `failed` ones (no value) included: its lower end counts
+    them as within the limit, its upper end as above it, so the interval holds whatever
+    the failed runs would have given (docs/studies.md)."""
     k = int(np.count_nonzero(values > limit))
-    n = int(values.size)
-    ci = stats.binomtest(k, n).proportion_ci(confidence_level=confidence, method="exact")
-    return k / n, [float(ci.low), float(ci.high)]
+    n = int(values.size) + int(failed)
+    low = stats.binomtest(k, n).proportion_ci(confidence_level=confidence, method="exact").low
+    high = (
+        stats.binomtest(k + int(failed), n)
+        .proportion_ci(confidence_level=confidence, method="exact")
+        .high
+    )
+    return k / max(int(values.size), 1), [float(low), float(high)]
 
 
 def verdict_of(
-    values: np.ndarray, limit: float, *, quantile: float, confidence: float, sampled: bool
+    values: np.ndarray,
+    limit: float,
+    *,
+    quantile: float,
+    confidence: float,
+    sampled: bool,
+    failed: int = 0,
 ) -> str:
     """pass / fail / inconclusive for one output against its limit (docs/studies.md).
 
+    `failed` runs have no value: not known to be within the limit, so a study with one
+    cannot pass, and fail only from the runs actually above the limit.
     Sampled designs (random, lhs): the `quantile` of the output must be below the limit:
-    pass if the exceedance probability's upper confidence bound is below 1 - quantile,
-    fail if its lower bound is above it, inconclusive otherwise (the run count cannot tell).
+    pass if the exceedance probability's upper confidence bound, the failed runs counted
+    as exceedances, is below 1 - quantile; fail if its lower bound, the failed runs counted
+    as within, is above it; inconclusive otherwise (the run count cannot tell).
     Deterministic designs (grid, sobol, morris: cases, not a sample of the population):
-    fail if any run exceeds, else pass.
+    fail if any run exceeds, else inconclusive if a run failed, else pass.
     """
     if not sampled:
-        return "fail" if bool(np.any(values > limit)) else "pass"
-    _, (lo, hi) = exceedance(values, limit, confidence)
+        if bool(np.any(values > limit)):
+            return "fail"
+        return "inconclusive" if failed else "pass"
+    if values.size + failed == 0:
+        return "inconclusive"
+    _, (lo, hi) = exceedance(values, limit, confidence, failed)
     admissible = 1.0 - quantile
     if hi < admissible:
         return "pass"
@@ -1372,13 +1395,21 @@ def summarise(study: Study, rows: list[dict[str, Any]]) -> dict[str, Any]:
         pairs = [(r["index"], r["row"].get(name)) for r in done]
         pairs = [(k, float(v)) for k, v in pairs if v is not None and math.isfinite(float(v))]
         limit, source = limits.get(name, (None, None))
+        # runs not known to be within the limit: the failed ones and any whose value is
+        # not finite; `failed` is the failed runs (a train that does not stop has no
+        # stopping distance, and that is not a failure)
+        missing = failed + len(done) - len(pairs)
         if not pairs:
             outputs[name] = {
                 "p50": None, "p95": None, "p99": None, "max": None, "mean": None,
                 "ci": {"p95": [None, None], "p99": [None, None]},
                 "limit": limit, "limit_source": source, "exceed_probability": None,
-                "exceed_ci": None, "verdict": None, "worst_run": None,
+                "exceed_ci": None, "failed": failed,
+                "verdict": "inconclusive" if limit is not None and missing else None,
+                "worst_run": None,
             }  # fmt: skip
+            if outputs[name]["verdict"] is not None:
+                verdicts.append(outputs[name]["verdict"])
             continue
         idx = np.array([k for k, _ in pairs])
         x = np.array([v for _, v in pairs])
@@ -1397,15 +1428,21 @@ def summarise(study: Study, rows: list[dict[str, Any]]) -> dict[str, Any]:
             "limit_source": source,
             "exceed_probability": None,
             "exceed_ci": None,
+            "failed": failed,
             "verdict": None,
             "worst_run": worst,
         }
         if limit is not None:
-            p, ci = exceedance(x, limit, confidence)
+            p, ci = exceedance(x, limit, confidence, missing)
             entry["exceed_probability"] = p
             entry["exceed_ci"] = ci
             entry["verdict"] = verdict_of(
-                x, limit, quantile=quantile, confidence=confidence, sampled=sampled
+                x,
+                limit,
+                quantile=quantile,
+                confidence=confidence,
+                sampled=sampled,
+                failed=missing,
             )
             verdicts.append(entry["verdict"])
             ratio = x.max() / limit

@@ -298,6 +298,92 @@ def test_verdict_rule(exceed, n, verdict):
     assert worst_case == ("fail" if exceed else "pass")
 
 
+@pytest.mark.parametrize(
+    ("exceed", "failed", "sampled", "verdict"),
+    [
+        (0, 0, True, "pass"),  # 0 of 1000: upper 0.37 % < 1 %
+        (0, 1, True, "pass"),  # 1 of 1000 counted as above: upper 0.56 % < 1 %
+        (0, 10, True, "inconclusive"),  # 10 of 1000 counted as above: upper 1.8 %
+        (0, 600, True, "inconclusive"),  # failures alone never fail a study
+        (60, 400, True, "fail"),  # 60 above of 1000: lower 4.6 % > 1 %, failures within
+        (0, 0, False, "pass"),
+        (0, 1, False, "inconclusive"),  # a case not known: cannot pass
+        (1, 1, False, "fail"),  # one case above the limit fails whatever the others
+    ],
+)
+def test_verdict_counts_failed_runs(exceed, failed, sampled, verdict):
+    """A failed run (no value) is not known to be within the limit: for sampled designs it
+    counts as an exceedance in the Clopper–Pearson upper bound that a pass needs, as within
+    in the lower bound that a fail needs; for cases (grid, sobol, morris) one failed case
+    makes at best inconclusive. 1000 runs in all; bounds at 95 % (two-sided exact)."""
+    values = np.zeros(1000 - failed)
+    values[:exceed] = 2.0
+    got = studies.verdict_of(
+        values, 1.0, quantile=0.99, confidence=0.95, sampled=sampled, failed=failed
+    )
+    assert got == verdict
+    p, (lo, hi) = studies.exceedance(values, 1.0, 0.95, failed)
+    assert p == exceed / values.size
+    # the interval brackets every outcome the failed runs could have had
+    assert lo <= exceed / 1000 and hi >= (exceed + failed) / 1000
+
+
+def test_a_grid_with_a_failed_run_does_not_pass():
+    """A failed run inside run_chunk (here: an index outside the three-run design, which
+    Study.consist refuses with an IndexError; the solver itself did not fail on any value
+    within the schema's bounds tried) is an error row; summarise counts it in `failed`,
+    overall and per output, keeps the statistics of the runs that succeeded, and the grid
+    that passes with its three runs is inconclusive with the failed one. A limit that a
+    succeeded run exceeds still fails it."""
+    spec = {
+        "name": "wave speed",
+        "base": _paper(vehicles=4),
+        "parameters": [{"path": "brake_system.wave_speed_m_s", "values": [200, 250, 300]}],
+        "design": {"kind": "grid"},
+    }
+    built = parse_study(spec)
+    good = run_chunk(built.to_json(), [0, 1, 2])
+    bad = run_chunk(built.to_json(), [3])
+    assert "row" not in bad[0] and bad[0]["error"].startswith("IndexError")
+    clean = summarise(built, good)
+    assert clean["verdict"] == "pass" and clean["outputs"]["max_compression_kn"]["failed"] == 0
+    summary = summarise(built, good + bad)
+    assert summary["done"] == 3 and summary["failed"] == 1
+    out = summary["outputs"]["max_compression_kn"]
+    assert out["failed"] == 1 and out["verdict"] == "inconclusive"
+    assert summary["verdict"] == "inconclusive"
+    for q in ("p50", "p95", "max", "mean"):  # over the succeeded runs, unchanged
+        assert out[q] == clean["outputs"]["max_compression_kn"][q]
+    # stopping_distance_m has no limit: no verdict, but the failed run is counted
+    assert summary["outputs"]["stopping_distance_m"]["failed"] == 1
+    json.dumps(summary, allow_nan=False)
+
+    low = dict(spec, limits={"compression_kn": 1.0})  # the schema's least: every run above
+    built = parse_study(low)
+    summary = summarise(built, run_chunk(built.to_json(), [0, 1, 2]) + bad)
+    assert summary["outputs"]["max_compression_kn"]["verdict"] == "fail"
+    assert summary["verdict"] == "fail"
+
+
+def test_envelope_from_float32_matches_float64():
+    """The envelope is computed on a float32 (runs x couplings) array to keep summarise's
+    memory small: its percentiles equal the float64 ones to float32's resolution (24-bit
+    mantissa: relative 6e-8 per value; 1e-6 allows for the interpolation between two)."""
+    built = parse_study(_grid_spec())
+    rng = np.random.default_rng(3)
+    forces = rng.gamma(2.0, 300.0, size=(50, 9))
+    rows = [
+        {"index": k % 9, "parameters": {}, "row": {"compression_kn": list(f), "tension_kn": []}}
+        for k, f in enumerate(forces)
+    ]
+    envelope = summarise(built, rows)["envelope"]
+    got = envelope["compression_kn"]
+    for key, q in (("p5", 0.05), ("p50", 0.5), ("p95", 0.95)):
+        assert got[key] == pytest.approx(np.quantile(forces, q, axis=0).tolist(), rel=1e-6)
+    assert got["max"] == pytest.approx(forces.max(axis=0).tolist(), rel=1e-6)
+    assert envelope["tension_kn"] == {"p5": [], "p50": [], "p95": [], "max": []}
+
+
 def _ishigami(x: np.ndarray, a: float = 7.0, b: float = 0.1) -> np.ndarray:
     return np.sin(x[:, 0]) + a * np.sin(x[:, 1]) ** 2 + b * x[:, 2] ** 4 * np.sin(x[:, 0])
 
