@@ -1475,20 +1475,30 @@ def summarise(study: Study, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _envelope(done: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per coupling P5/P50/P95/max over the runs, from a float32 (runs x couplings) array
+    filled row by row: no intermediate list of Python floats (docs/studies.md, memory)."""
     out: dict[str, Any] = {}
     for key in ("compression_kn", "tension_kn"):
-        lists = [r["row"].get(key) for r in done if r["row"].get(key) is not None]
+        lists = [v for r in done if (v := r["row"].get(key)) is not None]
         width = {len(v) for v in lists}
         if not lists or len(width) != 1 or not next(iter(width)):
             out[key] = {"p5": [], "p50": [], "p95": [], "max": []}
             continue
-        a = np.array(lists, dtype=float)
+        a = np.empty((len(lists), next(iter(width))), dtype=np.float32)
+        for i, v in enumerate(lists):
+            a[i] = v
+        del lists
+        # np.quantile partitions a copy: by blocks of couplings, so that the copy is small
+        q = np.empty((3, a.shape[1]))
+        for j in range(0, a.shape[1], 64):
+            q[:, j : j + 64] = np.quantile(a[:, j : j + 64], [0.05, 0.5, 0.95], axis=0)
         out[key] = {
-            "p5": np.quantile(a, 0.05, axis=0).tolist(),
-            "p50": np.quantile(a, 0.5, axis=0).tolist(),
-            "p95": np.quantile(a, 0.95, axis=0).tolist(),
-            "max": a.max(axis=0).tolist(),
+            "p5": q[0].astype(float).tolist(),
+            "p50": q[1].astype(float).tolist(),
+            "p95": q[2].astype(float).tolist(),
+            "max": a.max(axis=0).astype(float).tolist(),
         }
+        del a  # before the next output's array: one at a time
     return out
 
 
