@@ -1475,8 +1475,9 @@ def summarise(study: Study, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _envelope(done: list[dict[str, Any]]) -> dict[str, Any]:
-    """Per coupling P5/P50/P95/max over the runs, from a float32 (runs x couplings) array
-    filled row by row: no intermediate list of Python floats (docs/studies.md, memory)."""
+    """Per coupling P5/P50/P95/max over the runs, from a (runs x couplings) array filled
+    row by row: no intermediate list of Python floats (docs/studies.md, memory). float64,
+    so that an envelope's max is the runs' own value, as the runs table shows it."""
     out: dict[str, Any] = {}
     for key in ("compression_kn", "tension_kn"):
         lists = [v for r in done if (v := r["row"].get(key)) is not None]
@@ -1484,7 +1485,7 @@ def _envelope(done: list[dict[str, Any]]) -> dict[str, Any]:
         if not lists or len(width) != 1 or not next(iter(width)):
             out[key] = {"p5": [], "p50": [], "p95": [], "max": []}
             continue
-        a = np.empty((len(lists), next(iter(width))), dtype=np.float32)
+        a = np.empty((len(lists), next(iter(width))))
         for i, v in enumerate(lists):
             a[i] = v
         del lists

@@ -365,10 +365,10 @@ def test_a_grid_with_a_failed_run_does_not_pass():
     assert summary["verdict"] == "fail"
 
 
-def test_envelope_from_float32_matches_float64():
-    """The envelope is computed on a float32 (runs x couplings) array to keep summarise's
-    memory small: its percentiles equal the float64 ones to float32's resolution (24-bit
-    mantissa: relative 6e-8 per value; 1e-6 allows for the interpolation between two)."""
+def test_envelope_is_the_runs_percentiles_and_max():
+    """The envelope, built from a (runs x couplings) array filled row by row, is numpy's
+    percentiles of the runs' values (to rounding of the blocked computation) and their
+    max exactly: the page's envelope shows the value the runs table has."""
     built = parse_study(_grid_spec())
     rng = np.random.default_rng(3)
     forces = rng.gamma(2.0, 300.0, size=(50, 9))
@@ -379,8 +379,8 @@ def test_envelope_from_float32_matches_float64():
     envelope = summarise(built, rows)["envelope"]
     got = envelope["compression_kn"]
     for key, q in (("p5", 0.05), ("p50", 0.5), ("p95", 0.95)):
-        assert got[key] == pytest.approx(np.quantile(forces, q, axis=0).tolist(), rel=1e-6)
-    assert got["max"] == pytest.approx(forces.max(axis=0).tolist(), rel=1e-6)
+        assert got[key] == pytest.approx(np.quantile(forces, q, axis=0).tolist(), rel=1e-12)
+    assert got["max"] == forces.max(axis=0).tolist()
     assert envelope["tension_kn"] == {"p5": [], "p50": [], "p95": [], "max": []}
 
 
