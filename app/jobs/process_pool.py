@@ -38,8 +38,9 @@ from app.jobs.executor import (
     WorkerCrashed,
     failure,
 )
-from app.jobs.task import Call
-from app.jobs.worker import worker_main
+
+# Call (app.jobs.task) as the worker module, this backend's one way to the task code, has it
+from app.jobs.worker import Call, worker_main
 
 if TYPE_CHECKING:
     import engine
