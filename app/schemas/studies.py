@@ -56,6 +56,12 @@ class OutputSummary(BaseModel):
     )
     verdict: Verdict | None
     worst_run: int | None = Field(description="index of the run with the largest value")
+    failed: int = Field(
+        0,
+        ge=0,
+        description="runs that failed: not in the statistics, counted in the exceedance "
+        "interval and the verdict as possibly above the limit (docs/studies.md)",
+    )
 
 
 class Band(BaseModel):

@@ -17,6 +17,7 @@ import pytest
 import engine
 from app.settings import Settings
 from engine import presets
+from engine.studies import parse_study, summarise
 from tests.app.conftest import serve_app, wait_for
 
 API = "/api/v1"
@@ -124,6 +125,9 @@ def test_a_grid_gives_the_maxima_of_single_runs(client: httpx.Client, grid: dict
     for wave in (200, 250, 300):
         assert peaks[wave, 0.09] < peaks[wave, 0.11] < peaks[wave, 0.13]
     summary = grid["summary"]
+    # served whole: every key engine.studies.summarise makes, none dropped by the answer's
+    # model (the JSON round trip of a float64 is exact)
+    assert summary == summarise(parse_study(grid["spec"]), table["items"])
     assert summary["done"] == 9 and summary["verdict"] in ("pass", "fail", "inconclusive")
     assert summary["outputs"]["max_compression_kn"]["max"] == max(peaks.values())
     assert summary["surface"]["x"] in (WAVE, ADHESION)
