@@ -144,6 +144,7 @@ class _Job:
     future: Future[Any] = field(default_factory=Future)
     started_at: float | None = None  # monotonic time of the current attempt's start
     attempts: int = 0
+    timeout_s: float | None = None  # its own time limit (submit_call); None: the executor's
 
 
 class DaskExecutor:
@@ -219,11 +220,14 @@ class DaskExecutor:
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,
+        timeout_s: float | None = None,
     ) -> Future[Any]:
         """``function(*args)`` on a worker (app.jobs.executor); a lost worker's task is
-        re-run by the scheduler as a run's is."""
+        re-run by the scheduler as a run's is; timed by ``timeout_s``, else run_timeout_s."""
         call = Call(function, tuple(args))
-        return self._submit(self._worker_call, key, call, on_progress, priority=priority)
+        return self._submit(
+            self._worker_call, key, call, on_progress, priority=priority, timeout_s=timeout_s
+        )
 
     def _submit(
         self,
@@ -233,12 +237,16 @@ class DaskExecutor:
         on_progress: ProgressCallback,
         *,
         priority: int,
+        timeout_s: float | None = None,
     ) -> Future[Any]:
         if self._stopping.is_set():
             raise RuntimeError("the executor is shut down")
         # A fresh key per submission: a run re-queued after a restart is a new task.
         job = _Job(
-            run_id, f"ltdsim-run-{run_id}-{next(self._order)}-{uuid.uuid4().hex[:8]}", on_progress
+            run_id,
+            f"ltdsim-run-{run_id}-{next(self._order)}-{uuid.uuid4().hex[:8]}",
+            on_progress,
+            timeout_s=timeout_s,
         )
         with self._lock:
             self._jobs[run_id] = job
@@ -342,21 +350,30 @@ class DaskExecutor:
             if time.monotonic() - refreshed > _CLUSTER_REFRESH_S:
                 self._refresh_cluster()
                 refreshed = time.monotonic()
-            if not self.run_timeout_s:
-                continue
             now = time.monotonic()
             with self._lock:
                 late = [
                     job
                     for job in self._jobs.values()
-                    if job.started_at is not None and now - job.started_at > self.run_timeout_s
+                    if job.started_at is not None
+                    and self._limit(job)
+                    and now - job.started_at > self._limit(job)
                 ]
             for job in late:
-                reason = (
-                    f"the run exceeded its time limit of {self.run_timeout_s:g} s "
-                    "(LTDSIM_RUN_TIMEOUT_S) and was stopped"
-                )
+                if job.timeout_s is None:
+                    reason = (
+                        f"the run exceeded its time limit of {self.run_timeout_s:g} s "
+                        "(LTDSIM_RUN_TIMEOUT_S) and was stopped"
+                    )
+                else:
+                    reason = (
+                        f"the task exceeded its time limit of {job.timeout_s:g} s "
+                        "(LTDSIM_RUN_TIMEOUT_S for each of its runs) and was stopped"
+                    )
                 self._finish(job, error=RunTimeout(reason))
+
+    def _limit(self, job: _Job) -> float | None:
+        return job.timeout_s if job.timeout_s is not None else self.run_timeout_s
 
     def _on_dask_done(self, job: _Job, dask_future: distributed.Future) -> None:
         """Runs in a client thread when the task finished, erred or was cancelled."""

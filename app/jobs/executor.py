@@ -7,7 +7,8 @@ A backend is any object with these methods (see `Executor`)::
     submit(run_id: str, consist: engine.Consist, on_progress: Callable[[float], None],
            *, priority: int = 10) -> concurrent.futures.Future
     submit_call(key: str, function: str, args: tuple, on_progress: Callable[[float], None],
-                *, priority: int = 10) -> concurrent.futures.Future
+                *, priority: int = 10, timeout_s: float | None = None)
+                -> concurrent.futures.Future
     cancel(run_id: str) -> bool
     info() -> dict
     shutdown() -> None
@@ -29,6 +30,8 @@ A backend is any object with these methods (see `Executor`)::
   to the return value, or raises the same `RunFailed` subclasses. ``key`` shares the name
   space of ``run_id`` (``cancel(key)``); ``on_progress(0.0)`` is called when a worker starts
   it, as for a run. ``args`` must pickle; the workers import only ``engine``.
+  ``timeout_s`` is the task's own time limit, counted as a run's is (a study's chunk of n
+  runs: n x ``settings.run_timeout_s``); None: the backend's run time limit.
 - ``priority``: lower runs first (synchronous POST /simulate uses 0, queued runs 10).
 - ``cancel`` drops a queued run or stops a running one (its future raises RunCancelled);
   it returns False when the run is unknown or already done.
@@ -128,6 +131,7 @@ class Executor(Protocol):
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,
+        timeout_s: float | None = None,
     ) -> Future[Any]: ...
 
     def cancel(self, run_id: str) -> bool: ...

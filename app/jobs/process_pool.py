@@ -64,6 +64,7 @@ class _Job:
     future: Future[Any] = field(default_factory=Future)
     cancel_requested: bool = False
     crashes: list[str] = field(default_factory=list)  # how its workers died, in order
+    timeout_s: float | None = None  # its own time limit (submit_call); None: the pool's
 
 
 def _describe_exit(code: int | None) -> str:
@@ -192,7 +193,7 @@ class _Worker:
 
     def _run(self, job: _Job) -> None:
         assert self.conn is not None and self.process is not None
-        timeout_s = self.pool.run_timeout_s
+        timeout_s = job.timeout_s if job.timeout_s is not None else self.pool.run_timeout_s
         # Counted from the worker's "started"; until then from the hand-over, so that
         # a worker that never answers cannot hold a run forever either.
         deadline = time.monotonic() + timeout_s if timeout_s else None
@@ -209,13 +210,7 @@ class _Worker:
                 return
             if deadline is not None and time.monotonic() > deadline:
                 self._kill()
-                self._fail(
-                    job,
-                    RunTimeout(
-                        f"the run exceeded its time limit of {timeout_s:g} s "
-                        "(LTDSIM_RUN_TIMEOUT_S) and was stopped"
-                    ),
-                )
+                self._fail(job, RunTimeout(_timeout_reason(timeout_s, job.timeout_s)))
                 return
             try:
                 message = self.conn.recv() if self.conn.poll(_POLL_S) else None
@@ -283,6 +278,18 @@ class _Worker:
             job.future.set_exception(error)
 
 
+def _timeout_reason(limit_s: float, own_s: float | None) -> str:
+    if own_s is None:
+        return (
+            f"the run exceeded its time limit of {limit_s:g} s (LTDSIM_RUN_TIMEOUT_S) "
+            "and was stopped"
+        )
+    return (
+        f"the task exceeded its time limit of {limit_s:g} s (LTDSIM_RUN_TIMEOUT_S for each of "
+        "its runs) and was stopped"
+    )
+
+
 def _times(count: int) -> str:
     return {1: "once", 2: "twice"}.get(count, f"{count} times")
 
@@ -328,9 +335,20 @@ class ProcessExecutor:
         *,
         priority: int = PRIORITY_QUEUED,
     ) -> Future[Any]:
+        return self._enqueue(run_id, consist, on_progress, priority=priority, timeout_s=None)
+
+    def _enqueue(
+        self,
+        run_id: str,
+        consist: engine.Consist | Call,
+        on_progress: ProgressCallback,
+        *,
+        priority: int,
+        timeout_s: float | None,
+    ) -> Future[Any]:
         if self.stopping.is_set():
             raise RuntimeError("the executor is shut down")
-        job = _Job(run_id, consist, on_progress, priority, next(self._order))
+        job = _Job(run_id, consist, on_progress, priority, next(self._order), timeout_s=timeout_s)
         with self._lock:
             self._jobs[run_id] = job
         self.queue.put((priority, job.order, job))
@@ -344,10 +362,14 @@ class ProcessExecutor:
         on_progress: ProgressCallback,
         *,
         priority: int = PRIORITY_QUEUED,
+        timeout_s: float | None = None,
     ) -> Future[Any]:
-        """``function(*args)`` on a worker (app.jobs.executor); queued, timed, retried
-        after a worker's death and cancelled as a run is."""
-        return self.submit(key, Call(function, tuple(args)), on_progress, priority=priority)
+        """``function(*args)`` on a worker (app.jobs.executor); queued, timed (``timeout_s``,
+        else the pool's run_timeout_s), retried after a worker's death and cancelled as a
+        run is."""
+        return self._enqueue(
+            key, Call(function, tuple(args)), on_progress, priority=priority, timeout_s=timeout_s
+        )
 
     def forget(self, job: _Job) -> None:
         with self._lock:
