@@ -102,6 +102,16 @@ def submit(client: httpx.Client, consist: dict[str, Any], **params: Any) -> dict
     return response.json()
 
 
+def lab_settings(tmp_path_factory: pytest.TempPathFactory) -> Settings:
+    """The service's default limits, as a lab runs it (500 vehicles, 3 h of simulated time),
+    one worker, no keys: for a module's ``app_settings`` that sends whole presets."""
+    return Settings(
+        database_url=f"sqlite:///{tmp_path_factory.mktemp('data') / 'ltdsim.sqlite'}",
+        workers=1,
+        api_keys="",
+    )
+
+
 @pytest.fixture(scope="module")
 def app_settings(tmp_path_factory: pytest.TempPathFactory) -> Settings:
     """Settings of the module's app; override in a test module for other limits."""

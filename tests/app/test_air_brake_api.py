@@ -12,7 +12,7 @@ import pytest
 
 import engine
 from app.settings import Settings
-from tests.app.conftest import submit, wait_for
+from tests.app.conftest import lab_settings, submit, wait_for
 from tests.engine.test_result_json import ltdsim
 
 API = "/api/v1"
@@ -21,12 +21,7 @@ PRESET = "spiryagin-5.67a"
 
 @pytest.fixture(scope="module")
 def app_settings(tmp_path_factory: pytest.TempPathFactory) -> Settings:
-    # the defaults a lab runs with (500 vehicles, 3 h of simulated time), one worker
-    return Settings(
-        database_url=f"sqlite:///{tmp_path_factory.mktemp('data') / 'ltdsim.sqlite'}",
-        workers=1,
-        api_keys="",
-    )
+    return lab_settings(tmp_path_factory)
 
 
 def test_service_application_through_rest_is_the_engines(client) -> None:
