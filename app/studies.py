@@ -26,12 +26,14 @@ import logging
 import queue
 import threading
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from sqlalchemy import delete, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session, sessionmaker, undefer
@@ -276,7 +278,10 @@ def store_rows(
         insert = postgresql.insert if dialect == "postgresql" else sqlite.insert
         session.execute(insert(StudyRun).on_conflict_do_nothing(), values)
     done, failed = _counts(session, study_id)
-    session.execute(update(Study).where(Study.id == study_id).values(done=done, failed=failed))
+    # a stored chunk is progress: the service stops counted against it begin again (claim)
+    session.execute(
+        update(Study).where(Study.id == study_id).values(done=done, failed=failed, attempts=0)
+    )
     session.commit()
     return done, failed
 
@@ -291,14 +296,32 @@ def _counts(session: Session, study_id: str) -> tuple[int, int]:
     return by_kind.get(True, 0), by_kind.get(False, 0)
 
 
-def stored_items(session: Session, *, study_id: str) -> list[dict[str, Any]]:
-    """A study's rows as engine.studies.run_chunk gave them (for summarise)."""
+def compact_items(session: Session, *, study_id: str, page: int = 500) -> dict[int, dict[str, Any]]:
+    """A study's rows by index in the manager's compact form (`compact`), read ``page`` at a
+    time: the rows as JSON lists of Python floats are never all in memory at once."""
     found = session.execute(
         select(StudyRun.idx, StudyRun.parameters, StudyRun.row, StudyRun.error)
         .where(StudyRun.study_id == study_id)
         .order_by(StudyRun.idx)
-    ).all()
-    return [_item(idx, parameters, row, error) for idx, parameters, row, error in found]
+        .execution_options(yield_per=page)
+    )
+    return {
+        idx: compact(_item(idx, parameters, row, error)) for idx, parameters, row, error in found
+    }
+
+
+def compact(item: dict[str, Any]) -> dict[str, Any]:
+    """``item`` (a row of engine.studies.run_chunk) as the manager keeps it for summarise:
+    its per-coupling lists as float64 arrays, 8 bytes a value against a list's 32 (a
+    pointer and a float object), the same values (summarise's envelope takes either)."""
+    row = item.get("row")
+    if not row:
+        return item
+    packed = {
+        name: np.asarray(value, dtype=np.float64) if isinstance(value, list) else value
+        for name, value in row.items()
+    }
+    return {**item, "row": packed}
 
 
 def _item(idx: int, parameters: Any, row: Any, error: str | None) -> dict[str, Any]:
@@ -332,6 +355,29 @@ def claim_studies(session: Session, *, instance: str, own: bool) -> list[str]:
         )
         if taken.rowcount:
             claimed.append(study_id)
+    if claimed:
+        # taken up MAX_ATTEMPTS times with no chunk stored in between (store_rows): the
+        # study itself may be what stops the service; it is not taken up again
+        given_up = set(
+            session.scalars(
+                select(Study.id).where(Study.id.in_(claimed), Study.attempts >= runs.MAX_ATTEMPTS)
+            ).all()
+        )
+        if given_up:
+            now_ = utcnow()
+            session.execute(
+                update(Study)
+                .where(Study.id.in_(given_up), Study.status.in_(STUDY_UNFINISHED))
+                .values(
+                    status="failed",
+                    error=f"the service stopped {runs.MAX_ATTEMPTS} times while this study "
+                    "was computing, with no run stored in between; it is not taken up again",
+                    finished_at=now_,
+                    updated_at=now_,
+                )
+            )
+            log.warning("studies given up after %d stops: %s", runs.MAX_ATTEMPTS, sorted(given_up))
+        claimed = [study_id for study_id in claimed if study_id not in given_up]
     session.commit()
     return claimed
 
@@ -404,11 +450,14 @@ class StudyManager:
         self._events.put(self._scan)
 
     def stop(self) -> None:
-        """Stop submitting and writing; what is unfinished is resumed at the next start (or
-        by another instance once this one's lease is released)."""
+        """Stop submitting and writing, and stop the chunks being computed (their rows
+        would not be stored); what is unfinished is resumed at the next start (or by
+        another instance once this one's lease is released)."""
         self._stopping.set()
         self._events.put(None)
         self._thread.join(timeout=30)
+        for active in list(self._active.values()):
+            self._cancel_chunks(active)
 
     def active(self) -> list[str]:
         return list(self._active)
@@ -484,7 +533,7 @@ class StudyManager:
             row = get_study(session, study_id=study_id)
             if row is None:
                 return
-            items = stored_items(session, study_id=study_id)
+            items = compact_items(session, study_id=study_id)
         try:
             study = studies_engine.parse_study(row.spec)
         except Exception as exc:  # noqa: BLE001 - a stored spec this engine refuses
@@ -497,7 +546,7 @@ class StudyManager:
                 )
             return
         active = _Active(id=study_id, spec=row.spec, study=study, kind=row.kind, size=row.size)
-        active.items = {item["index"]: item for item in items}
+        active.items = items
         if active.kind == "calibration":
             active.pending.append([])
         else:
@@ -528,7 +577,9 @@ class StudyManager:
         while room > 0 and active.pending:
             indices = active.pending.popleft()
             active.chunks += 1
-            key = f"study-{active.id}-{active.chunks}"
+            # unique across take-ups: a chunk of an earlier take-up of this study that is
+            # still being computed never shares a key with one of this take-up
+            key = f"study-{active.id}-{uuid.uuid4().hex[:12]}"
             if active.kind == "calibration":
                 future = self.executor.submit_call(
                     key, _CALIBRATE_FUNCTION, (active.spec,), _ignore, priority=PRIORITY_STUDY
@@ -540,6 +591,7 @@ class StudyManager:
                     (active.spec, indices),
                     _ignore,
                     priority=PRIORITY_STUDY,
+                    timeout_s=self._chunk_timeout(len(indices)),
                 )
             active.in_flight[key] = (indices, future)
             future.add_done_callback(
@@ -549,10 +601,18 @@ class StudyManager:
             )
             room -= 1
 
+    def _chunk_timeout(self, runs_in_chunk: int) -> float | None:
+        """A chunk's time limit: the executor's run time limit for each of its runs."""
+        try:
+            per_run = self.executor.info().get("run_timeout_s")
+        except Exception:  # noqa: BLE001 - the executor cannot say: its own limit applies
+            return None
+        return float(per_run) * max(1, runs_in_chunk) if per_run else None
+
     def _on_chunk(self, study_id: str, key: str, future: Future[Any]) -> None:
         active = self._active.get(study_id)
-        if active is None or key not in active.in_flight:
-            return  # dropped (cancelled, deleted) meanwhile
+        if active is None or key not in active.in_flight or active.in_flight[key][1] is not future:
+            return  # dropped (cancelled, deleted) meanwhile, or an earlier take-up's chunk
         indices, _ = active.in_flight.pop(key)
         if future.cancelled():
             return
@@ -591,7 +651,7 @@ class StudyManager:
             self._drop(study_id)
             return
         for item in items:
-            active.items.setdefault(int(item["index"]), item)
+            active.items.setdefault(int(item["index"]), compact(item))
         if not active.pending and not active.in_flight:
             self._complete_or_retry(active)
 
@@ -652,9 +712,20 @@ class StudyManager:
             active.summary_cost_s = time.monotonic() - started
 
     def _complete(self, active: _Active) -> None:
-        summary = self._summary(active)
         with self.sessions() as session:
             done, failed = _counts(session, active.id)
+        if done + failed < active.size:
+            # a chunk's rows are missing (not stored, or lost to a bug): computed again
+            log.warning(
+                "study %s: %d of %d runs stored at its end; taking it up again",
+                active.id,
+                done + failed,
+                active.size,
+            )
+            self._drop(active.id)
+            return
+        summary = self._summary(active)
+        with self.sessions() as session:
             if summary is None:
                 _finish(
                     session,
@@ -689,14 +760,22 @@ class StudyManager:
         log.info("study %s finished: %d runs, %d failed", active.id, done + failed, failed)
 
     def _drop(self, study_id: str) -> None:
-        """Stop computing a study: its queued chunks are taken back from the executor; the
-        chunks being computed end by themselves (a second or so) and are not stored."""
+        """Stop computing a study: its queued chunks are taken back from the executor and
+        those being computed are stopped (their rows are not stored)."""
         active = self._active.pop(study_id, None)
         if active is None:
             return
-        for _indices, future in active.in_flight.values():
-            future.cancel()
         active.pending.clear()
+        self._cancel_chunks(active)
+
+    def _cancel_chunks(self, active: _Active) -> None:
+        """Take back the queued chunks and stop those being computed (executor.cancel)."""
+        for key, (_indices, future) in list(active.in_flight.items()):
+            future.cancel()
+            try:
+                self.executor.cancel(key)
+            except Exception:  # noqa: BLE001 - the executor is stopping: nothing to stop
+                log.debug("study %s: chunk %s not cancelled", active.id, key, exc_info=True)
 
 
 def _ignore(_fraction: float) -> None:

@@ -201,8 +201,8 @@ class StudyRunItem(BaseModel):
     row: dict[str, Any] | None = Field(
         None,
         description="its outputs (engine.studies.run_row): max_compression_kn, "
-        "max_compression_coupling, max_tension_kn, ..., stopping_distance_m, and the "
-        "per-coupling compression_kn and tension_kn",
+        "max_compression_coupling, max_tension_kn, ..., stopping_distance_m, and (with "
+        "lists=true) the per-coupling compression_kn and tension_kn",
     )
     error: str | None = Field(None, description="why the run failed")
 

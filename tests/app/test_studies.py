@@ -8,13 +8,23 @@ import copy
 import io
 import time
 from collections.abc import Iterator
+from concurrent.futures import Future
 from typing import Any
 
 import httpx
 import pandas as pd
 import pytest
+from sqlalchemy import update
+from sqlalchemy.orm import Session, sessionmaker
 
 import engine
+from app import db
+from app import studies as studies_service
+from app.api.routes.studies import RUNS_JSON_LISTS_MAX, RUNS_JSON_MAX
+from app.jobs.executor import RunTimeout
+from app.jobs.process_pool import ProcessExecutor
+from app.models import Study
+from app.runs import MAX_ATTEMPTS
 from app.settings import Settings
 from engine import presets
 from engine.studies import parse_study, summarise
@@ -102,7 +112,7 @@ def consist_of(parameters: dict[str, Any]) -> dict[str, Any]:
 def test_a_grid_gives_the_maxima_of_single_runs(client: httpx.Client, grid: dict) -> None:
     assert grid["status"] == "done", grid
     assert (grid["done"], grid["failed"], grid["progress"]) == (9, 0, 1.0)
-    table = client.get(f"{API}/studies/{grid['id']}/runs").json()
+    table = client.get(f"{API}/studies/{grid['id']}/runs", params={"lists": True}).json()
     assert table["total"] == 9
     assert [item["index"] for item in table["items"]] == list(range(9))
     points = {(i["parameters"][WAVE], i["parameters"][ADHESION]) for i in table["items"]}
@@ -158,7 +168,9 @@ def test_the_run_table_downloads_as_csv_and_parquet(client: httpx.Client, grid: 
 
 
 def test_a_run_opens_as_a_normal_run(client: httpx.Client, grid: dict) -> None:
-    row = client.get(f"{API}/studies/{grid['id']}/runs", params={"offset": 4, "limit": 1}).json()
+    row = client.get(
+        f"{API}/studies/{grid['id']}/runs", params={"offset": 4, "limit": 1, "lists": True}
+    ).json()
     item = row["items"][0]
     opened = client.post(f"{API}/studies/{grid['id']}/runs/4/simulation")
     assert opened.status_code == 202, opened.text
@@ -270,3 +282,133 @@ def test_a_calibration_recovers_a_known_holding_coefficient(client: httpx.Client
     assert fit["parameters"][ADHESION]["value"] == pytest.approx(0.125, rel=1e-3)
     assert study["summary"] is None and study["progress"] == 1.0
     assert client.post(f"{API}/studies/{created['id']}/runs/0/simulation").status_code == 404
+
+
+def test_the_json_run_table_is_bounded(client: httpx.Client, grid: dict) -> None:
+    """A JSON page leaves out the per-coupling lists unless lists=true and holds at most
+    RUNS_JSON_MAX runs (RUNS_JSON_LISTS_MAX with the lists): beyond, 422 naming limit."""
+    url = f"{API}/studies/{grid['id']}/runs"
+    plain = client.get(url).json()["items"]
+    full = client.get(url, params={"lists": True}).json()["items"]
+    couplings = len(presets.load("paper")["vehicles"]) - 1
+    for short, long in zip(plain, full, strict=True):
+        assert len(long["row"]["compression_kn"]) == len(long["row"]["tension_kn"]) == couplings
+        assert "compression_kn" not in short["row"] and "tension_kn" not in short["row"]
+        scalars = {k: v for k, v in long["row"].items() if not isinstance(v, list)}
+        assert short["row"] == scalars and short["parameters"] == long["parameters"]
+    assert client.get(url, params={"limit": RUNS_JSON_MAX}).status_code == 200
+    assert "limit" in _problems(client.get(url, params={"limit": RUNS_JSON_MAX + 1}))
+    with_lists = {"limit": RUNS_JSON_LISTS_MAX + 1, "lists": True}
+    assert "lists=true" in _problems(client.get(url, params=with_lists))["limit"]
+    # the files have no such page: every run, without the lists
+    csv = client.get(url, params={"format": "csv", "limit": RUNS_JSON_MAX + 1})
+    assert csv.status_code == 200 and len(pd.read_csv(io.StringIO(csv.text))) == 9
+
+
+def test_a_chunk_has_the_time_limit_of_its_runs(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """LTDSIM_RUN_TIMEOUT_S is per run: a chunk of 40 paper runs (about 0.03 s each here,
+    so about 1 s together) under a 0.5 s run limit finishes, every run stored done; when
+    the chunk's limit was the single run's, it was stopped and all 40 stored as failed."""
+    settings = Settings(
+        database_url=f"sqlite:///{tmp_path / 'ltdsim.sqlite'}",
+        workers=1,
+        run_timeout_s=0.5,
+        study_chunk_runs=40,
+        api_keys="",
+    )
+    with serve_app(settings) as url, httpx.Client(base_url=url, timeout=60) as http:
+        study = wait_study(http, post_study(http, wide_study(80, "timed"))["id"])
+    assert (study["status"], study["done"], study["failed"]) == ("done", 80, 0), study
+
+
+def test_the_process_pool_times_a_call_by_its_own_limit() -> None:
+    """submit_call's timeout_s replaces the pool's run limit for that task: 1.5 s of work
+    under a 0.5 s run limit ends within its own 10 s, and is stopped at its own 0.5 s."""
+    pool = ProcessExecutor(workers=1, run_timeout_s=0.5)
+    try:
+        fine = pool.submit_call("long", "time:sleep", (1.5,), lambda _f: None, timeout_s=10.0)
+        assert fine.result(timeout=120) is None
+        late = pool.submit_call("late", "time:sleep", (5.0,), lambda _f: None, timeout_s=0.5)
+        with pytest.raises(RunTimeout, match="LTDSIM_RUN_TIMEOUT_S for each of its runs"):
+            late.result(timeout=120)
+        single = pool.submit_call("single", "time:sleep", (5.0,), lambda _f: None)
+        with pytest.raises(RunTimeout, match=r"limit of 0.5 s \(LTDSIM_RUN_TIMEOUT_S\)"):
+            single.result(timeout=120)
+    finally:
+        pool.shutdown()
+
+
+@pytest.fixture()
+def sessions(database_url: str) -> Iterator[sessionmaker[Session]]:
+    sql = db.make_engine(database_url)
+    db.upgrade(sql)
+    try:
+        yield db.make_sessionmaker(sql)
+    finally:
+        sql.dispose()
+
+
+def _stored_study(sessions: sessionmaker[Session], spec: dict[str, Any]) -> str:
+    with sessions() as session:
+        return studies_service.create_study(
+            session, study=parse_study(spec), client=None, owner="gone", max_per_client=10
+        ).id
+
+
+def test_a_study_that_stops_the_service_is_given_up(sessions) -> None:  # type: ignore[no-untyped-def]
+    """Taken up MAX_ATTEMPTS times with no run stored in between: failed with a reason,
+    not taken up again; a stored chunk starts the count again."""
+    study_id = _stored_study(sessions, grid_study())
+    for attempt in range(1, MAX_ATTEMPTS):
+        with sessions() as session:
+            assert studies_service.claim_studies(session, instance=f"i{attempt}", own=False)
+            session.execute(update(Study).where(Study.id == study_id).values(owner="gone"))
+            session.commit()
+    with sessions() as session:
+        stored = studies_service.store_rows(
+            session, study_id=study_id, rows=[{"index": 0, "parameters": {}, "error": "x"}]
+        )
+        assert stored == (0, 1)
+        session.execute(update(Study).where(Study.id == study_id).values(owner="gone"))
+        session.commit()
+    for attempt in range(1, MAX_ATTEMPTS):  # progress was made: as many take-ups again
+        with sessions() as session:
+            assert studies_service.claim_studies(session, instance=f"j{attempt}", own=False)
+            session.execute(update(Study).where(Study.id == study_id).values(owner="gone"))
+            session.commit()
+    with sessions() as session:
+        assert studies_service.claim_studies(session, instance="last", own=False) == []
+        row = studies_service.get_study(session, study_id=study_id)
+        assert row is not None and row.status == "failed"
+        assert row.attempts == MAX_ATTEMPTS and f"stopped {MAX_ATTEMPTS} times" in row.error
+
+
+def test_a_study_ends_only_with_every_run_stored(sessions) -> None:  # type: ignore[no-untyped-def]
+    """A chunk's answer under a key that now names another future (an earlier take-up's
+    chunk) is ignored; a study whose chunks all came back with rows missing is taken up
+    again, not marked done with done < size."""
+    study_id = _stored_study(sessions, grid_study())
+    pool = ProcessExecutor(workers=0)
+    try:
+        manager = studies_service.StudyManager(sessions, pool, instance_id="gone")
+        active = studies_service._Active(
+            id=study_id, spec=grid_study(), study=parse_study(grid_study()), kind="sample", size=9
+        )
+        manager._active[study_id] = active
+        current: Future[Any] = Future()
+        active.in_flight["study-key"] = ([0, 1], current)
+        stale: Future[Any] = Future()
+        stale.set_result([])
+        manager._on_chunk(study_id, "study-key", stale)
+        assert active.in_flight["study-key"] == ([0, 1], current)  # still waited for
+        active.in_flight.clear()
+        with sessions() as session:
+            rows = [{"index": k, "parameters": {}, "error": "x"} for k in range(5)]
+            assert studies_service.store_rows(session, study_id=study_id, rows=rows) == (0, 5)
+        manager._complete_or_retry(active)  # 5 of 9 stored
+        assert study_id not in manager.active()  # dropped: the next scan takes it up
+        with sessions() as session:
+            row = studies_service.get_study(session, study_id=study_id)
+            assert row is not None and (row.status, row.failed) == ("running", 5)
+    finally:
+        pool.shutdown()

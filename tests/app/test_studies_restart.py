@@ -4,12 +4,16 @@ PostgreSQL)."""
 
 from __future__ import annotations
 
+import re
 import time
 from contextlib import nullcontext
 
 import httpx
 import pytest
+from sqlalchemy import func, select
 
+from app import db
+from app.models import StudyRun
 from tests.app.conftest import fresh_postgres_database
 from tests.app.test_studies import wide_study
 from tests.support.server import ServerProcess
@@ -24,8 +28,8 @@ RUNS = 240
 def test_a_study_survives_a_killed_server(tmp_path, backend: str) -> None:  # type: ignore[no-untyped-def]
     env = {"LTDSIM_WORKERS": "2", "LTDSIM_STUDY_CHUNK_RUNS": "5"}
     with fresh_postgres_database() if backend == "postgresql" else nullcontext() as url:
-        if url:
-            env["LTDSIM_DATABASE_URL"] = url
+        url = url or f"sqlite:///{tmp_path / 'studies.sqlite'}"
+        env["LTDSIM_DATABASE_URL"] = url
         with ServerProcess(tmp_path, env) as server:
             client = httpx.Client(base_url=server.base_url, timeout=30)
             created = client.post(f"{API}/studies", json=wide_study(RUNS, "killed"))
@@ -37,6 +41,8 @@ def test_a_study_survives_a_killed_server(tmp_path, backend: str) -> None:  # ty
                 time.sleep(0.02)
             server.kill()  # SIGKILL: nothing of the shutdown runs
             assert before["status"] == "running" and before["done"] < RUNS, before
+            stored = _stored(url, study_id)  # final: the workers write nothing themselves
+            assert before["done"] <= stored < RUNS
 
             server.start()
             deadline = time.monotonic() + 180
@@ -51,9 +57,29 @@ def test_a_study_survives_a_killed_server(tmp_path, backend: str) -> None:  # ty
             assert after["summary"]["done"] == RUNS
             log = server.log_text()
             assert "resumed 1 unfinished study" in log
-            assert "computing the" in log and "missing" in log
+            # the restart computed exactly the runs without a row after the kill
+            resumed = re.findall(
+                rf"study {study_id}: (\d+) of {RUNS} runs stored before; computing the (\d+) "
+                "missing",
+                log,
+            )
+            assert resumed == [(str(stored), str(RUNS - stored))], resumed
             client.close()
 
 
 def _study(client: httpx.Client, study_id: str) -> dict:
     return client.get(f"{API}/studies/{study_id}").json()
+
+
+def _stored(url: str, study_id: str) -> int:
+    sql = db.make_engine(url)
+    try:
+        with db.make_sessionmaker(sql)() as session:
+            return (
+                session.scalar(
+                    select(func.count()).select_from(StudyRun).where(StudyRun.study_id == study_id)
+                )
+                or 0
+            )
+    finally:
+        sql.dispose()

@@ -239,6 +239,19 @@ class RunsFormat(StrEnum):
     parquet = "parquet"
 
 
+# A JSON page of GET /studies/{id}/runs: at most this many runs, fewer with the per-coupling
+# lists (2 x 499 numbers a run for a 500-vehicle train: about 20 kB as JSON).
+RUNS_JSON_MAX = 1000
+RUNS_JSON_LISTS_MAX = 100
+
+
+def _without_lists(item: dict[str, Any]) -> dict[str, Any]:
+    row = item["row"]
+    if not row:
+        return item
+    return {**item, "row": {k: v for k, v in row.items() if not isinstance(v, list | dict)}}
+
+
 def _table(items: list[dict[str, Any]]) -> pd.DataFrame:
     """One row per run: index, the varied parameters, the scalar outputs, the error; the
     per-coupling lists stay in the JSON."""
@@ -286,19 +299,48 @@ def get_study_runs(
     offset: Annotated[int, Query(ge=0, le=2**31 - 1, description="runs to skip, by index")] = 0,
     limit: Annotated[
         int | None,
-        Query(ge=1, le=100_000, description="runs to give (default: 100 as JSON, all as files)"),
+        Query(
+            ge=1,
+            le=100_000,
+            description=f"runs to give (default: 100 as JSON, all as files); as JSON at most "
+            f"{RUNS_JSON_MAX} ({RUNS_JSON_LISTS_MAX} with lists=true), more is answered 422",
+        ),
     ] = None,
+    lists: Annotated[
+        bool,
+        Query(
+            description="JSON: give each run's per-coupling compression_kn and tension_kn "
+            "lists too (left out by default: a long train's make a page large)"
+        ),
+    ] = False,
 ) -> Any:
     """A study's per-run table: each run's parameters and maxima, or its error; runs are
     stored as they finish, so a running study's table grows."""
     row = _study_or_404(session, study_id, full=False)
-    if limit is None and format is RunsFormat.json:
-        limit = 100
+    if format is RunsFormat.json:
+        most = RUNS_JSON_LISTS_MAX if lists else RUNS_JSON_MAX
+        if limit is None:
+            limit = min(100, most)
+        elif limit > most:
+            raise HTTPException(
+                status.HTTP_422_UNPROCESSABLE_CONTENT,
+                [
+                    {
+                        "loc": ["query", "limit"],
+                        "path": "limit",
+                        "msg": f"as JSON at most {most} runs a page"
+                        + (" with lists=true" if lists else "")
+                        + "; page with offset, or ask for format=csv or parquet",
+                    }
+                ],
+            )
     found, total = studies_service.study_runs(
         session, study_id=study_id, offset=offset, limit=limit
     )
     items = [run_item(run) for run in found]
     if format is RunsFormat.json:
+        if not lists:
+            items = [_without_lists(item) for item in items]
         return {"items": items, "total": total, "limit": limit, "offset": offset}
     frame = _table(items)
     if format is RunsFormat.csv:
