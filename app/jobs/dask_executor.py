@@ -67,6 +67,7 @@ cloudpickle.register_pickle_by_value(sys.modules[run_task.__module__])
 _SUPERVISE_EVERY_S = 0.25
 _CLUSTER_REFRESH_S = 2.0
 _CONNECT_TIMEOUT_S = 60.0
+_NO_RESULT: Any = object()  # _finish without an outcome (the future is settled already)
 
 
 # ---- worker side (pickled by value; imports nothing from app) -------------------------------
@@ -411,8 +412,11 @@ class DaskExecutor:
         if future.cancelled():  # the caller cancelled the future itself: release the task
             self._finish(job)
 
-    def _finish(self, job: _Job, *, result: Any = None, error: RunFailed | None = None) -> None:
-        """Settle the run's future once, then release its task and forget it."""
+    def _finish(
+        self, job: _Job, *, result: Any = _NO_RESULT, error: RunFailed | None = None
+    ) -> None:
+        """Settle the run's future once (a call's result may be None), then release its
+        task and forget it."""
         with self._lock:
             if self._jobs.get(job.run_id) is job:
                 del self._jobs[job.run_id]
@@ -423,7 +427,7 @@ class DaskExecutor:
         try:
             if error is not None:
                 job.future.set_exception(error)
-            elif result is not None:
+            elif result is not _NO_RESULT:
                 job.future.set_result(result)
         except InvalidStateError:
             pass  # settled already (cancelled by its caller, or a late outcome)

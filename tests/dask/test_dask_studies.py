@@ -14,6 +14,8 @@ import httpx
 import pytest
 from distributed import Client
 
+from app.jobs.dask_executor import DaskExecutor
+from app.jobs.executor import RunTimeout
 from tests.app.test_studies import wide_study
 from tests.dask import test_dask_executor, worker_probe
 from tests.support.server import ServerProcess
@@ -74,3 +76,19 @@ def test_a_study_survives_a_killed_dask_worker(cluster, tmp_path) -> None:  # ty
         assert table["total"] == RUNS
         observer.wait_for_workers(2, timeout=60)  # the nanny replaced the killed worker
         assert pid not in observer.run(worker_probe.pid).values()
+
+
+def test_a_dask_call_is_timed_by_its_own_limit(cluster) -> None:  # type: ignore[no-untyped-def]
+    """submit_call's timeout_s replaces the run limit for that task (a study's chunk: the
+    run limit for each of its runs): 1.5 s of work under a 0.5 s run limit ends within its
+    own 10 s, and is stopped at its own 0.5 s."""
+    executor = DaskExecutor(cluster.scheduler_address, run_timeout_s=0.5)
+    try:
+        executor.client.wait_for_workers(2, timeout=60)
+        fine = executor.submit_call("long", "time:sleep", (1.5,), lambda _f: None, timeout_s=10.0)
+        assert fine.result(timeout=120) is None
+        late = executor.submit_call("late", "time:sleep", (3.0,), lambda _f: None, timeout_s=0.5)
+        with pytest.raises(RunTimeout, match="LTDSIM_RUN_TIMEOUT_S for each of its runs"):
+            late.result(timeout=120)
+    finally:
+        executor.shutdown()
