@@ -42,7 +42,7 @@ import engine
 import engine.studies as studies_engine
 from app import runs
 from app.consist_input import ConsistRejected, issue, validate
-from app.jobs.executor import PRIORITY_STUDY, Executor, RunCancelled, RunFailed
+from app.jobs.executor import PRIORITY_STUDY, Executor, RunCancelled, RunFailed, WorkerCrashed
 from app.models import STUDY_UNFINISHED, Instance, Study, StudyRun, utcnow
 from app.settings import Settings
 
@@ -623,6 +623,14 @@ class StudyManager:
             return
         if active.kind == "calibration":
             self._calibrated(active, future)
+            return
+        if isinstance(error, WorkerCrashed) and len(indices) > 1:
+            # its worker died on it twice: its runs again one at a time, next, so that
+            # only a run that kills its worker fails, not the whole chunk
+            log.warning(
+                "study %s: %s; its %d runs again one by one", study_id, error.reason, len(indices)
+            )
+            active.pending.extendleft([k] for k in reversed(indices))
             return
         if error is not None:
             reason = error.reason if isinstance(error, RunFailed) else f"internal error: {error}"

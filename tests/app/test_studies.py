@@ -21,7 +21,7 @@ import engine
 from app import db
 from app import studies as studies_service
 from app.api.routes.studies import RUNS_JSON_LISTS_MAX, RUNS_JSON_MAX
-from app.jobs.executor import RunTimeout
+from app.jobs.executor import RunTimeout, WorkerCrashed
 from app.jobs.process_pool import ProcessExecutor
 from app.models import Study
 from app.runs import MAX_ATTEMPTS
@@ -410,5 +410,41 @@ def test_a_study_ends_only_with_every_run_stored(sessions) -> None:  # type: ign
         with sessions() as session:
             row = studies_service.get_study(session, study_id=study_id)
             assert row is not None and (row.status, row.failed) == ("running", 5)
+    finally:
+        pool.shutdown()
+
+
+def test_a_chunk_whose_worker_died_is_split_into_single_runs(sessions) -> None:  # type: ignore[no-untyped-def]
+    """A chunk that crashed its worker twice goes back as single runs, first in line; a
+    single run that does it fails alone, with the crash as its error."""
+    study_id = _stored_study(sessions, grid_study())
+    pool = ProcessExecutor(workers=0)
+    try:
+        manager = studies_service.StudyManager(sessions, pool, instance_id="gone")
+        study = parse_study(grid_study())
+        active = studies_service._Active(
+            id=study_id, spec=study.to_json(), study=study, kind="sample", size=9
+        )
+        active.pending.append([5, 6, 7, 8])
+        manager._active[study_id] = active
+        crashed: Future[Any] = Future()
+        crashed.set_exception(WorkerCrashed("the worker process died twice (test)"))
+        active.in_flight["chunk"] = ([0, 1, 2], crashed)
+        manager._on_chunk(study_id, "chunk", crashed)
+        assert list(active.pending) == [[0], [1], [2], [5, 6, 7, 8]]
+        with sessions() as session:
+            assert (
+                studies_service.study_runs(session, study_id=study_id, offset=0, limit=None)[1] == 0
+            )
+        single: Future[Any] = Future()
+        single.set_exception(WorkerCrashed("the worker process died twice (test)"))
+        active.in_flight["single"] = ([1], single)
+        manager._on_chunk(study_id, "single", single)
+        with sessions() as session:
+            (run,), total = studies_service.study_runs(
+                session, study_id=study_id, offset=0, limit=None
+            )
+        assert total == 1 and (run.idx, run.error) == (1, "the worker process died twice (test)")
+        assert run.parameters == dict(study.parameters_of(1))
     finally:
         pool.shutdown()
