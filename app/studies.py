@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from sqlalchemy import delete, func, or_, select, update
+from sqlalchemy import case, delete, func, or_, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session, sessionmaker, undefer
 
@@ -42,7 +42,14 @@ import engine
 import engine.studies as studies_engine
 from app import runs
 from app.consist_input import ConsistRejected, issue, validate
-from app.jobs.executor import PRIORITY_STUDY, Executor, RunCancelled, RunFailed, WorkerCrashed
+from app.jobs.executor import (
+    PRIORITY_STUDY,
+    Executor,
+    RunCancelled,
+    RunFailed,
+    RunTimeout,
+    WorkerCrashed,
+)
 from app.models import STUDY_UNFINISHED, Instance, Study, StudyRun, utcnow
 from app.settings import Settings
 
@@ -396,6 +403,20 @@ def _finish(session: Session, *, study_id: str, **values: Any) -> bool:
 # ---- the manager
 
 
+def hand_back_studies(session: Session, *, instance: str) -> int:
+    """At a clean stop (SIGTERM), the unfinished studies ``instance`` owns give back the
+    take-up that `claim_studies` counted: ``attempts`` bounds the stops of the service
+    while a study computed (MAX_ATTEMPTS), to tell a study that takes the service down from
+    a service that was asked to stop, as `app.runs.hand_back` does for runs. How many."""
+    handed = session.execute(
+        update(Study)
+        .where(Study.owner == instance, Study.status.in_(STUDY_UNFINISHED))
+        .values(attempts=case((Study.attempts > 0, Study.attempts - 1), else_=0))
+    )
+    session.commit()
+    return handed.rowcount or 0
+
+
 @dataclass(eq=False)
 class _Active:
     """A study this instance is computing."""
@@ -458,6 +479,11 @@ class StudyManager:
         self._thread.join(timeout=30)
         for active in list(self._active.values()):
             self._cancel_chunks(active)
+        try:
+            with self.sessions() as session:
+                hand_back_studies(session, instance=self.instance_id)
+        except Exception:  # noqa: BLE001 - the database is away: the take-ups stay counted
+            log.exception("studies not handed back at stop")
 
     def active(self) -> list[str]:
         return list(self._active)
@@ -624,9 +650,10 @@ class StudyManager:
         if active.kind == "calibration":
             self._calibrated(active, future)
             return
-        if isinstance(error, WorkerCrashed) and len(indices) > 1:
-            # its worker died on it twice: its runs again one at a time, next, so that
-            # only a run that kills its worker fails, not the whole chunk
+        if isinstance(error, WorkerCrashed | RunTimeout) and len(indices) > 1:
+            # its worker died on it twice, or it ran past its time limit: its runs again one
+            # at a time, next, so that only a run that kills its worker or hangs fails, not
+            # the whole chunk
             log.warning(
                 "study %s: %s; its %d runs again one by one", study_id, error.reason, len(indices)
             )

@@ -383,6 +383,30 @@ def test_a_study_that_stops_the_service_is_given_up(sessions) -> None:  # type: 
         assert row.attempts == MAX_ATTEMPTS and f"stopped {MAX_ATTEMPTS} times" in row.error
 
 
+def test_clean_stops_do_not_count_against_a_study(sessions) -> None:  # type: ignore[no-untyped-def]
+    """A service asked to stop (SIGTERM) MAX_ATTEMPTS times while a study waits or computes
+    gives each take-up back (hand_back_studies, as runs are handed back): the study is not
+    failed as one that stops the service; its chunks are the executor's, here one without
+    workers, so nothing is computed and the study stays queued."""
+    study_id = _stored_study(sessions, grid_study())
+    for attempt in range(MAX_ATTEMPTS + 1):
+        pool = ProcessExecutor(workers=0)
+        manager = studies_service.StudyManager(sessions, pool, instance_id=f"clean-{attempt}")
+        try:
+            manager.start()
+            deadline = time.monotonic() + 30
+            while study_id not in manager.active():
+                assert time.monotonic() < deadline, "the manager did not take the study up"
+                time.sleep(0.05)
+        finally:
+            manager.stop()
+            pool.shutdown()
+    with sessions() as session:
+        row = studies_service.get_study(session, study_id=study_id)
+        assert row is not None and row.status == "queued" and row.error is None, row.error
+        assert row.attempts == 0
+
+
 def test_a_study_ends_only_with_every_run_stored(sessions) -> None:  # type: ignore[no-untyped-def]
     """A chunk's answer under a key that now names another future (an earlier take-up's
     chunk) is ignored; a study whose chunks all came back with rows missing is taken up
@@ -414,9 +438,15 @@ def test_a_study_ends_only_with_every_run_stored(sessions) -> None:  # type: ign
         pool.shutdown()
 
 
-def test_a_chunk_whose_worker_died_is_split_into_single_runs(sessions) -> None:  # type: ignore[no-untyped-def]
-    """A chunk that crashed its worker twice goes back as single runs, first in line; a
-    single run that does it fails alone, with the crash as its error."""
+@pytest.mark.parametrize(
+    "error",
+    [WorkerCrashed("the worker process died twice (test)"), RunTimeout("timed out (test)")],
+    ids=["crash", "timeout"],
+)
+def test_a_chunk_whose_worker_died_is_split_into_single_runs(sessions, error) -> None:  # type: ignore[no-untyped-def]
+    """A chunk that crashed its worker twice, or ran past its time limit, goes back as
+    single runs, first in line; a single run that does it fails alone, with that error:
+    one hung run does not fail its 24 neighbours."""
     study_id = _stored_study(sessions, grid_study())
     pool = ProcessExecutor(workers=0)
     try:
@@ -428,7 +458,7 @@ def test_a_chunk_whose_worker_died_is_split_into_single_runs(sessions) -> None: 
         active.pending.append([5, 6, 7, 8])
         manager._active[study_id] = active
         crashed: Future[Any] = Future()
-        crashed.set_exception(WorkerCrashed("the worker process died twice (test)"))
+        crashed.set_exception(error)
         active.in_flight["chunk"] = ([0, 1, 2], crashed)
         manager._on_chunk(study_id, "chunk", crashed)
         assert list(active.pending) == [[0], [1], [2], [5, 6, 7, 8]]
@@ -437,14 +467,14 @@ def test_a_chunk_whose_worker_died_is_split_into_single_runs(sessions) -> None: 
                 studies_service.study_runs(session, study_id=study_id, offset=0, limit=None)[1] == 0
             )
         single: Future[Any] = Future()
-        single.set_exception(WorkerCrashed("the worker process died twice (test)"))
+        single.set_exception(error)
         active.in_flight["single"] = ([1], single)
         manager._on_chunk(study_id, "single", single)
         with sessions() as session:
             (run,), total = studies_service.study_runs(
                 session, study_id=study_id, offset=0, limit=None
             )
-        assert total == 1 and (run.idx, run.error) == (1, "the worker process died twice (test)")
+        assert total == 1 and (run.idx, run.error) == (1, error.reason)
         assert run.parameters == dict(study.parameters_of(1))
     finally:
         pool.shutdown()
