@@ -253,20 +253,21 @@ def delete_study(session: Session, *, study_id: str) -> None:
 
 
 def store_rows(
-    session: Session, *, study_id: str, rows: list[dict[str, Any]]
+    session: Session, *, study_id: str, rows: list[dict[str, Any]], owner: str | None = None
 ) -> tuple[int, int] | None:
     """Insert a chunk's rows, each (study, index) once whatever was stored before, and
     count the study's done and failed runs from its rows; returns (done, failed), or None
-    (nothing written) when the study is no longer queued or running (cancelled, deleted).
+    (nothing written) when the study is no longer queued or running (cancelled, deleted),
+    or, with ``owner``, no longer owned by that instance (its lease expired and another
+    took the study over: that one computes and summarises it now).
 
     The study's row is written first: on PostgreSQL its lock orders this against a
     concurrent cancel or delete, and a deleted study gets no rows left behind."""
     now = utcnow()
-    touched = session.execute(
-        update(Study)
-        .where(Study.id == study_id, Study.status.in_(STUDY_UNFINISHED))
-        .values(status="running", updated_at=now)
-    )
+    where = [Study.id == study_id, Study.status.in_(STUDY_UNFINISHED)]
+    if owner is not None:
+        where.append(Study.owner == owner)
+    touched = session.execute(update(Study).where(*where).values(status="running", updated_at=now))
     if not touched.rowcount:
         session.rollback()
         return None
@@ -671,9 +672,21 @@ class StudyManager:
             ]
         else:
             items = list(future.result())
+            # every run asked for gets a row: one the chunk did not answer is failed, not
+            # left missing (a study with rows missing is taken up again, for ever)
+            answered = {int(item["index"]) for item in items}
+            items.extend(
+                {
+                    "index": k,
+                    "parameters": _parameters(active.study, k),
+                    "error": "internal error: the chunk returned no row for this run",
+                }
+                for k in indices
+                if k not in answered
+            )
         try:
             with self.sessions() as session:
-                stored = store_rows(session, study_id=study_id, rows=items)
+                stored = store_rows(session, study_id=study_id, rows=items, owner=self.instance_id)
         except Exception:
             # the database is away: start the study again from what is stored, once the
             # database is back (_scan); the chunk is computed again then

@@ -438,6 +438,44 @@ def test_a_study_ends_only_with_every_run_stored(sessions) -> None:  # type: ign
         pool.shutdown()
 
 
+def test_a_chunk_answering_fewer_runs_fails_the_missing_ones(sessions) -> None:  # type: ignore[no-untyped-def]
+    """A chunk whose answer lacks some of the runs it was asked for stores them as failed
+    (else the study would have rows missing and be taken up again for ever); rows of a
+    study another instance owns now are not stored by the old owner."""
+    study_id = _stored_study(sessions, grid_study())
+    pool = ProcessExecutor(workers=0)
+    try:
+        manager = studies_service.StudyManager(sessions, pool, instance_id="gone")
+        study = parse_study(grid_study())
+        active = studies_service._Active(
+            id=study_id, spec=study.to_json(), study=study, kind="sample", size=9
+        )
+        manager._active[study_id] = active
+        short: Future[Any] = Future()
+        short.set_result(engine.studies.run_chunk(study.to_json(), [0]))
+        active.in_flight["chunk"] = ([0, 1], short)
+        manager._on_chunk(study_id, "chunk", short)
+        with sessions() as session:
+            stored, total = studies_service.study_runs(
+                session, study_id=study_id, offset=0, limit=None
+            )
+            assert total == 2 and [r.idx for r in stored] == [0, 1]
+            assert stored[0].error is None and "no row for this run" in stored[1].error
+            # another instance took the study over: the old owner's rows are refused
+            session.execute(update(Study).where(Study.id == study_id).values(owner="other"))
+            session.commit()
+            rows = [{"index": 2, "parameters": {}, "error": "late"}]
+            assert (
+                studies_service.store_rows(session, study_id=study_id, rows=rows, owner="gone")
+                is None
+            )
+            assert (
+                studies_service.study_runs(session, study_id=study_id, offset=0, limit=None)[1] == 2
+            )
+    finally:
+        pool.shutdown()
+
+
 @pytest.mark.parametrize(
     "error",
     [WorkerCrashed("the worker process died twice (test)"), RunTimeout("timed out (test)")],
