@@ -41,6 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from engine.errors import SimulationError
+
 R_AIR = 287.05
 """Gas constant of dry air [J/(kg K)]."""
 P_ATM = 101_325.0
@@ -549,8 +551,6 @@ def solve(
         p_max,
     )
     if failed_i >= 0:
-        from engine.steps import SimulationError  # here: engine.steps imports this module
-
         raise SimulationError(
             f"pneumatic brake: a pressure at vehicle {failed_i + 1} left 0 to "
             f"{p_max * 1e-3:.0f} kPa absolute (the main reservoir's) or was not finite at "

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
+from engine.errors import SimulationError
 from engine.motion import JAC_ROWS, evaluate, solve_linear
 from engine.steps import (
     C_EVALS,
@@ -27,7 +28,6 @@ from engine.steps import (
     H_MAX_S,
     Progress,
     Run,
-    SimulationError,
     accept_step,
     hermite,
 )

@@ -14,6 +14,7 @@ import time
 import numpy as np
 from scipy import integrate, sparse
 
+from engine.errors import SimulationError
 from engine.motion import JAC_ROWS, evaluate, jacobian_matrix
 from engine.steps import (
     C_EVALS,
@@ -22,7 +23,6 @@ from engine.steps import (
     H_MAX_S,
     Progress,
     Run,
-    SimulationError,
     accept_step,
     hermite,
 )

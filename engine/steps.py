@@ -33,14 +33,6 @@ held as finely as the stroke it stands for. A scale of 1 kN took 1.9x the steps 
 52-vehicle gear train (50 s from rest, rtol 1e-6) with the same peaks to 1e-6."""
 
 
-class SimulationError(RuntimeError):
-    """The solver could not integrate the consist; the message says why.
-
-    Defined here, below the backends that raise it, so that they need not import
-    `engine.solve` (which imports them); the public name is `engine.SimulationError`.
-    """
-
-
 # stats slots: the lead vehicle's stop time [s] (-1 until it stops) and distance [m], the
 # largest deceleration of any vehicle [m/s^2], its time [s] and the vehicle (0-based)
 S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T, S_MAX_DECEL_VEHICLE = range(5)
