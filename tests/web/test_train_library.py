@@ -104,6 +104,9 @@ def test_saved_train_reopens_after_a_restart_with_its_history(own_page, own_serv
         "() => document.getElementById('train-library-message').textContent.includes('changed elsewhere')"
     )
     assert "version 3" in message.inner_text()
+    # the toast of the save of version 3 may still show "Saved": cleared first, so that the
+    # wait is for this save's (a race seen in CI: the label read while version 5 was posted)
+    page.evaluate("document.getElementById('toast').textContent = ''")
     page.click("#train-save-anyway")
     wait_toast(page, "Saved")
     assert page.locator("#library-train").inner_text() == "Library check · version 5"
