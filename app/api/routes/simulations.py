@@ -12,11 +12,13 @@ from app import runs, service
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
 from app.consist_input import decode_json, read_body
 from app.jobs.executor import RunFailed, RunInvalid, RunTimeout
+from app.jobs.manager import RunManager
 from app.models import Run
 from app.schemas import ConsistModel, ResultModel, RunCreated, RunList, RunPublic
 from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
 from app.schemas.runs import RunPatch, RunStatus, ValidationReport, run_public
 from app.schemas.trains import TAG_MAX, TAGS_MAX
+from app.settings import Settings
 
 router = APIRouter(tags=["simulations"])
 
@@ -143,6 +145,25 @@ async def create_simulation(
 ) -> dict[str, Any]:
     """Queue a run of the posted consist; poll the URL in ``Location`` for its progress."""
     data = decode_json(await read_body(request, settings.max_body_bytes))
+    return await queue_run(
+        request, response, settings=settings, manager=manager, client=client, data=data, reuse=reuse
+    )
+
+
+async def queue_run(
+    request: Request,
+    response: Response,
+    *,
+    settings: Settings,
+    manager: RunManager,
+    client: str,
+    data: Any,
+    reuse: bool,
+) -> dict[str, Any]:
+    """Queue a run of consist JSON ``data`` as POST /simulations does: validated for the
+    queue, 429 (this client's quota or rate) or 503 (the queue is full) with Retry-After,
+    ``Location`` the run's URL; the run's public JSON. Also the route that opens a study's
+    run as a normal run (app/api/routes/studies.py)."""
     consist = service.consist_for_queue(data=data, settings=settings)
     try:
         run = await run_in_threadpool(

@@ -10,14 +10,14 @@ import pandas as pd
 from fastapi import APIRouter, HTTPException, Path, Query, Request, Response, status
 from starlette.concurrency import run_in_threadpool
 
-from app import exports, service
+from app import exports
 from app import studies as studies_service
 from app.api.deps import ClientDep, ManagerDep, SessionDep, SettingsDep
+from app.api.routes.simulations import queue_run
 from app.consist_input import decode_json, read_body
 from app.models import STUDY_UNFINISHED, Study
 from app.schemas import RunCreated
 from app.schemas.errors import DATABASE_UNAVAILABLE, error, invalid
-from app.schemas.runs import run_public
 from app.schemas.studies import (
     StudyCreated,
     StudyList,
@@ -399,29 +399,6 @@ async def open_study_run(
         return consist
 
     data = await run_in_threadpool(consist_of)
-    consist = service.consist_for_queue(data=data, settings=settings)
-    try:
-        run = await run_in_threadpool(
-            service.create_simulation,
-            manager=manager,
-            settings=settings,
-            data=data,
-            consist=consist,
-            client=client,
-            reuse=True,
-        )
-    except (service.TooManyRuns, service.RateLimited) as exc:
-        raise HTTPException(
-            status.HTTP_429_TOO_MANY_REQUESTS,
-            str(exc),
-            headers={"Retry-After": str(exc.retry_after_s)},
-        ) from None
-    except service.QueueFull as exc:
-        raise HTTPException(
-            status.HTTP_503_SERVICE_UNAVAILABLE,
-            str(exc),
-            headers={"Retry-After": str(exc.retry_after_s)},
-        ) from None
-    url = f"{request.app.state.api_prefix}/simulations/{run.id}"
-    response.headers["Location"] = url
-    return {**run_public(run), "url": url}
+    return await queue_run(
+        request, response, settings=settings, manager=manager, client=client, data=data, reuse=True
+    )
