@@ -233,8 +233,15 @@ class Server:
             try:
                 response = httpx.get(f"{self.base_url}{API}/health", timeout=2)
                 pool = response.json().get("pool", {})
-                if response.status_code == 200 and pool.get("alive") == pool.get("workers"):
-                    self.worker_pids = [p["pid"] for p in pool["processes"] if p.get("pid")]
+                # every worker alive, at least one: a Dask cluster's health counts its
+                # workers as they join (0 of 0 at first) and lists no processes
+                if (
+                    response.status_code == 200
+                    and pool.get("alive")
+                    and pool.get("alive") == pool.get("workers")
+                ):
+                    processes = pool.get("processes", [])
+                    self.worker_pids = [p["pid"] for p in processes if p.get("pid")]
                     return self
             except (httpx.HTTPError, ValueError, KeyError):
                 pass

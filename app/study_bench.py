@@ -96,7 +96,7 @@ def service_round(
 
         with Client(cluster, set_as_default=False) as warm:
             warm.run(engine.warm_up)  # as the pool's workers are warmed up before the clock
-    server = _start(Server(folder, env), dask=cluster is not None)
+    server = Server(folder, env).start()
     try:
         with httpx.Client(base_url=f"{server.base_url}{API}", timeout=60) as client:
             cpu_before = server.cpu_s()[0]
@@ -141,37 +141,6 @@ def service_round(
         "list_latency": _percentiles(list_s),
         "server_cpu_ms_per_run": server_cpu_s * 1000 / max(study["done"], 1),
     }
-
-
-def _start(server: Server, *, dask: bool) -> Server:
-    """Server.start; on Dask, whose health lists no worker processes, until the health
-    sees the cluster's workers."""
-    if not dask:
-        return server.start()
-    import subprocess
-
-    import httpx
-
-    command = [sys.executable, "-m", "app.cli", "serve", "--host", "127.0.0.1"]
-    with server.log_path.open("ab") as log:
-        server.process = subprocess.Popen(
-            [*command, "--port", str(server.port)],
-            cwd=server.folder,
-            env=server.env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-        )
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            pool = httpx.get(f"{server.base_url}{API}/health", timeout=2).json()["pool"]
-            if pool.get("alive") and pool.get("alive") == pool.get("workers"):
-                return server
-        except (httpx.HTTPError, ValueError, KeyError):
-            pass
-        time.sleep(0.2)
-    server.stop()
-    raise RuntimeError(f"ltdsim serve on Dask did not start:\n{server.log_text()}")
 
 
 def run_study_bench(runs: int = 2000, workers: int | None = None, poll_s: float = 0.5) -> int:
