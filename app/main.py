@@ -35,6 +35,7 @@ from app.platform.security import SecuredFastAPI
 from app.platform.settings import Settings
 from app.presets import routes as presets
 from app.previews import routes as previews
+from app.previews.service import BrakeEffortRequest
 from app.reports import routes as reports
 from app.simulations import routes as simulations
 from app.simulations.result_schema import ResultModel
@@ -146,7 +147,10 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
             app.openapi_schema = openapi_schema(
-                app, settings, models=(ConsistModel, ResultModel), components=study_schemas()
+                app,
+                settings,
+                models=(ConsistModel, ResultModel, BrakeEffortRequest),
+                components=study_schemas(),
             )
         return app.openapi_schema
 

@@ -44,7 +44,20 @@ def message(error: Any, model: type[BaseModel]) -> str:
     if kind == "list_type":
         return f"must be an array of strings, got {json_type(value)}"
     if kind == "too_long":
-        return f"at most {ctx['max_length']} tags, got {ctx.get('actual_length', len(value))}"
+        noun = "tags" if tuple(error["loc"][-1:]) == ("tags",) else "items"
+        return f"at most {ctx['max_length']} {noun}, got {ctx.get('actual_length', len(value))}"
+    if kind == "too_short":
+        return f"at least {ctx['min_length']} item(s), got {ctx.get('actual_length', len(value))}"
+    if kind == "value_error":
+        return str(ctx.get("error", error["msg"]))
+    if kind == "greater_than":
+        return f"must be > {ctx['gt']}, got {value}"
+    if kind == "less_than_equal":
+        return f"must be <= {ctx['le']}, got {value}"
+    if kind in ("float_type", "float_parsing", "finite_number"):
+        return (
+            f"must be a finite number, got {json_type(value) if kind != 'finite_number' else value}"
+        )
     if kind in ("int_type", "int_from_float"):
         return f"must be an integer, got {json_type(value)}"
     if kind == "greater_than_equal":

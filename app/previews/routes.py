@@ -1,4 +1,5 @@
-"""Previews: what the editor shows of a consist before it runs (POST /previews/trip)."""
+"""Previews: what the editor shows of a consist before it runs (POST /previews/trip,
+POST /previews/brake-effort)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,12 @@ from typing import Any
 from fastapi import APIRouter, Request
 from starlette.concurrency import run_in_threadpool
 
+from app.platform.bodies import validated_body
 from app.platform.consist_input import decode_json, read_body
 from app.platform.deps import ClientDep, SettingsDep
 from app.platform.errors import error, invalid
 from app.previews import service
-from app.previews.service import TripPreview
+from app.previews.service import BrakeEffortRequest, BrakeEfforts, TripPreview
 
 router = APIRouter(prefix="/previews", tags=["previews"])
 
@@ -43,3 +45,32 @@ async def preview_trip(
     data = decode_json(await read_body(request, settings.max_body_bytes))
     consist = service.validated(data, settings)
     return await run_in_threadpool(service.trip_preview, data=data, consist=consist)
+
+
+@router.post(
+    "/brake-effort",
+    response_model=BrakeEfforts,
+    openapi_extra={
+        "requestBody": {
+            "required": True,
+            "description": "Vehicles' masses, each with its brake force in one form.",
+            "content": {
+                "application/json": {"schema": {"$ref": "#/components/schemas/BrakeEffortRequest"}}
+            },
+        }
+    },
+    responses={
+        413: error("body larger than LTDSIM_MAX_BODY_BYTES"),
+        422: invalid("invalid body: every problem by path"),
+    },
+)
+async def preview_brake_effort(
+    request: Request, settings: SettingsDep, _client: ClientDep
+) -> dict[str, Any]:
+    """Each vehicle's full brake force B_max = μ·m·g (paper eq. 4, the engine's g) as μ, in
+    kN and in % of its weight, from whichever of the three is given: the editor's
+    conversions, so that the page holds no brake formula. Nothing is run nor stored."""
+    body = validated_body(
+        BrakeEffortRequest, decode_json(await read_body(request, settings.max_body_bytes))
+    )
+    return service.brake_efforts(body)

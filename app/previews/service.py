@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 import engine
 from app.platform.consist_input import consist_for_queue
 from app.platform.settings import Settings
 from engine.kernels.traction import NOTCHES, dynamic_brake_force, traction_force
+from engine.model.brakes import adhesion_of_force, full_brake_force_n
 from engine.model.consist import Vehicle
 from engine.model.traction import unrolled_commands
 from engine.schema import Scenario
@@ -79,6 +80,96 @@ class TripPreview(BaseModel):
         description="a run brakes: scenario.air_brake is not false and some vehicle has a "
         "brake enabled (absent: none, docs/model.md §6)"
     )
+
+
+# ------------------------------------------------------------------ brake effort
+
+BRAKE_EFFORT_FORMS = ("adhesion_coefficient", "max_force_kn", "percent_of_weight")
+"""The three forms of a vehicle's full brake force B_max the editor shows."""
+BRAKE_EFFORT_MAX_VEHICLES = 1000
+"""Most vehicles in one brake-effort preview (the editor asks in batches of 500): a request
+one vehicle longer stays well inside LTDSIM_MAX_BODY_BYTES, so it answers 422, not 413."""
+
+
+class BrakeEffortGiven(BaseModel):
+    """A vehicle's mass and its brake force in one of the three forms."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)  # strict: true is not 1.0
+
+    # from 1 kg: every answer stays a finite number
+    mass_t: float = Field(ge=0.001, le=10_000, allow_inf_nan=False, description="mass [t]")
+    adhesion_coefficient: float | None = Field(
+        None, ge=0, le=10, allow_inf_nan=False, description="μ of B_max = μ·m·g [-]"
+    )
+    max_force_kn: float | None = Field(
+        None, ge=0, le=1e6, allow_inf_nan=False, description="B_max [kN]"
+    )
+    percent_of_weight: float | None = Field(
+        None, ge=0, le=1000, allow_inf_nan=False, description="B_max/(m·g) [%] (= 100·μ)"
+    )
+
+    @model_validator(mode="after")
+    def _one_form(self) -> BrakeEffortGiven:
+        given = [name for name in BRAKE_EFFORT_FORMS if getattr(self, name) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                "give exactly one of adhesion_coefficient, max_force_kn or percent_of_weight"
+                + (f", not {' and '.join(given)}" if given else "")
+            )
+        return self
+
+
+class BrakeEffortRequest(BaseModel):
+    """Vehicles whose brake force the editor shows in its three forms."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    vehicles: list[BrakeEffortGiven] = Field(
+        min_length=1, max_length=BRAKE_EFFORT_MAX_VEHICLES, description="in any order"
+    )
+
+
+class BrakeEffort(BaseModel):
+    """A vehicle's full brake force B_max = μ·m·g (paper eq. 4) in the three forms; the
+    one given is returned as given."""
+
+    adhesion_coefficient: float = Field(description="μ [-]")
+    max_force_kn: float = Field(description="B_max [kN]")
+    percent_of_weight: float = Field(
+        description="B_max over the vehicle's weight m·g [%] (= 100·μ; not UIC braked weight λ)"
+    )
+
+
+class BrakeEfforts(BaseModel):
+    """The vehicles' brake forces, in the order of the request."""
+
+    vehicles: list[BrakeEffort]
+
+
+def brake_effort(given: BrakeEffortGiven) -> dict[str, float]:
+    """`given`'s B_max in its three forms, by engine.model.brakes' B_max = μ·m·g (the
+    engine's g): the form given is kept as it is."""
+    mass_kg = given.mass_t * 1000.0
+    if given.adhesion_coefficient is not None:
+        mu = given.adhesion_coefficient
+    elif given.max_force_kn is not None:
+        mu = adhesion_of_force(given.max_force_kn * 1000.0, mass_kg)
+    else:
+        assert given.percent_of_weight is not None  # _one_form
+        mu = given.percent_of_weight / 100.0
+    force_kn = full_brake_force_n(mu, mass_kg) / 1000.0
+    return {
+        "adhesion_coefficient": mu,
+        "max_force_kn": force_kn if given.max_force_kn is None else given.max_force_kn,
+        "percent_of_weight": (
+            100.0 * mu if given.percent_of_weight is None else given.percent_of_weight
+        ),
+    }
+
+
+def brake_efforts(request: BrakeEffortRequest) -> dict[str, Any]:
+    """Every vehicle's brake effort (BrakeEfforts)."""
+    return {"vehicles": [brake_effort(given) for given in request.vehicles]}
 
 
 # ------------------------------------------------------------------ derived facts (JSON)

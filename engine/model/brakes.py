@@ -77,6 +77,17 @@ def distributor_start_times(consist: Consist) -> np.ndarray:
     return np.maximum(start, start + distance / consist.brake_system.wave_speed_m_s + delay)
 
 
+def full_brake_force_n(adhesion_coefficient: float, mass_kg: float) -> float:
+    """B_max = mu*m*g [N] of a vehicle of `mass_kg` braking at `adhesion_coefficient` mu
+    (paper eq. 4): the brake force's one formula (the page asks POST /previews/brake-effort)."""
+    return adhesion_coefficient * mass_kg * G
+
+
+def adhesion_of_force(max_force_n: float, mass_kg: float) -> float:
+    """The mu at which B_max = mu*m*g is `max_force_n` [N] on `mass_kg`: eq. 4 read backwards."""
+    return max_force_n / (mass_kg * G)
+
+
 def brake_tables(consist: Consist) -> BrakeTables:
     """Arrays of B_max, t_i and fill curves of `consist` (docs/model.md §3, paper eq. 4)."""
     system = consist.brake_system
@@ -117,7 +128,7 @@ def brake_tables(consist: Consist) -> BrakeTables:
             else:
                 max_force[i] = brake.max_force_n
                 given = "max_force_kn"
-            holding = ADHESION_WARNING_LIMIT * vehicle.mass_kg * G
+            holding = full_brake_force_n(ADHESION_WARNING_LIMIT, vehicle.mass_kg)
             if max_force[i] > holding:
                 warnings.append(
                     f"vehicle {i + 1} ({vehicle.name}): {given} "
@@ -126,7 +137,7 @@ def brake_tables(consist: Consist) -> BrakeTables:
                 )
         else:
             assert brake.adhesion_coefficient is not None  # the schema's rule: one of the three
-            max_force[i] = brake.adhesion_coefficient * vehicle.mass_kg * G  # paper eq. 4
+            max_force[i] = full_brake_force_n(brake.adhesion_coefficient, vehicle.mass_kg)
         if system.model == "pneumatic":
             continue
         curve_name = brake.fill_curve or system.default_fill_curve

@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 
+from engine.kernels.constants import G
 from tests.browser.test_browser_dashboard import field, open_editor
 
 pytestmark = pytest.mark.browser
@@ -231,12 +232,13 @@ def test_the_editor_follows_a_changed_schema(page, server, api, console):
     assert new_mass.input_value() == f"{coach['mass_t']:g}"
     assert new_mass.get_attribute("max") == "777"
 
-    # μ -> max force converts with the served g: B_max = μ m g
+    # μ -> max force is the service's B_max = μ m g, with the engine's g: the page does not
+    # compute it with a served constant (the schema's g of 10 above changes nothing)
     mu = float(field(page, "vehicles[0].brake.adhesion_coefficient").input_value())
     m = float(mass.input_value())
     page.select_option('[data-path="vehicles[0].brake"]', "force")
     force = float(field(page, "vehicles[0].brake.max_force_kn").input_value())
-    assert force == pytest.approx(round(mu * m * 10.0 * 10) / 10)
+    assert force == pytest.approx(round(mu * m * G * 10) / 10)
     console.assert_clean()
 
 

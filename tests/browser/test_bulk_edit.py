@@ -163,6 +163,8 @@ def test_fill_down_copies_the_first_selected_row(page, server, console):
     assert mu == [0.11, 0.11] + [0.09] * 4 + [0.11] * 5
     # a field the first row does not have (its brake is given as a force) is refused
     page.select_option('[data-path="vehicles[2].brake"]', "force")
+    # the force is the service's B_max of its mu (POST /previews/brake-effort): wait for it
+    field(page, "vehicles[2].brake.max_force_kn").wait_for()
     page.click('[data-row-head="2"]')
     page.click('[data-row-head="3"]', modifiers=["Shift"])
     page.select_option("#bulk-field", "brake.adhesion_coefficient")

@@ -9,6 +9,7 @@ eq. 4), so B/(m*g) in % is 100*mu exactly, and the kN follow from the mass.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import httpx
@@ -179,45 +180,95 @@ def test_templates_come_from_the_service_and_saved_ones_survive_a_restart(
         assert api.get(f"/trains/{own_id}").status_code == 404
 
 
+def settled(read: Any, expected: float, *, rel: float = 0.0, abs: float = 0.0) -> float:
+    """`read()` as a number once it equals `expected` within rel/abs (the page shows what
+    the service converts when it answers: a few ms), else the last value read, after 5 s."""
+    deadline = time.monotonic() + 5.0
+    while True:
+        text = read()
+        try:
+            value = float(text.split()[0].replace(",", ""))
+        except (ValueError, IndexError):
+            value = float("nan")
+        if value == pytest.approx(expected, rel=rel, abs=abs) or time.monotonic() > deadline:
+            return value
+        time.sleep(0.02)
+
+
 @pytest.mark.browser
 def test_brake_effort_in_percent_of_weight_and_kn(page, server, console, shot):
-    """B/(m*g) [%] = 100*mu exactly (B_max = mu*m*g, paper eq. 4), and the kN from the mass."""
-    g = G  # the served schema's g is the engine's (x-constants)
+    """B/(m*g) [%] = 100*mu exactly (B_max = mu*m*g, paper eq. 4), and the kN from the mass,
+    as the service converts them (POST /previews/brake-effort): the page has no formula."""
+    g = G  # the engine's g, which the service converts with
+    requests: list[Any] = []
+    page.on(
+        "request",
+        lambda r: requests.append(r.post_data_json) if "previews/brake-effort" in r.url else None,
+    )
     open_editor(page, server.base_url)
     load_preset(page, "paper")
     percent = page.locator('[data-brake-percent="1"]')
-    coach_mu = presets.load("paper")["vehicles"][1]["brake"]["adhesion_coefficient"]
+    coach = presets.load("paper")["vehicles"][1]
+    coach_mu = coach["brake"]["adhesion_coefficient"]
     assert float(percent.input_value()) == pytest.approx(100 * coach_mu, rel=1e-12)
+    kn = settled(
+        lambda: page.locator('[data-brake-other="1"]').inner_text(),
+        coach_mu * coach["mass_t"] * g,
+        abs=0.05,
+    )
+    assert kn == pytest.approx(coach_mu * coach["mass_t"] * g, abs=0.05)
+    # the whole table in one request, each distinct vehicle once
+    first = requests[0]["vehicles"]
+    assert {"mass_t": coach["mass_t"], "adhesion_coefficient": coach_mu} in first
+    assert len(first) == len({str(v) for v in first})
 
-    # 15 % typed: the JSON's adhesion coefficient is 0.15, its input says so, the kN follow
+    # 15 % typed: the JSON's adhesion coefficient is 0.15 at once, its input says so, the kN follow
     percent.fill("15")
     coach = draft(page)["vehicles"][1]
     assert coach["brake"] == {"enabled": True, "adhesion_coefficient": 0.15}
     assert field(page, "vehicles[1].brake.adhesion_coefficient").input_value() == "0.15"
     kn = 0.15 * coach["mass_t"] * g  # t*m/s^2 = kN
-    other = page.locator('[data-brake-other="1"]').inner_text()
-    assert float(other.split()[0].replace(",", "")) == pytest.approx(kn, abs=0.05)
+    other = settled(lambda: page.locator('[data-brake-other="1"]').inner_text(), kn, abs=0.05)
+    assert other == pytest.approx(kn, abs=0.05)
 
-    # a vehicle given a max force: % typed writes the force at its mass, exactly
+    # a vehicle given a max force (converted from its mu by the service, to 0.1 kN)
+    coach2 = draft(page)["vehicles"][2]
     page.select_option('[data-path="vehicles[2].brake"]', "force")
+    page.wait_for_function(
+        "() => (JSON.parse(localStorage.getItem('ltdsim.draft')).vehicles[2].brake || {}).max_force_kn"
+    )
+    mu2 = coach2["brake"]["adhesion_coefficient"]
+    assert draft(page)["vehicles"][2]["brake"]["max_force_kn"] == round(
+        mu2 * coach2["mass_t"] * g, 1
+    )
+    # % typed writes the force at its mass, exactly
     page.locator('[data-brake-percent="2"]').fill("12.5")
+    page.wait_for_function(
+        "() => Math.abs(JSON.parse(localStorage.getItem('ltdsim.draft')).vehicles[2].brake"
+        f".max_force_kn - {0.125 * coach2['mass_t'] * g}) < 1e-6"
+    )
     coach2 = draft(page)["vehicles"][2]
     assert "adhesion_coefficient" not in coach2["brake"]
     # to 12 significant digits, as the page writes every number (schema.clean)
     assert coach2["brake"]["max_force_kn"] == pytest.approx(0.125 * coach2["mass_t"] * g, rel=1e-11)
     # and the other way: a force typed shows its % of the weight and its mu
     field(page, "vehicles[2].brake.max_force_kn").fill("46.1")
-    shown = float(page.locator('[data-brake-percent="2"]').input_value())
+    expected = 100 * 46.1 / (coach2["mass_t"] * g)
+    shown = settled(
+        lambda: page.locator('[data-brake-percent="2"]').input_value(), expected, rel=1e-5
+    )
     # shown to six significant digits
-    assert shown == pytest.approx(100 * 46.1 / (coach2["mass_t"] * g), rel=1e-5)
-    assert (
-        page.locator('[data-brake-other="2"]').inner_text().strip() == "μ = 0.1"
+    assert shown == pytest.approx(expected, rel=1e-5)
+    page.wait_for_function(
+        "() => document.querySelector('[data-brake-other=\"2\"]').textContent.trim() === 'μ = 0.1'"
     )  # 46.1 kN on 47 t
 
     # a heavier vehicle: the kN of its mu follow its mass, its % stays
     field(page, "vehicles[1].mass_t").fill("60")
-    other = page.locator('[data-brake-other="1"]').inner_text()
-    assert float(other.split()[0]) == pytest.approx(0.15 * 60 * g, abs=0.05)
+    other = settled(
+        lambda: page.locator('[data-brake-other="1"]').inner_text(), 0.15 * 60 * g, abs=0.05
+    )
+    assert other == pytest.approx(0.15 * 60 * g, abs=0.05)
     assert float(percent.input_value()) == 15
 
     # out of the model's range (mu <= 0.5): the page says so in words, the JSON keeps 0.15

@@ -83,3 +83,77 @@ def test_a_bad_consist_is_422_naming_the_field(client) -> None:
         f"{API}/previews/trip", content=b"{", headers={"content-type": "application/json"}
     )
     assert not_json.status_code == 422 and "invalid JSON" in not_json.json()["detail"][0]["msg"]
+
+
+def test_brake_effort_is_the_engines_b_max(client) -> None:
+    """The editor's three forms of B_max are the engine's: the force the kernels' tables hold
+    for a vehicle of that mass and mu (brake_tables, paper eq. 4), to rounding, each form
+    given kept exactly."""
+    consist = presets.load("paper")
+    tables = engine.model.brakes.brake_tables(engine.parse_consist(consist))
+    coaches = [(k, v) for k, v in enumerate(consist["vehicles"]) if "brake" in v][:3]
+    givens = [
+        {"mass_t": v["mass_t"], "adhesion_coefficient": v["brake"]["adhesion_coefficient"]}
+        for _, v in coaches
+    ]
+    answer = client.post(f"{API}/previews/brake-effort", json={"vehicles": givens})
+    assert answer.status_code == 200, answer.text
+    efforts = answer.json()["vehicles"]
+    for (k, v), effort in zip(coaches, efforts, strict=True):
+        mu = v["brake"]["adhesion_coefficient"]
+        assert effort["adhesion_coefficient"] == mu
+        # the same product in another order (t*1000 then /1000): equal to a few ulps
+        assert effort["max_force_kn"] == pytest.approx(tables.max_force_n[k] / 1e3, rel=1e-14)
+        assert effort["percent_of_weight"] == pytest.approx(100 * mu, rel=1e-15)
+
+    mass = coaches[0][1]["mass_t"]
+    force = efforts[0]["max_force_kn"]
+    back = client.post(
+        f"{API}/previews/brake-effort",
+        json={
+            "vehicles": [
+                {"mass_t": mass, "max_force_kn": force},
+                {"mass_t": mass, "percent_of_weight": 12.5},
+            ]
+        },
+    ).json()["vehicles"]
+    # the force read back as mu: the mu it came from, to rounding; the force kept as given
+    assert back[0]["adhesion_coefficient"] == pytest.approx(
+        givens[0]["adhesion_coefficient"], rel=1e-14
+    )
+    assert back[0]["max_force_kn"] == force
+    assert back[1]["adhesion_coefficient"] == 0.125 and back[1]["percent_of_weight"] == 12.5
+    assert back[1]["max_force_kn"] == pytest.approx(
+        0.125 * mass * engine.kernels.constants.G, rel=1e-14
+    )
+
+
+@pytest.mark.parametrize(
+    ("body", "path", "words"),
+    [
+        ({"vehicles": [{"mass_t": 40}]}, "vehicles[0]", "give exactly one of"),
+        (
+            {"vehicles": [{"mass_t": 40, "adhesion_coefficient": 0.1, "max_force_kn": 40}]},
+            "vehicles[0]",
+            "not adhesion_coefficient and max_force_kn",
+        ),
+        (
+            {"vehicles": [{"mass_t": 0, "adhesion_coefficient": 0.1}]},
+            "vehicles[0].mass_t",
+            ">= 0.001",
+        ),
+        (
+            {"vehicles": [{"mass_t": 40, "percent_of_weight": -1}]},
+            "vehicles[0].percent_of_weight",
+            ">= 0",
+        ),
+        ({"vehicles": []}, "vehicles", "at least 1"),
+        ({"vehicles": [{"mass_t": 40, "mu": 0.1}]}, "vehicles[0].mu", "unknown field"),
+        ([], "(root)", "must be a JSON object"),
+    ],
+)
+def test_brake_effort_names_the_bad_field(client, body, path, words) -> None:
+    answer = client.post(f"{API}/previews/brake-effort", json=body)
+    assert answer.status_code == 422, answer.text
+    detail = answer.json()["detail"]
+    assert any(d["path"] == path and words in d["msg"] for d in detail), detail

@@ -1,10 +1,10 @@
 // Reading the served consist schema (web/js/core/schema.js) and its units
 // (web/js/core/units.js), on a small schema of the served shape: $defs and $ref, anyOf with
-// null, x-unit and x-display, x-constants and the example.
+// null, x-unit and x-display, and the example.
 import assert from "node:assert/strict";
 import { test } from "node:test";
 
-import { constant, example, fieldInfo, instance, useSchema } from "../../../web/js/core/schema.js";
+import { example, fieldInfo, instance, useSchema } from "../../../web/js/core/schema.js";
 import {
   checkNumber,
   fromShown,
@@ -42,7 +42,6 @@ const SCHEMA = {
       },
     },
   },
-  "x-constants": { g_m_s2: 9.81 },
   examples: [{ name: "paper", vehicles: [{ mass_t: 80 }] }],
 };
 
@@ -63,9 +62,7 @@ test("a field's facts through $ref and anyOf: type, unit, bounds, default, choic
   assert.equal(fieldInfo(["vehicles", 0, "no_such_field"]), null);
 });
 
-test("the constants and the example are the schema's", () => {
-  assert.equal(constant("g_m_s2"), 9.81);
-  assert.throws(() => constant("c_m_s"), /no constant c_m_s/);
+test("the example is the schema's", () => {
   assert.equal(example().name, "paper");
   // a new vehicle: every field with a default takes it, the others the sample's value
   assert.deepEqual(instance(["vehicles", 0], { mass_t: 80 }), { mass_t: 80, axles: 4 });

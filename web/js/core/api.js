@@ -94,6 +94,8 @@ export const api = {
   validate: (consist) => request("POST", "/validate", { body: consist }),
   // the trip card's effort curves, the driver's schedule and the facts of a consist
   previewTrip: (consist) => request("POST", "/previews/trip", { body: consist }),
+  // vehicles' B_max = μ·m·g in its three forms (μ, kN, % of weight), from the one given
+  brakeEffort: (vehicles) => request("POST", "/previews/brake-effort", { body: { vehicles } }),
   submit: (consist) => request("POST", "/simulations", { body: consist }),
   runs: (limit = 50, offset = 0) => request("GET", "/simulations", { params: { limit, offset } }),
   // a page of the runs list: {limit, offset, q, tag, status}, the empty ones left out

@@ -524,32 +524,5 @@ export function templateCopies(template, consist, times) {
   return add;
 }
 
-// ------------------------------------------------------------------ brake effort
-
-/**
- * A vehicle's brake effort in the three forms the editor shows, from whichever the JSON
- * holds (nulls for a rigging): the engine's B_max = μ·m·g (paper eq. 4, engine.model.brakes.brake_tables) makes them
- * exact conversions of each other at the vehicle's mass. `percent` is B_max over the
- * vehicle's weight m·g in % (= 100·μ); it is not UIC braked weight λ (docs/dashboard.md).
- * {mu, percent, force_kn}; nulls when the mass or the value is missing.
- */
-export function brakeEffort(vehicle, g) {
-  const b = (vehicle && vehicle.brake) || {};
-  const mass = Number(vehicle && vehicle.mass_t);
-  const weightKn = mass > 0 ? mass * g : null; // t·m/s² = kN
-  let mu = null;
-  // a rigging's force follows the cylinder pressure and the blocks' μ (of speed, for cast
-  // iron): the engine computes it, the page does not
-  if (brakeMode(vehicle) === "rigging") return { mu: null, percent: null, force_kn: null };
-  if (brakeMode(vehicle) === "force") {
-    const force = Number(b.max_force_kn);
-    mu = weightKn && Number.isFinite(force) ? force / weightKn : null;
-  } else if (b.adhesion_coefficient !== undefined && b.adhesion_coefficient !== null) {
-    mu = Number(b.adhesion_coefficient);
-  }
-  if (mu === null || !Number.isFinite(mu)) return { mu: null, percent: null, force_kn: null };
-  return { mu, percent: 100 * mu, force_kn: weightKn === null ? null : mu * weightKn };
-}
-
 /** The fields of a vehicle's running resistance, in the order the editor shows them. */
 export const RESISTANCE_KEYS = ["a_n", "b_n_per_m_s", "c_n_per_m2_s2"];

@@ -1,8 +1,8 @@
 // The consist's JSON Schema as the service serves it (GET /api/v1/schemas/consist, made from
 // the engine's pydantic models in engine/schema/): the one home of every field's default,
 // bounds, unit ("x-unit"), the unit engineers read it in ("x-display": {unit, factor}: shown
-// = value × factor), description and choices ("enum"), and of the constants the page
-// computes with ("x-constants"). The page holds no copy of them: it asks here.
+// = value × factor) and description and choices ("enum"). The page holds no copy of them: it
+// asks here. (It computes no physics, so it reads no "x-constants": the service converts.)
 
 import { api } from "./api.js";
 
@@ -50,13 +50,6 @@ export function schemaLoaded() {
 function loaded() {
   if (!schema) throw new Error("the consist schema is not loaded yet (ensureSchema)");
   return schema;
-}
-
-/** A constant the engine computes with, e.g. constant("g_m_s2"). */
-export function constant(name) {
-  const value = (loaded()["x-constants"] || {})[name];
-  if (typeof value !== "number") throw new Error(`the consist schema has no constant ${name}`);
-  return value;
 }
 
 /** The schema's example consist (the paper's train): the values of fields without a default. */

@@ -10,9 +10,14 @@ import {
   trainStats,
   useRigging,
 } from "../core/model.js";
-import { constant, fieldInfo } from "../core/schema.js";
+import { fieldInfo } from "../core/schema.js";
 import { shownUnitOf } from "../core/units.js";
-import { BRAKE_EFFORT_TITLE, brakeEffortCell, refreshBrakeEffort } from "./brake-effort.js";
+import {
+  BRAKE_EFFORT_TITLE,
+  brakeEffortCell,
+  convertedBrake,
+  refreshBrakeEffort,
+} from "./brake-effort.js";
 import { bulkTools, pasteIntoCell } from "./bulk.js";
 import { vehicleNameInput } from "./checking.js";
 import { dropErrors } from "./errors.js";
@@ -39,7 +44,6 @@ export function curveNames() {
  */
 function brakeModeSelect(v, k) {
   const p = `vehicles[${k}]`;
-  const brake = v.brake || {};
   const form = brakeMode(v);
   const byForce = form === "force";
   const byRigging = form === "rigging";
@@ -56,31 +60,29 @@ function brakeModeSelect(v, k) {
       ? h("option", { value: "rigging", selected: byRigging }, "rigging and friction")
       : null,
   );
-  mode.addEventListener("change", () => {
-    // B_max = μ·m·g (paper eq. 4), with the engine's g; a new vehicle's μ where there is none
-    const mass = Number(v.mass_t) || 0;
-    const g = constant("g_m_s2");
+  mode.addEventListener("change", async () => {
+    // B_max = μ·m·g (paper eq. 4) is the engine's: the service converts; a new vehicle's μ
+    // where there is none
     const sampleMu = (newVehicle(k + 1, v.kind || "coach").brake || {}).adhesion_coefficient;
+    const to = mode.value;
     v.brake ??= { enabled: false };
-    if (mode.value === "rigging") {
+    if (to === "rigging") {
       useRigging(v.brake);
       openRigging.add(k);
-    } else if (byRigging) {
-      // from a rigging (its force is the engine's, of pressure and speed): a new vehicle's μ
-      delete v.brake.rigging;
-      delete v.brake.friction;
-      if (mode.value === "force") v.brake.max_force_kn = Math.round(sampleMu * mass * g * 10) / 10;
-      else v.brake.adhesion_coefficient = sampleMu;
-    } else if (mode.value === "force") {
-      const mu = Number(brake.adhesion_coefficient) || sampleMu;
-      delete v.brake.adhesion_coefficient;
-      v.brake.max_force_kn = Math.round(mu * mass * g * 10) / 10; // kN: t·m/s² = kN
-    } else {
-      const force = Number(brake.max_force_kn) || 0;
-      delete v.brake.max_force_kn;
-      v.brake.adhesion_coefficient =
-        mass > 0 && force > 0 ? Math.round((force / (mass * g)) * 1000) / 1000 : sampleMu;
+      changed({ rows: [k] });
+      return;
     }
+    const from = byRigging ? { enabled: v.brake.enabled } : v.brake;
+    const converted = await convertedBrake({ ...v, brake: from }, to, sampleMu);
+    if (converted === null || state.consist.vehicles[k] !== v) {
+      mode.value = form; // the service did not answer, or another train was loaded
+      return;
+    }
+    delete v.brake.rigging;
+    delete v.brake.friction;
+    delete v.brake.adhesion_coefficient;
+    delete v.brake.max_force_kn;
+    Object.assign(v.brake, converted);
     changed({ rows: [k] });
   });
   return mode;
@@ -136,7 +138,7 @@ function vehicleCells(k) {
       field(`${p}.mass_t`, "num", {
         label: labelFor(`vehicle ${k + 1} mass`, `${p}.mass_t`),
         class: "w-num",
-        after: () => refreshBrakeEffort(k), // B_max = μ·m·g: the kN (or the %) follows
+        after: () => refreshBrakeEffort(k), // B_max = μ·m·g: the kN (or the %) follows, served
       }),
     ),
     h(
