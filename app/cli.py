@@ -188,8 +188,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         return 2
     if str(root) not in sys.path:
         sys.path.insert(0, str(root))
-    from tests.benchmarks import service_load, solver, studies
+    from tests.benchmarks import long_trains, service_load, solver, studies
 
+    if args.long_trains:
+        return long_trains.run_long_train_bench(quick=args.quick, as_json=args.json)
     if args.study:
         # a study through the service on both backends against simulate_many
         return studies.run_study_bench(
@@ -289,6 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a study of --runs paper runs (default 2000) through `ltdsim serve`, process "
         "pool and Dask, against engine.simulate_many (tests.benchmarks.studies)",
+    )
+    p.add_argument(
+        "--long-trains",
+        action="store_true",
+        help="benchmark train 3 at 60 to 500 vehicles: steps, rejections and where they go "
+        "(tests.benchmarks.long_trains, issue #26)",
     )
     p.add_argument("--runs", type=int, help="--service: distinct runs (default 100, quick 20)")
     p.add_argument("--clients", type=int, help="--service: submitting clients (default 4)")

@@ -16,12 +16,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from engine.kernels.motion import JAC_ROWS, evaluate, solve_linear
+from engine.kernels.devices import GEAR_SLOT
+from engine.kernels.motion import JAC_ROWS, QUADRATURES, evaluate, solve_linear
 from engine.kernels.steps import (
     C_EVALS,
     C_POSITION_SAMPLES,
     C_REJECTED,
     C_SAMPLES,
+    C_TRACE,
     H_MAX_S,
     accept_step,
     hermite,
@@ -80,6 +82,17 @@ RODAS4 = RodasTableau(gamma=0.25, alpha=_ALPHA, g=_G, a=_A, c=_C, m=_M)
 
 STATUS_DONE, STATUS_STANDSTILL, STATUS_BUFFER, STATUS_STEP_SMALL, STATUS_NONFINITE = range(5)
 STATUS_BUDGET = 5  # t_report passed or max_attempts made: back to Python for progress
+
+# trace columns (RunBuffers.trace, one row per step attempt while rows are left): the time
+# [s] and step tried [s], its error estimate (<= 1 accepted), whether it was accepted and
+# whether it landed on a break (a corner in time), the state index whose term of the error
+# sum is largest and that term's share of the sum (0..1); the coupling that state belongs
+# to (0-based; -1: none, e.g. the lead speed), its stroke [m] and stroke rate [m/s] at the
+# step's start and its stroke at the step's end (NaN without a coupling), and the force z
+# [N] of its gear at the start (NaN for a spring_friction law)
+TR_T, TR_H, TR_ERR, TR_ACCEPTED, TR_HIT, TR_INDEX, TR_SHARE = range(7)
+TR_COUPLING, TR_STROKE, TR_RATE, TR_STROKE_END, TR_Z = range(7, 12)
+TRACE_COLUMNS = 12
 
 # ctrl: the step controller's memory carried from one call to the next, so that returning
 # to Python does not change the sequence of steps: [last attempt rejected, h_acc, err_acc]
@@ -184,6 +197,58 @@ def step_error(Y, K, m_c, limits, Ynew):
 
 
 @njit(cache=True, nogil=True)
+def state_coupling(j, nc, train):
+    """The coupling (0-based) state index j belongs to (its stroke, stroke rate, friction
+    work or gear force; `engine.kernels.motion`'s layout), or -1."""
+    if j < 2 * nc:
+        return j % nc if nc > 0 else -1
+    if 2 * nc + 2 <= j < 3 * nc + 2:
+        return j - (2 * nc + 2)
+    g = j - (3 * nc + 2 + QUADRATURES)
+    if g >= 0:
+        for c in range(nc):
+            if train.couplings[c, GEAR_SLOT] == g:
+                return c
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def trace_attempt(t, h_try, err, accepted, hit, Y, K, Ynew, limits, train, run):
+    """Book a step attempt into the run's trace (`TR_*`): which state's error term is the
+    largest, its share, and the coupling it belongs to, recomputed from K_6 as `step_error`
+    weighs it. Called only for a traced run, so an untraced one does no work for it."""
+    row = run.counters[C_TRACE]
+    trace = run.trace
+    rtol, atol = limits.rtol, limits.atol
+    total = 0.0
+    largest = -1.0
+    index = -1
+    for j in range(Y.shape[0]):
+        e = K[5, j] / (atol[j] + rtol * max(abs(Y[j]), abs(Ynew[j])))
+        e2 = e * e
+        total += e2
+        if e2 > largest:
+            largest = e2
+            index = j
+    nc = train.couplings.shape[0]
+    c = state_coupling(index, nc, train)
+    trace[row, TR_T] = t
+    trace[row, TR_H] = h_try
+    trace[row, TR_ERR] = err
+    trace[row, TR_ACCEPTED] = 1.0 if accepted else 0.0
+    trace[row, TR_HIT] = 1.0 if hit else 0.0
+    trace[row, TR_INDEX] = index
+    trace[row, TR_SHARE] = largest / total if total > 0.0 else 0.0
+    trace[row, TR_COUPLING] = c
+    trace[row, TR_STROKE] = Y[c] if c >= 0 else np.nan
+    trace[row, TR_RATE] = Y[nc + c] if c >= 0 else np.nan
+    trace[row, TR_STROKE_END] = Ynew[c] if c >= 0 else np.nan
+    g = int(train.couplings[c, GEAR_SLOT]) if c >= 0 else -1
+    trace[row, TR_Z] = Y[3 * nc + 2 + QUADRATURES + g] if g >= 0 else np.nan
+    run.counters[C_TRACE] = row + 1
+
+
+@njit(cache=True, nogil=True)
 def next_step_size(h, h_try, err, hit, rejected, h_acc, err_acc):
     """After an accepted step h_try [s] of error err (h: the step asked for before it was
     shortened, hit: whether it landed on a corner): step-size control of Hairer's RODAS,
@@ -270,6 +335,9 @@ def rodas_advance(t, h, Y, t_report, ctrl, limits, train, run, tableau):
         start = (f0, ft0, jac0)
         rodas_stages(t, h_try, t_target, hit, Y, start, train, tableau, scratch, counters)
         err, finite = step_error(Y, K, tableau.m, limits, Ynew)
+        if run.trace.shape[0] > counters[C_TRACE]:
+            accepted = finite and math.isfinite(err) and err <= 1.0
+            trace_attempt(t, h_try, err, accepted, hit, Y, K, Ynew, limits, train, run)
         if not finite or not math.isfinite(err):
             h = 0.2 * h_try
             counters[C_REJECTED] += 1

@@ -25,8 +25,10 @@ H_FIRST_S = 1e-4
 # largest deceleration of any vehicle [m/s^2], its time [s] and the vehicle (0-based)
 S_LEAD_STOP_T, S_LEAD_STOP_X, S_MAX_DECEL, S_MAX_DECEL_T, S_MAX_DECEL_VEHICLE = range(5)
 # counters slots: samples written, accepted steps, rejected steps, evaluations of the
-# right-hand side (reported as ``nfev``), samples of the chosen positions written
-C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS, C_POSITION_SAMPLES = range(5)
+# right-hand side (reported as ``nfev``), samples of the chosen positions written, rows of
+# the step trace written (`engine.kernels.rodas.trace_attempt`)
+C_SAMPLES, C_STEPS, C_REJECTED, C_EVALS, C_POSITION_SAMPLES, C_TRACE = range(6)
+COUNTER_SLOTS = 6
 # envelope slots (axis 1 of Run.envelope, one row per sample, one column per coupling): the
 # least and largest force [N] and stroke [m] over the sample's interval (t_{k-1}, t_k]
 E_FORCE_MIN, E_FORCE_MAX, E_STROKE_MIN, E_STROKE_MAX = range(4)

@@ -55,7 +55,7 @@ class RunBuffers(NamedTuple):
 
     dt : float [s]                  interval of the samples
     samples : (rows, 2nc+2+ng)      the sampled state (`sampled_index`), grown on demand
-    counters : (5,) int             slots C_* of `engine.kernels.steps`
+    counters : (COUNTER_SLOTS,) int slots C_* of `engine.kernels.steps`
     peaks : (nc, PEAK_COLUMNS)      per coupling, columns P_*
     stats : (5,)                    slots S_*
     end_at_standstill : bool        the run ends once every vehicle stands
@@ -63,6 +63,8 @@ class RunBuffers(NamedTuple):
     positions : (p,) int            the couplings (0-based) sampled every position_dt
     position_dt : float [s]
     position_samples : (rows, POSITION_SLOTS, p)  slots PS_* (zero rows: none)
+    trace : (rows, TRACE_COLUMNS)   one row per step attempt of the Rodas kernel, columns
+                                    TR_* of `engine.kernels.rodas` (zero rows: not traced)
     """
 
     dt: float
@@ -75,3 +77,4 @@ class RunBuffers(NamedTuple):
     positions: np.ndarray
     position_dt: float
     position_samples: np.ndarray
+    trace: np.ndarray

@@ -10,9 +10,11 @@ import numpy as np
 
 from engine.kernels.devices import K_T
 from engine.kernels.motion import QUADRATURES, STANDSTILL_M_S, speeds
+from engine.kernels.rodas import TRACE_COLUMNS
 from engine.kernels.steps import (
     C_POSITION_SAMPLES,
     C_SAMPLES,
+    COUNTER_SLOTS,
     E_FORCE_MAX,
     E_FORCE_MIN,
     E_STROKE_MAX,
@@ -98,7 +100,8 @@ class Run:
         self.position_dt = outputs.position_interval_s
         rows = self._initial_capacity(self.position_dt) if chosen else 0
         self.position_samples = np.zeros((rows, POSITION_SLOTS, len(chosen)))
-        self.counters = np.zeros(5, dtype=np.int64)
+        self.counters = np.zeros(COUNTER_SLOTS, dtype=np.int64)
+        self.trace = np.zeros((0, TRACE_COLUMNS))  # untraced; `trace_steps` gives it rows
         self.peaks = np.zeros((nc, PEAK_COLUMNS))
         self.peaks[:, P_TENSION_T] = -1.0
         self.peaks[:, P_COMPRESSION_T] = -1.0
@@ -134,6 +137,7 @@ class Run:
             positions=self.positions,
             position_dt=float(self.position_dt),
             position_samples=self.position_samples,
+            trace=self.trace,
         )
 
     def buffers_short(self, h: float) -> bool:
