@@ -31,10 +31,16 @@ check: lint typecheck test-js
 ## Lint, type checks, then every test of every tier: unit, integration (real servers, SQLite
 ## and PostgreSQL), browser (Playwright + Chromium), deploy (containers, Dask). Browser,
 ## PostgreSQL and container tests skip on a laptop without those parts; under CI=true a
-## missing part fails instead.
+## missing part fails instead. Unit, integration and browser each run on every core (each
+## test has its own server, port, data folder and database; --dist loadscope keeps a
+## module's shared server on one worker); integration and browser stay apart, since a
+## worker that drove Playwright cannot asyncio.run a load test after it. Deploy runs alone:
+## its containers and Dask cluster take the machine.
 test: lint typecheck test-js
 	$(BIN)/python -m pytest tests/unit -n auto --durations=15 $(PYTEST_ARGS)
-	$(BIN)/python -m pytest tests/integration tests/browser tests/deploy --durations=40 $(PYTEST_ARGS)
+	$(BIN)/python -m pytest tests/integration -n auto --dist loadscope --durations=25 $(PYTEST_ARGS)
+	$(BIN)/python -m pytest tests/browser -n auto --dist loadscope --durations=15 $(PYTEST_ARGS)
+	$(BIN)/python -m pytest tests/deploy --durations=15 $(PYTEST_ARGS)
 
 ## Every language in the tree: ruff for Python, eslint and prettier for web/.
 lint: $(BIN)/.installed node_modules/.installed
