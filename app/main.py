@@ -17,6 +17,7 @@ from typing import Any
 
 from fastapi import APIRouter, Depends, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.routing import APIRoute
 from sqlalchemy.exc import SQLAlchemyError
 
 from app import __version__
@@ -49,6 +50,10 @@ from engine.schema import ConsistModel
 log = logging.getLogger("ltdsim.service")
 
 API_PREFIX = "/api/v1"
+
+
+def _operation_id(route: APIRoute) -> str:
+    return route.name
 
 
 def create_app(settings: Settings | None = None, *, executor: Executor | None = None) -> FastAPI:
@@ -113,6 +118,10 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         # Served below from the app's own files, not FastAPI's CDN.
         docs_url=None,
         redoc_url=None,
+        # operationId = the route function's name (create_simulation, list_studies, ...):
+        # what a generated client calls its methods; tests/integration/app/test_openapi.py
+        # holds them, so that a rename is a deliberate change of the contract
+        generate_unique_id_function=_operation_id,
     )
     app.state.settings = settings
     app.state.api_prefix = API_PREFIX
