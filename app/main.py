@@ -119,7 +119,7 @@ def create_app(settings: Settings | None = None, *, executor: Executor | None = 
         docs_url=None,
         redoc_url=None,
         # operationId = the route function's name (create_simulation, list_studies, ...):
-        # what a generated client calls its methods; tests/integration/app/test_openapi.py
+        # what a generated client calls its methods; tests/unit/app/test_operation_ids.py
         # holds them, so that a rename is a deliberate change of the contract
         generate_unique_id_function=_operation_id,
     )

@@ -4,6 +4,7 @@ uses for a consist's, so that every 422 has one shape."""
 
 from __future__ import annotations
 
+import typing
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
@@ -26,13 +27,33 @@ def validated_body(model: type[M], data: Any) -> M:
         ) from None
 
 
+def model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel]:
+    """The model whose field `loc` (a pydantic error's location, the field last) names: the
+    body's own, or one nested in it (a field of a model, or an item of a list of models)."""
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(str(part))
+        if field is None:
+            break
+        candidates = [field.annotation, *typing.get_args(field.annotation)]
+        nested = [c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel)]
+        if not nested:
+            break
+        model = nested[0]
+    return model
+
+
 def message(error: Any, model: type[BaseModel]) -> str:
     """A problem of the library's own fields in the words the engine uses for a consist's."""
     kind, ctx, value = error["type"], error.get("ctx") or {}, error.get("input")
     if kind == "missing":
         return "field required"
     if kind == "extra_forbidden":
-        return f"unknown field (allowed: {', '.join(model.model_fields)})"
+        fields = model_at(model, tuple(error["loc"])).model_fields
+        return f"unknown field (allowed: {', '.join(fields)})"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"must be an object, got {json_type(value)}"
     if kind == "string_type":
         return f"must be a string, got {json_type(value)}"
     if kind == "string_unicode":
@@ -42,7 +63,8 @@ def message(error: Any, model: type[BaseModel]) -> str:
     if kind == "string_too_long":
         return f"must be at most {ctx['max_length']} characters, got {len(value)}"
     if kind == "list_type":
-        return f"must be an array of strings, got {json_type(value)}"
+        items = "an array of strings" if tuple(error["loc"][-1:]) == ("tags",) else "an array"
+        return f"must be {items}, got {json_type(value)}"
     if kind == "too_long":
         noun = "tags" if tuple(error["loc"][-1:]) == ("tags",) else "items"
         return f"at most {ctx['max_length']} {noun}, got {ctx.get('actual_length', len(value))}"

@@ -91,10 +91,22 @@ BRAKE_EFFORT_MAX_VEHICLES = 1000
 one vehicle longer stays well inside LTDSIM_MAX_BODY_BYTES, so it answers 422, not 413."""
 
 
-class BrakeEffortGiven(BaseModel):
-    """A vehicle's mass and its brake force in one of the three forms."""
+def _exactly_one_form(schema: dict[str, Any]) -> None:
+    """The JSON Schema says what the validator does: each form a number when given (null is
+    refused, not read as absent), and exactly one of the three given."""
+    for name in BRAKE_EFFORT_FORMS:
+        field = schema["properties"][name]
+        number = next(branch for branch in field.pop("anyOf") if branch.get("type") == "number")
+        field.pop("default", None)
+        field.update(number)
+    schema["oneOf"] = [{"required": [name]} for name in BRAKE_EFFORT_FORMS]
 
-    model_config = ConfigDict(extra="forbid", strict=True)  # strict: true is not 1.0
+
+class BrakeEffortGiven(BaseModel):
+    """A vehicle's mass and its brake force in exactly one of the three forms."""
+
+    # strict: true is not 1.0
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra=_exactly_one_form)
 
     # from 1 kg: every answer stays a finite number
     mass_t: float = Field(ge=0.001, le=10_000, allow_inf_nan=False, description="mass [t]")
@@ -110,6 +122,11 @@ class BrakeEffortGiven(BaseModel):
 
     @model_validator(mode="after")
     def _one_form(self) -> BrakeEffortGiven:
+        nulls = [
+            n for n in BRAKE_EFFORT_FORMS if n in self.model_fields_set and getattr(self, n) is None
+        ]
+        if nulls:
+            raise ValueError(f"{', '.join(nulls)}: must be a number when given, not null")
         given = [name for name in BRAKE_EFFORT_FORMS if getattr(self, name) is not None]
         if len(given) != 1:
             raise ValueError(

@@ -199,7 +199,10 @@ def step_error(Y, K, m_c, limits, Ynew):
 @njit(cache=True, nogil=True)
 def state_coupling(j, nc, train):
     """The coupling (0-based) state index j belongs to (its stroke, stroke rate, friction
-    work or gear force; `engine.kernels.motion`'s layout), or -1."""
+    work or gear force; `engine.kernels.motion`'s layout), or -1 (also for j = -1: no
+    state, as for an error estimate that is NaN throughout)."""
+    if j < 0:
+        return -1
     if j < 2 * nc:
         return j % nc if nc > 0 else -1
     if 2 * nc + 2 <= j < 3 * nc + 2:

@@ -56,8 +56,9 @@ from engine.model.train import Train, build_train
 from engine.solvers.rodas import integrate_compiled
 from engine.solvers.run import Run
 
-TRACE_ROWS = 4_000_000
-"""Most attempts traced (88 MB of rows); a longer run is traced up to there."""
+TRACE_ROWS = 1_000_000
+"""Most attempts traced (96 MB of rows, touched only as written); a longer run is traced up
+to there (a 5000 s trip of benchmark train 3 makes about 145 000)."""
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,10 @@ def trace_steps(consist: Consist | dict[str, Any], rows: int = TRACE_ROWS) -> St
 
 
 def state_kind(index: int, nc: int, gear_base: int) -> str:
-    """What state index `index` of `engine.kernels.motion`'s layout is."""
+    """What state index `index` of `engine.kernels.motion`'s layout is ("none" for -1: an
+    attempt whose error estimate was NaN throughout)."""
+    if index < 0:
+        return "none (non-finite)"
     if index < nc:
         return "stroke"
     if index < 2 * nc:

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from engine import presets
+from engine.kernels.rodas import TR_ACCEPTED
 from engine.solvers.dispatch import simulate, warm_up
 from engine.solvers.trace import attribute, format_attribution, trace_steps
 
@@ -78,8 +79,8 @@ def measure(vehicles: int, duration_s: float, *, traced: bool = True) -> SizeRow
     if traced:
         trace = trace_steps(consist)
         # tracing writes rows only: the traced run takes the very same steps
-        accepted = int((trace.rows[:, 3] > 0.5).sum())
-        assert accepted == steps, (accepted, steps)
+        accepted = int((trace.rows[:, TR_ACCEPTED] > 0.5).sum())
+        assert (accepted, len(trace.rows) - accepted) == (steps, rejected), (accepted, steps)
         row.attribution = attribute(trace)
     return row
 

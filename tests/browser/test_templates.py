@@ -276,3 +276,55 @@ def test_brake_effort_in_percent_of_weight_and_kn(page, server, console, shot):
     assert draft(page)["vehicles"][1]["brake"]["adhesion_coefficient"] == 0.15
     page.wait_for_selector("text=enter a brake force per weight above 0 and up to 50 %")
     shot(page, "brake-percent")
+
+
+@pytest.mark.browser
+def test_a_brake_switch_answered_late_does_not_undo_a_later_choice(page, server, console):
+    """The service's answer to a mode switch (POST /previews/brake-effort) is written only
+    if the row is as it was when asked: switched μ -> force and back to μ before the answer
+    comes, the vehicle keeps its μ and stays μ; a % typed and then a new mass likewise."""
+    open_editor(page, server.base_url)
+    load_preset(page, "paper")
+    held: list[Any] = []
+    page.route("**/previews/brake-effort", lambda route: held.append(route))
+    # a mass the page has no conversion for yet: the switch must ask the service (held)
+    field(page, "vehicles[2].mass_t").fill("48.5")
+    before = draft(page)["vehicles"][2]["brake"]
+    page.select_option('[data-path="vehicles[2].brake"]', "force")
+    deadline = time.monotonic() + 5
+    while len(held) < 2 and time.monotonic() < deadline:
+        page.wait_for_timeout(20)
+    assert len(held) == 2, "the row's hint and the switch asked the service"
+    page.select_option('[data-path="vehicles[2].brake"]', "mu")
+    for route in held:
+        route.continue_()
+    page.unroute("**/previews/brake-effort")
+    page.wait_for_timeout(500)  # the late answer arrives, and must be dropped
+    assert draft(page)["vehicles"][2]["brake"] == before
+    assert page.locator('[data-path="vehicles[2].brake"]').input_value() == "mu"
+    # and the row's hint came once the service answered: the kN of its μ at 48.5 t
+    mu = before["adhesion_coefficient"]
+    kn = settled(
+        lambda: page.locator('[data-brake-other="2"]').inner_text(), mu * 48.5 * G, abs=0.05
+    )
+    assert kn == pytest.approx(mu * 48.5 * G, abs=0.05)
+
+    # a force row: a % typed, then the mass changed before the answer: the mass stands and
+    # the force is not the one of the old mass
+    page.select_option('[data-path="vehicles[3].brake"]', "force")
+    field(page, "vehicles[3].brake.max_force_kn").wait_for()
+    force = draft(page)["vehicles"][3]["brake"]["max_force_kn"]
+    held.clear()
+    page.route("**/previews/brake-effort", lambda route: held.append(route))
+    page.locator('[data-brake-percent="3"]').fill("14")
+    deadline = time.monotonic() + 5
+    while not held and time.monotonic() < deadline:
+        page.wait_for_timeout(20)
+    field(page, "vehicles[3].mass_t").fill("52")
+    for route in held:
+        route.continue_()
+    page.unroute("**/previews/brake-effort")
+    page.wait_for_timeout(500)
+    coach = draft(page)["vehicles"][3]
+    assert coach["mass_t"] == 52 and coach["brake"]["max_force_kn"] == force
+    console.assert_clean()

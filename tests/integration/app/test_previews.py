@@ -148,7 +148,23 @@ def test_brake_effort_is_the_engines_b_max(client) -> None:
             ">= 0",
         ),
         ({"vehicles": []}, "vehicles", "at least 1"),
-        ({"vehicles": [{"mass_t": 40, "mu": 0.1}]}, "vehicles[0].mu", "unknown field"),
+        (
+            {"vehicles": [{"mass_t": 40, "mu": 0.1}]},
+            "vehicles[0].mu",
+            "unknown field (allowed: mass_t, adhesion_coefficient, max_force_kn,",
+        ),
+        (
+            {"vehicles": [{"mass_t": 40, "adhesion_coefficient": None, "max_force_kn": 9}]},
+            "vehicles[0]",
+            "adhesion_coefficient: must be a number when given, not null",
+        ),
+        ({"vehicles": [1]}, "vehicles[0]", "must be an object, got number"),
+        ({"vehicles": {}}, "vehicles", "must be an array, got object"),
+        (
+            {"vehicles": [{"mass_t": True, "percent_of_weight": 10}]},
+            "vehicles[0].mass_t",
+            "finite number",
+        ),
         ([], "(root)", "must be a JSON object"),
     ],
 )
@@ -157,3 +173,19 @@ def test_brake_effort_names_the_bad_field(client, body, path, words) -> None:
     assert answer.status_code == 422, answer.text
     detail = answer.json()["detail"]
     assert any(d["path"] == path and words in d["msg"] for d in detail), detail
+
+
+def test_brake_effort_schema_states_the_one_of_rule(client) -> None:
+    """The OpenAPI document says what the validator does: exactly one form, each a number
+    (no null), the mass from 1 kg (every answer finite)."""
+    spec = client.get("/openapi.json").json()
+    given = spec["components"]["schemas"]["BrakeEffortGiven"]
+    forms = ["adhesion_coefficient", "max_force_kn", "percent_of_weight"]
+    assert given["oneOf"] == [{"required": [name]} for name in forms]
+    assert given["additionalProperties"] is False and given["required"] == ["mass_t"]
+    for name in forms:
+        assert (
+            given["properties"][name]["type"] == "number"
+            and "anyOf" not in given["properties"][name]
+        )
+    assert given["properties"]["mass_t"]["minimum"] == 0.001

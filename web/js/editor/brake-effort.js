@@ -33,13 +33,26 @@ const known = new Map();
 const waiting = new Set();
 let flushing = false;
 
-/** The form vehicle `v`'s JSON gives, with its mass; null for a rigging or a missing value. */
+/** The largest value of each form the service converts (its BrakeEffortGiven's bounds). */
+const LARGEST = { mass_t: 10000, adhesion_coefficient: 10, max_force_kn: 1e6 };
+
+/**
+ * The form vehicle `v`'s JSON gives, with its mass; null for a rigging, a missing value or
+ * one the service would refuse (an imported file may hold one), so that one such vehicle
+ * does not fail the whole table's request.
+ */
 function givenOf(v) {
   const mass = Number(v && v.mass_t);
   const brake = (v && v.brake) || {};
   const mode = brakeMode(v);
-  const value = mode === "force" ? brake.max_force_kn : brake.adhesion_coefficient;
-  if (mode === "rigging" || !(mass > 0) || typeof value !== "number" || !(value >= 0)) {
+  const key = mode === "force" ? "max_force_kn" : "adhesion_coefficient";
+  const value = brake[key];
+  if (
+    mode === "rigging" ||
+    !(mass >= 0.001 && mass <= LARGEST.mass_t) ||
+    typeof value !== "number" ||
+    !(value >= 0 && value <= LARGEST[key])
+  ) {
     return null;
   }
   return mode === "force"
@@ -129,29 +142,61 @@ function percentText(v, k, ask = true) {
   return percent === null ? "" : String(Number(clean(percent).toPrecision(6)));
 }
 
-/** The typings of a % not yet answered, by row: only the last one's answer is written. */
-const typing = new Map();
+// ------------------------------------------------------------------ writes that wait for the service
+
+/** The last async brake write asked for, per row: only its answer may be written. */
+const pending = new Map();
+let writes = 0;
+
+/** The vehicle's mass and brake as JSON: an answer is written only if they did not move. */
+function brakeSnapshot(v) {
+  return JSON.stringify([v.mass_t, v.brake]);
+}
+
+/**
+ * A write into row `k`'s brake that waits for the service: a ticket whose `current()` says
+ * whether the answer may still be written (no later write of this row was asked for, the
+ * train is the same, and the vehicle's mass and brake are as they were when it was asked).
+ * Any edit of the row in between (a value, a mass, the mode, a bulk edit, a paste, another
+ * train loaded) thus drops the answer instead of overwriting the edit.
+ */
+export function brakeWrite(v, k) {
+  const ticket = ++writes; // never reused: a cleared entry does not revive an old answer
+  pending.set(k, ticket);
+  const snapshot = brakeSnapshot(v);
+  return {
+    current: () =>
+      pending.get(k) === ticket && state.consist.vehicles[k] === v && brakeSnapshot(v) === snapshot,
+    /** The write is over; true if it was still the row's last one. */
+    done: () => pending.get(k) === ticket && pending.delete(k),
+  };
+}
+
+/** Drop row `k`'s pending async write, if any (a new, synchronous edit of its brake). */
+function dropWrite(k) {
+  pending.delete(k);
+}
 
 /** A % typed for row `k` whose brake is a max force: the force at its mass, from the service. */
 async function writeForceOfPercent(v, k, percent, valuePath) {
   const mass = Number(v.mass_t);
   if (!(mass > 0)) {
+    dropWrite(k);
     showOwnError(valuePath, "enter the vehicle's mass first: the force is % of its weight");
     return;
   }
-  const token = (typing.get(k) || 0) + 1;
-  typing.set(k, token);
+  const write = brakeWrite(v, k);
   let effort;
   try {
     [effort] = await brakeEfforts([{ mass_t: mass, percent_of_weight: percent }]);
   } catch (err) {
-    showOwnError(valuePath, `the service did not convert the %: ${err.message}`);
+    if (write.current())
+      showOwnError(valuePath, `the service did not convert the %: ${err.message}`);
+    write.done();
     return;
   }
-  // a later typing, another train or another mass meanwhile: this answer is stale
-  if (typing.get(k) !== token || state.consist.vehicles[k] !== v || Number(v.mass_t) !== mass) {
-    return;
-  }
+  if (!write.current()) return; // a later edit of this row: it stands
+  write.done();
   setVehicleField(v, "brake.max_force_kn", clean(effort.max_force_kn));
   clearError(valuePath);
   refreshBrakeEffort(k, { keepPercent: true });
@@ -193,7 +238,7 @@ export function brakeEffortCell(v, k, valuePath) {
       percent <= 0 ||
       (maxPercent !== undefined && percent > maxPercent);
     if (bad) {
-      typing.delete(k);
+      dropWrite(k);
       showOwnError(
         valuePath,
         `enter a brake force per weight above 0 and up to ${maxPercent ?? "…"} %`,
@@ -204,6 +249,7 @@ export function brakeEffortCell(v, k, valuePath) {
       writeForceOfPercent(v, k, percent, valuePath);
       return;
     }
+    dropWrite(k);
     setVehicleField(v, "brake.adhesion_coefficient", clean(percent / 100));
     clearError(valuePath);
     refreshBrakeEffort(k, { keepPercent: true });

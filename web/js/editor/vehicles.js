@@ -15,6 +15,7 @@ import { shownUnitOf } from "../core/units.js";
 import {
   BRAKE_EFFORT_TITLE,
   brakeEffortCell,
+  brakeWrite,
   convertedBrake,
   refreshBrakeEffort,
 } from "./brake-effort.js";
@@ -22,7 +23,7 @@ import { bulkTools, pasteIntoCell } from "./bulk.js";
 import { vehicleNameInput } from "./checking.js";
 import { dropErrors } from "./errors.js";
 import { choices, field, headerFor, labelFor, showNumber } from "./fields.js";
-import { render } from "./index.js";
+import { redrawRows, render } from "./index.js";
 import { hasRigging, openRigging, riggingBox } from "./rigging.js";
 import { clickMode, pickRows, showSelection } from "./selection.js";
 import { changed, state } from "./state.js";
@@ -66,18 +67,25 @@ function brakeModeSelect(v, k) {
     const sampleMu = (newVehicle(k + 1, v.kind || "coach").brake || {}).adhesion_coefficient;
     const to = mode.value;
     v.brake ??= { enabled: false };
-    if (to === "rigging") {
-      useRigging(v.brake);
-      openRigging.add(k);
+    const write = brakeWrite(v, k); // supersedes a switch or a % of this row still waiting
+    if (to === brakeMode(v) || to === "rigging") {
+      write.done();
+      if (to === "rigging") {
+        useRigging(v.brake);
+        openRigging.add(k);
+      }
       changed({ rows: [k] });
       return;
     }
-    const from = byRigging ? { enabled: v.brake.enabled } : v.brake;
+    const from = brakeMode(v) === "rigging" ? { enabled: v.brake.enabled } : v.brake;
     const converted = await convertedBrake({ ...v, brake: from }, to, sampleMu);
-    if (converted === null || state.consist.vehicles[k] !== v) {
-      mode.value = form; // the service did not answer, or another train was loaded
+    if (converted === null || !write.current()) {
+      // the service failed, or the row was edited or switched again meanwhile: the JSON
+      // stands as it is; the row is drawn again from it unless a later switch will
+      if (write.done() || converted === null) redrawRows([k]);
       return;
     }
+    write.done();
     delete v.brake.rigging;
     delete v.brake.friction;
     delete v.brake.adhesion_coefficient;
