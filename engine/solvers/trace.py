@@ -1,5 +1,5 @@
 """Where a run's steps go: every step attempt of the compiled backend traced, then sorted by
-what limited it (issue #26, docs/performance.md "Where the steps go").
+what limited it (issue #26, docs/performance.md "Where the steps go on long trains").
 
 `trace_steps` runs a consist exactly as `engine.simulate` does (the same steps: tracing
 only writes rows, `engine.kernels.rodas.trace_attempt`) and returns one row per attempt:
