@@ -46,15 +46,22 @@ def _consist_body(limits: str) -> dict[str, Any]:
 
 
 # POST /validate answers 200 to any body, the empty one and non-JSON included (it reports
-# valid: false): declaring the consist schema would tell a client, and a schema-driven
-# tester, that it refuses what it accepts. The example is still the paper's consist.
+# valid: false): declaring the consist schema alone would tell a client, and a
+# schema-driven tester, that it refuses what it accepts. It is declared as "a consist, or
+# anything": a generated client types the body as the consist model (and sends one), and
+# no body is out of the schema. One media type (application/json): a generator reads no
+# "*/*". The example is still the paper's consist.
 _ANY_BODY = {
     "requestBody": {
         "required": False,
         "description": "The consist JSON to check (docs/model.md §6, schema at GET "
         "/api/v1/schemas/consist). Any body is answered 200, an unreadable one with "
         "valid: false.",
-        "content": {"application/json": {"schema": {}}, "*/*": {"schema": {}}},
+        "content": {
+            "application/json": {
+                "schema": {"anyOf": [{"$ref": "#/components/schemas/ConsistModel"}, {}]}
+            }
+        },
     }
 }
 _REJECTED: Responses = {

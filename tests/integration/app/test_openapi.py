@@ -165,10 +165,13 @@ def test_the_422_model_is_what_the_service_sends(open_spec: dict[str, Any]) -> N
 
 
 def test_validate_accepts_any_body(open_spec: dict[str, Any]) -> None:
+    """ "A consist, or anything": a generated client types the body as the consist model,
+    and no body is outside the schema (the route answers 200 to every one)."""
     body = open_spec["paths"][f"{API}/validate"]["post"]["requestBody"]
     assert body["required"] is False
-    assert all(media["schema"] == {} for media in body["content"].values())
-    assert "*/*" in body["content"]
+    assert list(body["content"]) == ["application/json"]
+    schema = body["content"]["application/json"]["schema"]
+    assert schema == {"anyOf": [{"$ref": "#/components/schemas/ConsistModel"}, {}]}
     for path in ("/simulations", "/simulate"):
         body = open_spec["paths"][f"{API}{path}"]["post"]["requestBody"]
         assert body["required"] is True
