@@ -17,6 +17,8 @@ from app.previews.service import BrakeEffortRequest, BrakeEfforts, TripPreview
 
 router = APIRouter(prefix="/previews", tags=["previews"])
 
+_TOO_LARGE = {413: error("body larger than LTDSIM_MAX_BODY_BYTES")}
+
 _CONSIST_BODY = {
     "requestBody": {
         "required": True,
@@ -32,7 +34,7 @@ _CONSIST_BODY = {
     response_model=TripPreview,
     openapi_extra=_CONSIST_BODY,
     responses={
-        413: error("body larger than LTDSIM_MAX_BODY_BYTES"),
+        **_TOO_LARGE,
         422: invalid("invalid consist, or beyond a service limit: every problem by path"),
     },
 )
@@ -59,10 +61,7 @@ async def preview_trip(
             },
         }
     },
-    responses={
-        413: error("body larger than LTDSIM_MAX_BODY_BYTES"),
-        422: invalid("invalid body: every problem by path"),
-    },
+    responses={**_TOO_LARGE, 422: invalid("invalid body: every problem by path")},
 )
 async def preview_brake_effort(
     request: Request, settings: SettingsDep, _client: ClientDep
