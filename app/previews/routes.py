@@ -11,13 +11,13 @@ from starlette.concurrency import run_in_threadpool
 from app.platform.bodies import validated_body
 from app.platform.consist_input import decode_json, read_body
 from app.platform.deps import ClientDep, SettingsDep
-from app.platform.errors import error, invalid
+from app.platform.errors import Responses, error, invalid
 from app.previews import service
 from app.previews.service import BrakeEffortRequest, BrakeEfforts, TripPreview
 
 router = APIRouter(prefix="/previews", tags=["previews"])
 
-_TOO_LARGE = {413: error("body larger than LTDSIM_MAX_BODY_BYTES")}
+_TOO_LARGE: Responses = {413: error("body larger than LTDSIM_MAX_BODY_BYTES")}
 
 _CONSIST_BODY = {
     "requestBody": {
