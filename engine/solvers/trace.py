@@ -37,6 +37,7 @@ from engine.kernels.devices import (
     LIM_DRAW,
     N_SERIES,
     ROUND,
+    _segment,
     gear_envelope,
 )
 from engine.kernels.rodas import (
@@ -144,8 +145,8 @@ def curve_segment(stroke: float, row: np.ndarray, points: np.ndarray) -> int:
         e, first, last = -half - stroke, int(row[BUFF_FROM]), int(row[BUFF_TO])
     else:
         return -1
-    deflection = points[GP_DEFLECTION, first:last]
-    return first + int(np.searchsorted(deflection, e / row[N_SERIES], side="right"))
+    # the kernel's own lookup (`gear_envelope` finds its branches by it)
+    return int(_segment(e / row[N_SERIES], points[GP_DEFLECTION], first, last))
 
 
 def _share(counter: Counter[str], total: int) -> list[tuple[str, int, float]]:
@@ -161,6 +162,7 @@ def attribute(trace: StepTrace) -> dict[str, Any]:
     couplings = trace.train.couplings
     gear_base = trace.train.gear_base
     tables: dict[str, Any] = {}
+    points = trace.train.tables().gear_points
     for label, mask in (
         ("accepted", rows[:, TR_ACCEPTED] > 0.5),
         ("rejected", rows[:, TR_ACCEPTED] < 0.5),
@@ -174,7 +176,6 @@ def attribute(trace: StepTrace) -> dict[str, Any]:
         gears: Counter[str] = Counter()
         sliding: Counter[str] = Counter()
         corners: Counter[str] = Counter()
-        points = trace.train.tables().gear_points
         for r in chosen:
             index = int(r[TR_INDEX])
             kinds[state_kind(index, nc, gear_base)] += 1

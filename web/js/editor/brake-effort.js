@@ -6,7 +6,7 @@ import { api } from "../core/api.js";
 import { fmt, h, toast } from "../core/dom.js";
 import { brakeMode, getPath, parsePath, setVehicleField } from "../core/model.js";
 import { clean, fieldInfo } from "../core/schema.js";
-import { shownUnitOf } from "../core/units.js";
+import { checkNumber, shownUnitOf, toShown } from "../core/units.js";
 import { inputAt } from "./checking.js";
 import { clearError, showOwnError } from "./errors.js";
 import { showNumber } from "./fields.js";
@@ -33,13 +33,17 @@ const known = new Map();
 const waiting = new Set();
 let flushing = false;
 
-/** The largest value of each form the service converts (its BrakeEffortGiven's bounds). */
-const LARGEST = { mass_t: 10000, adhesion_coefficient: 10, max_force_kn: 1e6 };
+/** Whether `value` (the JSON's unit) is within the consist schema's bounds of `path`: the
+ * editor's own range check (core/units.js checkNumber). */
+function withinSchema(value, path) {
+  const parts = parsePath(path);
+  return checkNumber(toShown(value, parts), parts) === null;
+}
 
 /**
  * The form vehicle `v`'s JSON gives, with its mass; null for a rigging, a missing value or
- * one the service would refuse (an imported file may hold one), so that one such vehicle
- * does not fail the whole table's request.
+ * one outside the consist schema's bounds (the field shows its error; an imported file may
+ * hold one), so that one such vehicle does not fail the whole table's request.
  */
 function givenOf(v) {
   const mass = Number(v && v.mass_t);
@@ -49,9 +53,9 @@ function givenOf(v) {
   const value = brake[key];
   if (
     mode === "rigging" ||
-    !(mass >= 0.001 && mass <= LARGEST.mass_t) ||
+    !withinSchema(mass, "vehicles[0].mass_t") ||
     typeof value !== "number" ||
-    !(value >= 0 && value <= LARGEST[key])
+    !withinSchema(value, `vehicles[0].brake.${key}`)
   ) {
     return null;
   }
